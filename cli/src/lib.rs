@@ -1,0 +1,1 @@
+//! tros command-line library (in progress).

@@ -1,0 +1,1 @@
+//! The tros symbolic compiler (in progress).

@@ -1,0 +1,1 @@
+//! Kernels compiled from model-spec/models (in progress).

@@ -1,0 +1,275 @@
+//! The expanded, validated system a spec describes: every point (anchors, nodes,
+//! the interior nodes made along tethers), every element, and the generalized
+//! coordinates (`dof`) that parametrise the points. Codegen derives kernels from
+//! it; the runtime lays out state, initial conditions and outputs from it.
+
+/// Spatial dimension of a model: 2 (planar, `x, y`) or 3.
+pub type Dim = usize;
+
+/// A fully expanded model, ready for code generation and simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct System {
+    /// `[model] name`.
+    pub name: String,
+    /// File name of the spec it came from (as given to the loader).
+    pub source: String,
+    /// FNV-1a 64-bit hash of the spec's text, as 16 hex digits; the generated
+    /// kernels carry it so a run can tell a stale build from a fresh one.
+    pub spec_hash: String,
+    /// 2 or 3.
+    pub dimensions: Dim,
+    pub gravity: Gravity,
+    /// All points. Order: as declared anchors and nodes, then for each tether
+    /// its interior nodes `<tether>[1] … <tether>[n-1]` from its `from` end.
+    pub points: Vec<Point>,
+    /// All elements, tether by tether, each tether's from its `from` end.
+    pub elements: Vec<Element>,
+    pub tethers: Vec<Tether>,
+    /// Constant external forces (work is audited separately from potentials).
+    pub forces: Vec<ExternalForce>,
+    pub initial: Initial,
+    pub solver: Solver,
+    pub output: Output,
+    /// Total number of generalized coordinates.
+    pub n_dof: usize,
+}
+
+/// Gravity field. Vectors have `dimensions` components.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Gravity {
+    None,
+    /// Uniform field `g` (m/s²), potential `−m g·x`.
+    Uniform(Vec<f64>),
+}
+
+/// A point of the model: an anchor or a point mass.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    pub name: String,
+    /// Lumped mass (kg): the node's own mass plus half of each adjacent
+    /// element's tether mass. Anchors carry the lumped tether mass too but it
+    /// never moves.
+    pub mass: f64,
+    /// Initial position (`dimensions` components). For interior tether nodes,
+    /// straight between the tether's ends.
+    pub position: Vec<f64>,
+    /// Initial velocity (`dimensions` components); zero for anchors.
+    pub velocity: Vec<f64>,
+    pub kind: PointKind,
+    /// Index of this point's first generalized coordinate in `q`; its
+    /// coordinates are `q[dof_offset .. dof_offset + kind.n_dof(dimensions)]`.
+    /// Meaningless (0) when the point has no dof.
+    pub dof_offset: usize,
+    /// Where it came from.
+    pub origin: PointOrigin,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointOrigin {
+    Anchor,
+    Node,
+    /// Interior node `k` (1-based from the `from` end) of tether `tether`.
+    TetherInterior { tether: usize, k: usize },
+}
+
+/// How a point's position depends on its generalized coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PointKind {
+    /// Fixed in space (an anchor, or a node with a `fixed` constraint): no dof.
+    Fixed,
+    /// Free: `x = q[off..off+dim]`.
+    Free,
+    /// Slides on a line: `x = origin + s·direction`, `|direction| = 1`, dof `s`.
+    Line { origin: Vec<f64>, direction: Vec<f64> },
+    /// Slides in a plane (3D only): `x = origin + a·e1 + b·e2`, `e1 ⟂ e2`,
+    /// both unit; dof `(a, b)`.
+    Plane { origin: Vec<f64>, e1: Vec<f64>, e2: Vec<f64> },
+}
+
+impl PointKind {
+    /// Number of generalized coordinates of a point of this kind.
+    pub fn n_dof(&self, dimensions: Dim) -> usize {
+        match self {
+            PointKind::Fixed => 0,
+            PointKind::Free => dimensions,
+            PointKind::Line { .. } => 1,
+            PointKind::Plane { .. } => 2,
+        }
+    }
+}
+
+impl Point {
+    /// Position for generalized coordinates `q` (full state vector).
+    pub fn position_at(&self, q: &[f64]) -> Vec<f64> {
+        let o = self.dof_offset;
+        match &self.kind {
+            PointKind::Fixed => self.position.clone(),
+            PointKind::Free => q[o..o + self.position.len()].to_vec(),
+            PointKind::Line { origin, direction } => {
+                origin.iter().zip(direction).map(|(p, d)| p + q[o] * d).collect()
+            }
+            PointKind::Plane { origin, e1, e2 } => origin
+                .iter()
+                .zip(e1.iter().zip(e2))
+                .map(|(p, (a, b))| p + q[o] * a + q[o + 1] * b)
+                .collect(),
+        }
+    }
+
+    /// Generalized coordinates of this point at physical position `x`
+    /// (orthogonal projection for constrained points).
+    pub fn coordinates_of(&self, x: &[f64]) -> Vec<f64> {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
+        match &self.kind {
+            PointKind::Fixed => vec![],
+            PointKind::Free => x.to_vec(),
+            PointKind::Line { origin, direction } => {
+                let r: Vec<f64> = x.iter().zip(origin).map(|(a, b)| a - b).collect();
+                vec![dot(&r, direction)]
+            }
+            PointKind::Plane { origin, e1, e2 } => {
+                let r: Vec<f64> = x.iter().zip(origin).map(|(a, b)| a - b).collect();
+                vec![dot(&r, e1), dot(&r, e2)]
+            }
+        }
+    }
+}
+
+/// A straight elastic tether element between two points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Element {
+    /// `<tether>#k`, k = 1 … elements from the tether's `from` end.
+    pub name: String,
+    /// Index into [`System::tethers`].
+    pub tether: usize,
+    /// Point indices of its ends (`a` nearer the tether's `from` end).
+    pub a: usize,
+    pub b: usize,
+    /// Unstretched length `l_i` (m).
+    pub rest_length: f64,
+    /// Axial stiffness `EF` (N).
+    pub ea: f64,
+    pub law: Law,
+}
+
+/// Elastic law of an element. Tension `N = EF (L − l)/l` (eq. 13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Law {
+    /// Eq. 26 as printed: compression allowed, energy `N² l / (2 EF)` always.
+    Bilateral,
+    /// `N = EF max(L − l, 0)/l`: a slack element carries nothing.
+    TensionOnly,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tether {
+    pub name: String,
+    /// Point indices of its `from` and `to` ends.
+    pub from: usize,
+    pub to: usize,
+    /// Element index range in [`System::elements`].
+    pub elements: std::ops::Range<usize>,
+    /// Interior point index range in [`System::points`] (k = 1 … n−1 in order).
+    pub interior: std::ops::Range<usize>,
+    pub rest_length: f64,
+    pub ea: f64,
+    /// Mass per unit unstretched length (kg/m).
+    pub mass_per_length: f64,
+    pub law: Law,
+}
+
+/// A constant external force on a point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalForce {
+    pub point: usize,
+    /// `dimensions` components (N).
+    pub force: Vec<f64>,
+}
+
+/// How the initial state is set up.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Initial {
+    /// Positions and velocities as in [`Point::position`] / [`Point::velocity`]
+    /// (interior tether nodes straight between the ends, at the interpolated
+    /// velocity of the ends).
+    AsGiven,
+    /// Static equilibrium found first by Newton with the listed points held at
+    /// their given positions, then released at rest.
+    Static { held: Vec<usize> },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Rkf45,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solver {
+    pub method: Method,
+    pub t_end: f64,
+    pub atol: f64,
+    pub rtol: f64,
+    /// First trial step; `None` picks one from the initial derivative.
+    pub initial_step: Option<f64>,
+    /// Smallest step before a run is declared diverging.
+    pub min_step: f64,
+    /// Largest step allowed.
+    pub max_step: f64,
+    /// Step budget before the run is stopped.
+    pub max_steps: usize,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Output {
+    /// Interval between output rows (s).
+    pub interval: f64,
+    /// Times at which tether shapes are plotted.
+    pub shape_times: Vec<f64>,
+    /// Whether plots are drawn.
+    pub plots: bool,
+}
+
+impl System {
+    /// Index of the point with this name.
+    pub fn point_index(&self, name: &str) -> Option<usize> {
+        self.points.iter().position(|p| p.name == name)
+    }
+
+    /// Initial generalized coordinates and velocities from the points' given
+    /// positions and velocities.
+    pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut q = vec![0.0; self.n_dof];
+        let mut v = vec![0.0; self.n_dof];
+        for p in &self.points {
+            let n = p.kind.n_dof(self.dimensions);
+            if n == 0 {
+                continue;
+            }
+            let qc = p.coordinates_of(&p.position);
+            let vc = match &p.kind {
+                PointKind::Free => p.velocity.clone(),
+                PointKind::Line { direction, .. } => {
+                    vec![direction.iter().zip(&p.velocity).map(|(a, b)| a * b).sum()]
+                }
+                PointKind::Plane { e1, e2, .. } => vec![
+                    e1.iter().zip(&p.velocity).map(|(a, b)| a * b).sum(),
+                    e2.iter().zip(&p.velocity).map(|(a, b)| a * b).sum(),
+                ],
+                PointKind::Fixed => vec![],
+            };
+            q[p.dof_offset..p.dof_offset + n].copy_from_slice(&qc);
+            v[p.dof_offset..p.dof_offset + n].copy_from_slice(&vc);
+        }
+        (q, v)
+    }
+}
+
+/// FNV-1a, 64 bit: a stable fingerprint of a spec's text.
+pub fn fingerprint(text: &str) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.as_bytes() {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}

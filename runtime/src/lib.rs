@@ -1,0 +1,14 @@
+//! The tros runtime. It owns the [`Model`] trait that generated kernels
+//! implement, the integrators (RKF45 with error control and event location),
+//! the Newton solver for statics, the energy audit, and the writers of
+//! results, plots and summaries. It knows nothing of any particular model.
+
+pub mod integrate;
+pub mod model;
+pub mod output;
+pub mod record;
+pub mod simulate;
+pub mod statics;
+
+pub use model::*;
+pub use record::*;

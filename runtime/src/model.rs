@@ -1,0 +1,102 @@
+//! The narrow interface between generated kernels and the runtime.
+//!
+//! State is split into generalized coordinates `q` and their rates `v`
+//! (`n_dof` each), laid out as in [`tros_spec::System`]. Everything physical
+//! (forces, mass matrix, Jacobian, energy, tensions, positions) comes from the
+//! kernels; the runtime only integrates, solves and writes.
+
+/// Energy split of a state (J). `external` is the potential of the constant
+/// external forces, `−Σ P·x`; its negative is their work since `x = 0`, so
+/// `total = kinetic + elastic + gravity + external` is conserved.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Energy {
+    pub kinetic: f64,
+    pub elastic: f64,
+    pub gravity: f64,
+    pub external: f64,
+}
+
+impl Energy {
+    pub fn total(&self) -> f64 {
+        self.kinetic + self.elastic + self.gravity + self.external
+    }
+}
+
+/// State of one element.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ElementState {
+    /// Axial force `N` (N); negative is compression (bilateral law only).
+    pub tension: f64,
+    /// Current length `L` (m).
+    pub length: f64,
+    /// Engineering strain `(L − l)/l`.
+    pub strain: f64,
+}
+
+/// Sparse matrix in triplet form, `(row, col, value)`; duplicates add up.
+#[derive(Debug, Clone, Default)]
+pub struct Triplets {
+    pub n: usize,
+    pub entries: Vec<(usize, usize, f64)>,
+}
+
+impl Triplets {
+    pub fn new(n: usize) -> Self {
+        Self { n, entries: Vec::new() }
+    }
+    pub fn clear(&mut self) {
+        self.entries.clear();
+    }
+    #[inline]
+    pub fn push(&mut self, row: usize, col: usize, value: f64) {
+        self.entries.push((row, col, value));
+    }
+    /// Dense copy (tests and small systems).
+    pub fn to_dense(&self) -> Vec<Vec<f64>> {
+        let mut m = vec![vec![0.0; self.n]; self.n];
+        for &(r, c, v) in &self.entries {
+            m[r][c] += v;
+        }
+        m
+    }
+}
+
+/// What a compiled (or interpreted) model provides.
+///
+/// All slices are indexed by generalized coordinate; `positions`/`velocities`
+/// of points are `dimensions` components each, for every point of the system
+/// (anchors included), in the system's point order.
+pub trait Model: Send + Sync {
+    /// `[model] name` of the spec the kernels were built from.
+    fn name(&self) -> &str;
+    /// [`tros_spec::fingerprint`] of the spec's text.
+    fn spec_hash(&self) -> &str;
+    fn dimensions(&self) -> usize;
+    fn n_dof(&self) -> usize;
+    fn n_points(&self) -> usize;
+    fn n_elements(&self) -> usize;
+    /// Number of event functions (one per tension-only element).
+    fn n_events(&self) -> usize;
+
+    /// Generalized forces `F(q) = −∂V/∂q + Q_ext` (elastic, gravity, external).
+    fn forces(&self, q: &[f64], f: &mut [f64]);
+    /// Generalized accelerations `a = M⁻¹ F` (and, in moving frames, the
+    /// velocity-dependent terms), written into `a`.
+    fn accelerations(&self, q: &[f64], v: &[f64], a: &mut [f64]);
+    /// Static Jacobian `∂F/∂q`, appended to `jac` (cleared by the caller).
+    fn jacobian(&self, q: &[f64], jac: &mut Triplets);
+    /// Mass matrix `M(q)`, appended to `m` (cleared by the caller).
+    fn mass_matrix(&self, q: &[f64], m: &mut Triplets);
+    fn energy(&self, q: &[f64], v: &[f64]) -> Energy;
+    /// Tension, length and strain of every element.
+    fn element_states(&self, q: &[f64], out: &mut [ElementState]);
+    /// Event functions `g_k(q)` whose sign changes mark a kink of the forces
+    /// (for tension-only elements, `L − l`).
+    fn events(&self, q: &[f64], g: &mut [f64]);
+    /// Element index of event `k`.
+    fn event_element(&self, k: usize) -> usize;
+    /// Physical positions of all points, `dimensions` per point, flattened.
+    fn positions(&self, q: &[f64], out: &mut [f64]);
+    /// Physical velocities of all points, flattened like `positions`.
+    fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]);
+}
