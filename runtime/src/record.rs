@@ -83,6 +83,9 @@ pub struct RunRecord {
     pub dimensions: usize,
     pub point_names: Vec<String>,
     pub element_names: Vec<String>,
+    /// End points `(a, b)` of each element, as indices into `point_names`,
+    /// in element order (used to draw the tether shapes).
+    pub element_ends: Vec<(usize, usize)>,
     pub samples: Vec<Sample>,
     pub stats: Stats,
     pub audit: EnergyAudit,
