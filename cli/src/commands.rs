@@ -1,0 +1,154 @@
+//! The subcommands of `tros`, each a function returning a `miette` result so
+//! spec errors print with their source lines.
+
+use std::path::{Path, PathBuf};
+
+use miette::{miette, IntoDiagnostic, Result};
+use tros_runtime::output::{write_run, OutputOptions};
+use tros_runtime::simulate::{self, RunOptions};
+use tros_runtime::Outcome;
+use tros_spec::System;
+
+use crate::{kernels_for, Backend};
+
+/// Load and validate a spec; every error of the file at once.
+pub fn load(spec: &Path) -> Result<System> {
+    tros_spec::load(spec).map_err(miette::Report::new)
+}
+
+fn say_backend(backend: &Backend) {
+    if let Backend::Interpreted { why } = backend {
+        eprintln!("note: interpreting the symbolic kernels: {why}");
+    }
+}
+
+/// `tros run`: simulate and write results atomically into the output folder.
+pub fn run(spec: &Path, out: Option<&Path>, plots: bool, interpret: bool, quiet: bool) -> Result<()> {
+    let system = load(spec)?;
+    let (model, backend) = kernels_for(&system, interpret);
+    if !quiet {
+        say_backend(&backend);
+    }
+    let record = simulate::run(&system, model.as_ref(), &RunOptions { progress: !quiet })
+        .map_err(|e| miette!("{}: {e}", spec.display()))?;
+    let dir = out
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("out").join(&system.name));
+    let written = write_run(
+        &record,
+        &dir,
+        &OutputOptions {
+            plots: plots && system.output.plots,
+            shape_times: system.output.shape_times.clone(),
+        },
+    )
+    .map_err(|e| miette!("writing {}: {e}", dir.display()))?;
+    if !quiet {
+        let s = &record.stats;
+        let a = &record.audit;
+        println!(
+            "{}: {} accepted / {} rejected steps, {} RHS evaluations, {:.3} s wall",
+            system.name, s.accepted_steps, s.rejected_steps, s.rhs_evaluations, s.wall_time_s
+        );
+        println!(
+            "energy: total {:.9e} J, max drift {:.3e} J at t = {:.4} s ({:.3e} of peak kinetic energy)",
+            a.initial_total, a.max_abs_drift, a.max_drift_time, a.relative_to_peak_kinetic
+        );
+    }
+    println!("{}", written.dir.display());
+    match &record.outcome {
+        Outcome::Completed => Ok(()),
+        Outcome::Diverged { t, point, reason } => Err(miette!(
+            "the run stopped at t = {t} s{}: {reason} (output up to then is in {})",
+            point
+                .as_ref()
+                .map(|p| format!(" at node `{p}`"))
+                .unwrap_or_default(),
+            written.dir.display()
+        )),
+    }
+}
+
+/// `tros static`: the static equilibrium with the spec's held nodes held.
+pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
+    let mut system = load(spec)?;
+    if matches!(system.initial, tros_spec::Initial::AsGiven) {
+        system.initial = tros_spec::Initial::Static { held: vec![] };
+    }
+    let (model, backend) = kernels_for(&system, interpret);
+    say_backend(&backend);
+    let (q, _v, report) =
+        simulate::initial_state(&system, model.as_ref()).map_err(|e| miette!("{}: {e}", spec.display()))?;
+    let dim = system.dimensions;
+    let mut x = vec![0.0; dim * system.points.len()];
+    model.positions(&q, &mut x);
+    let mut elements = vec![tros_runtime::ElementState::default(); system.elements.len()];
+    model.element_states(&q, &mut elements);
+    if let Some(r) = report {
+        println!(
+            "{}: static equilibrium in {} Newton iterations, residual {:.3e} N, held: [{}]",
+            system.name,
+            r.iterations,
+            r.residual,
+            r.held.join(", ")
+        );
+    }
+    println!("\npoint,{}", ["x", "y", "z"][..dim].join(","));
+    for (i, p) in system.points.iter().enumerate() {
+        let c: Vec<String> = x[i * dim..(i + 1) * dim].iter().map(|v| format!("{v:.9}")).collect();
+        println!("{},{}", p.name, c.join(","));
+    }
+    println!("\nelement,tension,length,strain");
+    for (e, s) in system.elements.iter().zip(&elements) {
+        println!("{},{:.6},{:.9},{:.6e}", e.name, s.tension, s.length, s.strain);
+    }
+    Ok(())
+}
+
+/// `tros check`: validate every spec given; all errors of all files.
+pub fn check(specs: &[PathBuf]) -> Result<()> {
+    let mut failed = 0;
+    for spec in specs {
+        match tros_spec::load(spec) {
+            Ok(s) => println!(
+                "{}: ok — model `{}`, {}-D, {} points, {} elements, {} degrees of freedom",
+                spec.display(),
+                s.name,
+                s.dimensions,
+                s.points.len(),
+                s.elements.len(),
+                s.n_dof
+            ),
+            Err(e) => {
+                failed += 1;
+                eprintln!("{:?}", miette::Report::new(e));
+            }
+        }
+    }
+    if failed > 0 {
+        return Err(miette!("{failed} of {} specs have errors", specs.len()));
+    }
+    Ok(())
+}
+
+/// `tros list`: the compiled models.
+pub fn list() -> Result<()> {
+    for m in tros_generated::models() {
+        let state = match std::fs::read_to_string(m.source) {
+            Ok(text) if tros_spec::fingerprint(&text) == m.spec_hash => "up to date",
+            Ok(_) => "spec changed since the build",
+            Err(_) => "spec file not found",
+        };
+        println!("{:<24} {}  ({state})", m.name, m.source);
+    }
+    Ok(())
+}
+
+/// `tros equations`: the derived equations as Markdown with LaTeX.
+pub fn equations(spec: &Path) -> Result<()> {
+    let system = load(spec)?;
+    let md = tros_codegen::equations_markdown(&system);
+    use std::io::Write;
+    std::io::stdout().write_all(md.as_bytes()).into_diagnostic()?;
+    Ok(())
+}
