@@ -1,0 +1,184 @@
+//! Shared helpers of the workspace tests: bundled specs, reproducible random
+//! states, and the paper's hand formulas as an independent oracle.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use tros_runtime::Model;
+use tros_spec::{Gravity, Law, PointKind, System};
+
+pub fn models_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../model-spec/models")
+}
+
+/// Every bundled spec, sorted by file name.
+pub fn bundled_specs() -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(models_dir())
+        .expect("model-spec/models")
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    assert!(!v.is_empty(), "no bundled specs");
+    v
+}
+
+pub fn load(name: &str) -> System {
+    tros_spec::load(&models_dir().join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn parse(text: &str) -> System {
+    tros_spec::parse(text, "test.toml").unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// The compiled kernels of a bundled model.
+pub fn compiled(system: &System) -> Box<dyn Model> {
+    let (m, backend) = tros::kernels_for(system, false);
+    assert_eq!(backend, tros::Backend::Compiled, "{} should be compiled", system.name);
+    m
+}
+
+pub fn interpreted(system: &System) -> Box<dyn Model> {
+    Box::new(tros::interpreted::InterpretedModel::new(system))
+}
+
+/// xorshift64*: reproducible and dependency-free.
+pub struct Rng(u64);
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
+    }
+    /// Uniform in [-1, 1).
+    pub fn sym(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let u = (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        2.0 * u - 1.0
+    }
+}
+
+/// A random state near the initial one: positions moved by up to `dx`
+/// (a fraction of an element, so elements are stretched and compressed),
+/// velocities up to `dv`.
+pub fn random_state(system: &System, rng: &mut Rng, dx: f64, dv: f64) -> (Vec<f64>, Vec<f64>) {
+    let (mut q, mut v) = system.initial_state();
+    for x in q.iter_mut() {
+        *x += dx * rng.sym();
+    }
+    for x in v.iter_mut() {
+        *x += dv * rng.sym();
+    }
+    (q, v)
+}
+
+pub fn positions(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
+    system.points.iter().map(|p| p.position_at(q)).collect()
+}
+
+fn gravity(system: &System) -> Vec<f64> {
+    match &system.gravity {
+        Gravity::Uniform(g) => g.clone(),
+        _ => vec![0.0; system.dimensions],
+    }
+}
+
+/// Axial force of an element by eq. 13/26 (and its tension-only variant).
+pub fn hand_tension(law: Law, ea: f64, rest: f64, length: f64) -> f64 {
+    let n = ea * (length - rest) / rest;
+    match law {
+        Law::Bilateral => n,
+        Law::TensionOnly => n.max(0.0),
+    }
+}
+
+/// Physical force on every point by the paper's eq. 15 (plus gravity and the
+/// external forces), `dimensions` per point.
+pub fn hand_point_forces(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
+    let x = positions(system, q);
+    let g = gravity(system);
+    let mut f: Vec<Vec<f64>> = system
+        .points
+        .iter()
+        .map(|p| g.iter().map(|gi| p.mass * gi).collect())
+        .collect();
+    for e in &system.elements {
+        let d: Vec<f64> = x[e.b].iter().zip(&x[e.a]).map(|(b, a)| b - a).collect();
+        let len = d.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let n = hand_tension(e.law, e.ea, e.rest_length, len);
+        for k in 0..system.dimensions {
+            f[e.a][k] += n / len * d[k];
+            f[e.b][k] -= n / len * d[k];
+        }
+    }
+    for ext in &system.forces {
+        for k in 0..system.dimensions {
+            f[ext.point][k] += ext.force[k];
+        }
+    }
+    f
+}
+
+/// Generalized forces from the physical ones: projected on each point's
+/// constraint directions.
+pub fn hand_generalized_forces(system: &System, q: &[f64]) -> Vec<f64> {
+    let fp = hand_point_forces(system, q);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut out = vec![0.0; system.n_dof];
+    for (p, f) in system.points.iter().zip(&fp) {
+        let o = p.dof_offset;
+        match &p.kind {
+            PointKind::Fixed => {}
+            PointKind::Free => out[o..o + system.dimensions].copy_from_slice(f),
+            PointKind::Line { direction, .. } => out[o] = dot(direction, f),
+            PointKind::Plane { e1, e2, .. } => {
+                out[o] = dot(e1, f);
+                out[o + 1] = dot(e2, f);
+            }
+        }
+    }
+    out
+}
+
+/// Energies by eq. 28/30: (kinetic, elastic, gravity, external potential).
+pub fn hand_energy(system: &System, q: &[f64], v: &[f64]) -> [f64; 4] {
+    let x = positions(system, q);
+    let g = gravity(system);
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let mut kinetic = 0.0;
+    let mut grav = 0.0;
+    for (p, xp) in system.points.iter().zip(&x) {
+        let o = p.dof_offset;
+        let speed2 = match &p.kind {
+            PointKind::Fixed => 0.0,
+            PointKind::Free => dot(&v[o..o + system.dimensions], &v[o..o + system.dimensions]),
+            PointKind::Line { .. } => v[o] * v[o],
+            PointKind::Plane { .. } => v[o] * v[o] + v[o + 1] * v[o + 1],
+        };
+        kinetic += 0.5 * p.mass * speed2;
+        if !matches!(p.kind, PointKind::Fixed) {
+            grav -= p.mass * dot(&g, xp);
+        }
+    }
+    let mut elastic = 0.0;
+    for e in &system.elements {
+        let d: Vec<f64> = x[e.b].iter().zip(&x[e.a]).map(|(b, a)| b - a).collect();
+        let n = hand_tension(e.law, e.ea, e.rest_length, dot(&d, &d).sqrt());
+        elastic += n * n * e.rest_length / (2.0 * e.ea);
+    }
+    let external = -system
+        .forces
+        .iter()
+        .map(|f| dot(&f.force, &x[f.point]))
+        .sum::<f64>();
+    [kinetic, elastic, grav, external]
+}
+
+/// |a − b| ≤ tol·max(1, |a|, |b|) elementwise, with a message naming the index.
+pub fn assert_close(what: &str, a: &[f64], b: &[f64], scale: f64, tol: f64) {
+    assert_eq!(a.len(), b.len(), "{what}: lengths differ");
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        let s = scale.max(x.abs()).max(y.abs());
+        assert!((x - y).abs() <= tol * s, "{what}[{i}]: {x} vs {y} (tol {tol} × {s})");
+    }
+}
