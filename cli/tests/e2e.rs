@@ -46,7 +46,7 @@ fn run_writes_every_output_and_they_parse() {
     let mut nodes = read("nodes.csv");
     assert_eq!(nodes.headers().unwrap(), vec!["t", "node", "x", "y", "z", "vx", "vy", "vz"]);
     let rows: Vec<csv::StringRecord> = nodes.records().map(|r| r.unwrap()).collect();
-    // 24 points (pin, payload, 22 − 1 interior) at every output time.
+    // 23 points (pin, payload, 21 interior) at every output time.
     let times: std::collections::BTreeSet<String> = rows.iter().map(|r| r[0].to_string()).collect();
     assert_eq!(rows.len(), times.len() * 23);
     assert!(rows.iter().any(|r| &r[1] == "pin"), "anchors appear in nodes.csv");
