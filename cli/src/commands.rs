@@ -152,3 +152,13 @@ pub fn equations(spec: &Path) -> Result<()> {
     std::io::stdout().write_all(md.as_bytes()).into_diagnostic()?;
     Ok(())
 }
+
+/// `tros emit`: the generated Rust kernels of a spec.
+pub fn emit(spec: &Path) -> Result<()> {
+    let system = load(spec)?;
+    use std::io::Write;
+    std::io::stdout()
+        .write_all(tros_codegen::emit_file(&system).as_bytes())
+        .into_diagnostic()?;
+    Ok(())
+}

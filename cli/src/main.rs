@@ -46,6 +46,8 @@ enum Command {
     List,
     /// Print the derived equations of a spec (Markdown with LaTeX).
     Equations { spec: PathBuf },
+    /// Print the Rust kernels the compiler generates for a spec.
+    Emit { spec: PathBuf },
     /// Print the JSON Schema of the spec format.
     Schema,
 }
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Check { specs } => tros::commands::check(&specs),
         Command::List => tros::commands::list(),
         Command::Equations { spec } => tros::commands::equations(&spec),
+        Command::Emit { spec } => tros::commands::emit(&spec),
         Command::Schema => {
             println!("{}", tros_spec::json_schema());
             Ok(())
