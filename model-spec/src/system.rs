@@ -69,7 +69,10 @@ pub enum PointOrigin {
     Anchor,
     Node,
     /// Interior node `k` (1-based from the `from` end) of tether `tether`.
-    TetherInterior { tether: usize, k: usize },
+    TetherInterior {
+        tether: usize,
+        k: usize,
+    },
 }
 
 /// How a point's position depends on its generalized coordinates.
@@ -80,10 +83,17 @@ pub enum PointKind {
     /// Free: `x = q[off..off+dim]`.
     Free,
     /// Slides on a line: `x = origin + s·direction`, `|direction| = 1`, dof `s`.
-    Line { origin: Vec<f64>, direction: Vec<f64> },
+    Line {
+        origin: Vec<f64>,
+        direction: Vec<f64>,
+    },
     /// Slides in a plane (3D only): `x = origin + a·e1 + b·e2`, `e1 ⟂ e2`,
     /// both unit; dof `(a, b)`.
-    Plane { origin: Vec<f64>, e1: Vec<f64>, e2: Vec<f64> },
+    Plane {
+        origin: Vec<f64>,
+        e1: Vec<f64>,
+        e2: Vec<f64>,
+    },
 }
 
 impl PointKind {
@@ -105,9 +115,11 @@ impl Point {
         match &self.kind {
             PointKind::Fixed => self.position.clone(),
             PointKind::Free => q[o..o + self.position.len()].to_vec(),
-            PointKind::Line { origin, direction } => {
-                origin.iter().zip(direction).map(|(p, d)| p + q[o] * d).collect()
-            }
+            PointKind::Line { origin, direction } => origin
+                .iter()
+                .zip(direction)
+                .map(|(p, d)| p + q[o] * d)
+                .collect(),
             PointKind::Plane { origin, e1, e2 } => origin
                 .iter()
                 .zip(e1.iter().zip(e2))
