@@ -5,8 +5,12 @@
 //! Rust kernels implementing `tros_runtime::Model` ([`emit`]).
 
 pub mod diff;
+pub mod interp;
 pub mod ir;
+pub mod lower;
 pub mod tape;
 
+pub use interp::Interpreter;
 pub use ir::{ExprId, Graph, Node, Op};
+pub use lower::{compile, ElementKernel, ElementRun, ModelIr, PointKernel, PointRun};
 pub use tape::Tape;

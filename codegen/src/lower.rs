@@ -1,0 +1,531 @@
+//! Lowering of a [`System`] into the model IR: one symbolic kernel per *kind*
+//! of element and of point, all derived from energies by differentiation.
+//!
+//! - An element kind is (law, `EF`, `l`, the kinds of its two endpoints with
+//!   their constants). Its kernel has the local coordinates of its ends as
+//!   symbols `qa*`, `qb*` and gives the elastic energy `V = N² l/(2 EF)`,
+//!   tension `N`, length `L`, strain `(L − l)/l`, local forces `−∂V/∂q`, the
+//!   dense local Jacobian `∂F/∂q` and, for tension-only elements, the event
+//!   function `L − l`.
+//! - A point kind is (its `PointKind` with constants, mass, the external force
+//!   on it; fixed points also their position). Its kernel has symbols `q*`,
+//!   `v*` (and `f*` for the accelerations) and gives the position `x(q)`,
+//!   velocity `(∂x/∂q) v`, kinetic energy `T = ½ m |ẋ|²`, mass block
+//!   `∂²T/∂v²`, gravity potential `−m g·x`, external potential `−P·x`, their
+//!   forces and Jacobian, and `a = M⁻¹ f` (the block is constant for every
+//!   current kind; it is inverted here, at compile time).
+//!
+//! Instances of a kind are grouped in [`ElementRun`]s / [`PointRun`]s: runs of
+//! consecutive elements (points) whose dof offsets advance by a fixed stride,
+//! so an interior of a tether is one run whatever its length, and the emitted
+//! code's size follows the number of kinds, not of nodes.
+//!
+//! Fixed points carry no gravity or external potential (a constant).
+
+use std::collections::HashMap;
+
+use tros_spec::{Gravity, Law, PointKind, System};
+
+use crate::ir::{ExprId, Graph};
+
+/// The lowered model: kernels per kind and where their instances sit.
+#[derive(Debug, Clone)]
+pub struct ModelIr {
+    pub name: String,
+    pub source: String,
+    pub spec_hash: String,
+    pub dimensions: usize,
+    pub n_dof: usize,
+    pub n_points: usize,
+    pub n_elements: usize,
+    /// Element index of each event, in event order.
+    pub event_elements: Vec<usize>,
+    pub graph: Graph,
+    pub elements: Vec<ElementKernel>,
+    pub points: Vec<PointKernel>,
+}
+
+/// Consecutive instances of an element kind: instance `k < count` is element
+/// `element + k` with end dofs at `dof_a + k·stride`, `dof_b + k·stride`
+/// and (tension-only) event `event + k`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ElementRun {
+    pub element: usize,
+    pub dof_a: usize,
+    pub dof_b: usize,
+    pub event: usize,
+    pub count: usize,
+}
+
+/// Consecutive instances of a point kind: point `point + k` with dofs at
+/// `dof + k·n_dof`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PointRun {
+    pub point: usize,
+    pub dof: usize,
+    pub count: usize,
+}
+
+/// Kernel of one element kind.
+#[derive(Debug, Clone)]
+pub struct ElementKernel {
+    pub law: Law,
+    pub ea: f64,
+    pub rest_length: f64,
+    pub kind_a: PointKind,
+    pub kind_b: PointKind,
+    /// Number of dofs of each end (`0` for a fixed end).
+    pub n_a: usize,
+    pub n_b: usize,
+    /// Dof stride between consecutive instances of a run.
+    pub stride: usize,
+    /// Local coordinate symbols: `n_a` of end a then `n_b` of end b.
+    pub coords: Vec<ExprId>,
+    pub energy: ExprId,
+    pub tension: ExprId,
+    pub length: ExprId,
+    pub strain: ExprId,
+    /// `L − l` for tension-only elements.
+    pub event: Option<ExprId>,
+    /// `−∂V/∂q_local`, `n_a + n_b` entries.
+    pub force: Vec<ExprId>,
+    /// `∂force_i/∂q_j`, row-major `(n_a+n_b)²`.
+    pub jacobian: Vec<ExprId>,
+    pub runs: Vec<ElementRun>,
+}
+
+impl ElementKernel {
+    pub fn n_local(&self) -> usize {
+        self.n_a + self.n_b
+    }
+}
+
+/// Kernel of one point kind.
+#[derive(Debug, Clone)]
+pub struct PointKernel {
+    pub kind: PointKind,
+    pub mass: f64,
+    /// Sum of the constant external forces on the point.
+    pub external_force: Option<Vec<f64>>,
+    pub n_dof: usize,
+    /// Symbols `q*`, `v*`, `f*` (`n_dof` each).
+    pub coords: Vec<ExprId>,
+    pub rates: Vec<ExprId>,
+    pub force_inputs: Vec<ExprId>,
+    /// `dimensions` entries each.
+    pub position: Vec<ExprId>,
+    pub velocity: Vec<ExprId>,
+    pub kinetic: ExprId,
+    pub gravity: ExprId,
+    pub external: ExprId,
+    /// `−∂(gravity + external)/∂q`.
+    pub force: Vec<ExprId>,
+    /// `∂force_i/∂q_j`, row-major.
+    pub jacobian: Vec<ExprId>,
+    /// `∂²T/∂v_i∂v_j`, row-major.
+    pub mass_matrix: Vec<ExprId>,
+    /// `M⁻¹ f` in the `f*` symbols.
+    pub acceleration: Vec<ExprId>,
+    pub runs: Vec<PointRun>,
+}
+
+/// Identity of a point kind (floats by their bits).
+fn kind_key(kind: &PointKind, position: &[f64]) -> Vec<u64> {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    match kind {
+        PointKind::Fixed => [vec![0], bits(position)].concat(),
+        PointKind::Free => vec![1],
+        PointKind::Line { origin, direction } => [vec![2], bits(origin), bits(direction)].concat(),
+        PointKind::Plane { origin, e1, e2 } => [vec![3], bits(origin), bits(e1), bits(e2)].concat(),
+    }
+}
+
+/// Position `x(q)` of a point of `kind` with coordinate symbols `q`.
+fn position_expr(
+    g: &mut Graph,
+    kind: &PointKind,
+    fixed_at: &[f64],
+    q: &[ExprId],
+    dim: usize,
+) -> Vec<ExprId> {
+    (0..dim)
+        .map(|i| match kind {
+            PointKind::Fixed => g.constant(fixed_at[i]),
+            PointKind::Free => q[i],
+            PointKind::Line { origin, direction } => {
+                let o = g.constant(origin[i]);
+                let d = g.constant(direction[i]);
+                let t = g.mul(q[0], d);
+                g.add(o, t)
+            }
+            PointKind::Plane { origin, e1, e2 } => {
+                let o = g.constant(origin[i]);
+                let a = g.constant(e1[i]);
+                let b = g.constant(e2[i]);
+                let ta = g.mul(q[0], a);
+                let tb = g.mul(q[1], b);
+                let s = g.add(o, ta);
+                g.add(s, tb)
+            }
+        })
+        .collect()
+}
+
+fn symbols(g: &mut Graph, prefix: &str, n: usize) -> Vec<ExprId> {
+    (0..n).map(|i| g.symbol(&format!("{prefix}{i}"))).collect()
+}
+
+/// Dense `n×n` Jacobian of `f` w.r.t. `q`, using the symmetry of a Hessian
+/// when `symmetric` (every force here is a potential's gradient).
+fn jacobian(g: &mut Graph, f: &[ExprId], q: &[ExprId], symmetric: bool) -> Vec<ExprId> {
+    let n = q.len();
+    let mut j = vec![Graph::ZERO; n * n];
+    for r in 0..n {
+        for c in 0..n {
+            j[r * n + c] = if symmetric && c < r {
+                j[c * n + r]
+            } else {
+                g.diff(f[r], q[c])
+            };
+        }
+    }
+    j
+}
+
+/// Inverse of a small dense matrix (Gauss–Jordan with partial pivoting).
+fn invert(m: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut a = m.to_vec();
+    let mut inv: Vec<f64> = (0..n * n)
+        .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
+        .collect();
+    for col in 0..n {
+        let piv =
+            (col..n).max_by(|&x, &y| a[x * n + col].abs().total_cmp(&a[y * n + col].abs()))?;
+        if a[piv * n + col].abs() < 1e-300 {
+            return None;
+        }
+        for k in 0..n {
+            a.swap(col * n + k, piv * n + k);
+            inv.swap(col * n + k, piv * n + k);
+        }
+        let d = a[col * n + col];
+        for k in 0..n {
+            a[col * n + k] /= d;
+            inv[col * n + k] /= d;
+        }
+        for r in 0..n {
+            if r != col {
+                let f = a[r * n + col];
+                if f != 0.0 {
+                    for k in 0..n {
+                        a[r * n + k] -= f * a[col * n + k];
+                        inv[r * n + k] -= f * inv[col * n + k];
+                    }
+                }
+            }
+        }
+    }
+    Some(inv)
+}
+
+/// Lower a validated system into kernels per kind.
+///
+/// Panics only on systems the spec validator rejects (non-finite constants,
+/// a massless moving point).
+pub fn compile(system: &System) -> ModelIr {
+    let dim = system.dimensions;
+    let mut g = Graph::new();
+    let gravity: Vec<f64> = match &system.gravity {
+        Gravity::None => vec![0.0; dim],
+        Gravity::Uniform(v) => v.clone(),
+    };
+
+    // External force per point (several add up).
+    let mut external: Vec<Option<Vec<f64>>> = vec![None; system.points.len()];
+    for f in &system.forces {
+        let e = external[f.point].get_or_insert_with(|| vec![0.0; dim]);
+        for (x, y) in e.iter_mut().zip(&f.force) {
+            *x += y;
+        }
+    }
+
+    // ---- points
+    let mut points: Vec<PointKernel> = Vec::new();
+    let mut point_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
+    for (pi, p) in system.points.iter().enumerate() {
+        let n = p.kind.n_dof(dim);
+        let ext = if n == 0 { None } else { external[pi].clone() };
+        let mut key = kind_key(&p.kind, &p.position);
+        if n > 0 {
+            key.push(p.mass.to_bits());
+        }
+        if let Some(e) = &ext {
+            key.push(u64::MAX);
+            key.extend(e.iter().map(|x| x.to_bits()));
+        }
+        let next = points.len();
+        let ki = *point_kinds.entry(key).or_insert(next);
+        if ki == next {
+            points.push(point_kernel(
+                &mut g,
+                &p.kind,
+                &p.position,
+                p.mass,
+                ext,
+                &gravity,
+                dim,
+            ));
+        }
+        let k = &mut points[ki];
+        let stride = k.n_dof;
+        match k.runs.last_mut() {
+            Some(r)
+                if r.point + r.count == pi
+                    && r.dof + r.count * stride == p.dof_offset * usize::from(n > 0) =>
+            {
+                r.count += 1
+            }
+            _ => k.runs.push(PointRun {
+                point: pi,
+                dof: if n > 0 { p.dof_offset } else { 0 },
+                count: 1,
+            }),
+        }
+    }
+
+    // ---- elements
+    let mut elements: Vec<ElementKernel> = Vec::new();
+    let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
+    let mut event_elements = Vec::new();
+    for (ei, e) in system.elements.iter().enumerate() {
+        let (pa, pb) = (&system.points[e.a], &system.points[e.b]);
+        let law_tag = match e.law {
+            Law::Bilateral => 0,
+            Law::TensionOnly => 1,
+        };
+        let mut key = vec![law_tag, e.ea.to_bits(), e.rest_length.to_bits()];
+        key.extend(kind_key(&pa.kind, &pa.position));
+        key.push(u64::MAX);
+        key.extend(kind_key(&pb.kind, &pb.position));
+        let next = elements.len();
+        let ki = *element_kinds.entry(key).or_insert(next);
+        if ki == next {
+            elements.push(element_kernel(
+                &mut g,
+                e.law,
+                e.ea,
+                e.rest_length,
+                pa,
+                pb,
+                dim,
+            ));
+        }
+        let event = if e.law == Law::TensionOnly {
+            event_elements.push(ei);
+            event_elements.len() - 1
+        } else {
+            0
+        };
+        let k = &mut elements[ki];
+        let (da, db) = (
+            if k.n_a > 0 { pa.dof_offset } else { 0 },
+            if k.n_b > 0 { pb.dof_offset } else { 0 },
+        );
+        let s = k.stride;
+        match k.runs.last_mut() {
+            Some(r)
+                if s > 0
+                    && r.element + r.count == ei
+                    && r.dof_a + r.count * s * usize::from(k.n_a > 0) == da
+                    && r.dof_b + r.count * s * usize::from(k.n_b > 0) == db =>
+            {
+                r.count += 1
+            }
+            _ => k.runs.push(ElementRun {
+                element: ei,
+                dof_a: da,
+                dof_b: db,
+                event,
+                count: 1,
+            }),
+        }
+    }
+
+    ModelIr {
+        name: system.name.clone(),
+        source: system.source.clone(),
+        spec_hash: system.spec_hash.clone(),
+        dimensions: dim,
+        n_dof: system.n_dof,
+        n_points: system.points.len(),
+        n_elements: system.elements.len(),
+        event_elements,
+        graph: g,
+        elements,
+        points,
+    }
+}
+
+fn point_kernel(
+    g: &mut Graph,
+    kind: &PointKind,
+    position: &[f64],
+    mass: f64,
+    external_force: Option<Vec<f64>>,
+    gravity: &[f64],
+    dim: usize,
+) -> PointKernel {
+    let n = kind.n_dof(dim);
+    let q = symbols(g, "q", n);
+    let v = symbols(g, "v", n);
+    let fin = symbols(g, "f", n);
+    let x = position_expr(g, kind, position, &q, dim);
+    // ẋ = (∂x/∂q) v
+    let xdot: Vec<ExprId> = x
+        .iter()
+        .map(|&xi| {
+            let terms: Vec<ExprId> = q
+                .iter()
+                .zip(&v)
+                .map(|(&qj, &vj)| {
+                    let d = g.diff(xi, qj);
+                    g.mul(d, vj)
+                })
+                .collect();
+            g.sum(terms)
+        })
+        .collect();
+    let (kinetic, gravity_e, external_e) = if n == 0 {
+        (Graph::ZERO, Graph::ZERO, Graph::ZERO)
+    } else {
+        let sq = g.dot(&xdot, &xdot);
+        let hm = g.constant(0.5 * mass);
+        let t = g.mul(hm, sq);
+        let gm: Vec<ExprId> = gravity.iter().map(|&gi| g.constant(-mass * gi)).collect();
+        let vg = g.dot(&gm, &x);
+        let ve = match &external_force {
+            Some(p) => {
+                let mp: Vec<ExprId> = p.iter().map(|&pi| g.constant(-pi)).collect();
+                g.dot(&mp, &x)
+            }
+            None => Graph::ZERO,
+        };
+        (t, vg, ve)
+    };
+    let potential = g.add(gravity_e, external_e);
+    let force: Vec<ExprId> = q
+        .iter()
+        .map(|&qj| {
+            let d = g.diff(potential, qj);
+            g.neg(d)
+        })
+        .collect();
+    let jac = jacobian(g, &force, &q, true);
+    let dt: Vec<ExprId> = v.iter().map(|&vj| g.diff(kinetic, vj)).collect();
+    let mass_matrix = jacobian(g, &dt, &v, true);
+    // The mass block of every current kind is constant: invert it now. A
+    // state-dependent block would need a symbolic (or runtime) solve here.
+    let acceleration = if n == 0 {
+        Vec::new()
+    } else {
+        let m: Vec<f64> = mass_matrix
+            .iter()
+            .map(|&e| {
+                g.as_const(e)
+                    .expect("state-dependent mass blocks are not supported yet")
+            })
+            .collect();
+        let inv = invert(&m, n).expect("singular mass block (massless moving point)");
+        (0..n)
+            .map(|r| {
+                let terms: Vec<ExprId> = (0..n)
+                    .map(|c| {
+                        let k = g.constant(inv[r * n + c]);
+                        g.mul(k, fin[c])
+                    })
+                    .collect();
+                g.sum(terms)
+            })
+            .collect()
+    };
+    PointKernel {
+        kind: kind.clone(),
+        mass,
+        external_force,
+        n_dof: n,
+        coords: q,
+        rates: v,
+        force_inputs: fin,
+        position: x,
+        velocity: xdot,
+        kinetic,
+        gravity: gravity_e,
+        external: external_e,
+        force,
+        jacobian: jac,
+        mass_matrix,
+        acceleration,
+        runs: Vec::new(),
+    }
+}
+
+fn element_kernel(
+    g: &mut Graph,
+    law: Law,
+    ea: f64,
+    rest_length: f64,
+    pa: &tros_spec::Point,
+    pb: &tros_spec::Point,
+    dim: usize,
+) -> ElementKernel {
+    let n_a = pa.kind.n_dof(dim);
+    let n_b = pb.kind.n_dof(dim);
+    let qa = symbols(g, "qa", n_a);
+    let qb = symbols(g, "qb", n_b);
+    let xa = position_expr(g, &pa.kind, &pa.position, &qa, dim);
+    let xb = position_expr(g, &pb.kind, &pb.position, &qb, dim);
+    let d: Vec<ExprId> = xb.iter().zip(&xa).map(|(&b, &a)| g.sub(b, a)).collect();
+    let s = g.dot(&d, &d);
+    let length = g.sqrt(s);
+    let l = g.constant(rest_length);
+    let ext = g.sub(length, l);
+    let strain = g.div(ext, l);
+    let stretch = match law {
+        Law::Bilateral => ext,
+        Law::TensionOnly => g.relu(ext),
+    };
+    // N = EF·(L − l)/l (eq. 13), V = N² l/(2 EF) (eq. 12).
+    let k = g.constant(ea / rest_length);
+    let tension = g.mul(k, stretch);
+    let n2 = g.powi(tension, 2);
+    let c = g.constant(rest_length / (2.0 * ea));
+    let energy = g.mul(c, n2);
+    let coords: Vec<ExprId> = qa.iter().chain(&qb).copied().collect();
+    let force: Vec<ExprId> = coords
+        .iter()
+        .map(|&qj| {
+            let dv = g.diff(energy, qj);
+            g.neg(dv)
+        })
+        .collect();
+    let jac = jacobian(g, &force, &coords, true);
+    ElementKernel {
+        law,
+        ea,
+        rest_length,
+        kind_a: pa.kind.clone(),
+        kind_b: pb.kind.clone(),
+        n_a,
+        n_b,
+        stride: if n_a > 0 { n_a } else { n_b },
+        coords,
+        energy,
+        tension,
+        length,
+        strain,
+        event: (law == Law::TensionOnly).then_some(ext),
+        force,
+        jacobian: jac,
+        runs: Vec::new(),
+    }
+}
