@@ -170,9 +170,17 @@ impl<'t> Ctx<'t> {
     /// How a value was written, for "found …".
     fn found(&self, item: &Item) -> String {
         match &item.value {
-            Value::Table(_) => "a table".to_string(),
-            Value::Array(_) => "an array".to_string(),
             Value::Datetime => "a date-time".to_string(),
+            Value::Table(_) | Value::Array(_) => {
+                // Short one-line arrays and inline tables are quoted as written.
+                let s = self.text.get(item.span.clone()).unwrap_or("").trim();
+                let quotable = s.len() <= 40 && !s.contains('\n') && s.starts_with(['[', '{']);
+                match (&item.value, quotable) {
+                    (_, true) => s.to_string(),
+                    (Value::Table(_), false) => "a table".to_string(),
+                    _ => "an array".to_string(),
+                }
+            }
             _ => {
                 let s = self.src(&item.span);
                 if s.is_empty() {
@@ -326,11 +334,23 @@ impl<'t> Ctx<'t> {
         let Some(item) = t.get(key) else {
             return Some(None);
         };
-        let s = self.string_of(item, &t.field(key))?;
+        let list: Vec<String> = allowed.iter().map(|a| format!("\"{a}\"")).collect();
+        let Value::String(name) = &item.value else {
+            let found = self.found(item);
+            self.error(
+                item.span.clone(),
+                &t.field(key),
+                format!("expected one of: {}, found {found}", list.join(", ")),
+            );
+            return None;
+        };
+        let s = Named {
+            name: name.clone(),
+            span: item.span.clone(),
+        };
         match allowed.iter().find(|a| **a == s.name) {
             Some(a) => Some(Some(*a)),
             None => {
-                let list: Vec<String> = allowed.iter().map(|a| format!("\"{a}\"")).collect();
                 self.error(
                     s.span,
                     &t.field(key),

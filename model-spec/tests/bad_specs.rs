@@ -1,0 +1,870 @@
+//! Table of bad specs, each with the exact list of errors it must produce
+//! (`file:line:column: field: message`). The whole list is compared, so a
+//! missing or an extra error fails the case.
+
+use tros_spec::parse;
+
+struct Case {
+    file: &'static str,
+    text: &'static str,
+    errors: &'static [&'static str],
+}
+
+const CASES: &[Case] = &[
+    Case {
+        file: "syntax.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]
+name = "ball"
+"#,
+        errors: &[
+            "syntax.toml:4:7: toml: invalid TOML: invalid table header; expected `.`, `]]`",
+        ],
+    },
+    Case {
+        file: "syntax-value.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[solver]
+t_end = 1.0.0
+"#,
+        errors: &[
+            "syntax-value.toml:5:12: toml: invalid TOML: expected newline, `#`",
+        ],
+    },
+    Case {
+        file: "unknown-keys.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+colour = "red"
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+constraint = { line = [1.0, 0.0], speed = 2.0 }
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+length = 2.0
+[solver]
+t_end = 1.0
+[plot]
+"#,
+        errors: &[
+            "unknown-keys.toml:4:1: model.colour: unknown key; expected one of: name, dimensions",
+            "unknown-keys.toml:12:35: node.ball.constraint.speed: unknown key; expected one of: line, plane",
+            "unknown-keys.toml:21:1: tether.rope.length: unknown key; expected one of: name, from, to, elements, rest_length, young_modulus, area, axial_stiffness, density, mass_per_length, law",
+            "unknown-keys.toml:24:2: plot: unknown key; expected one of: model, gravity, anchor, node, tether, force, initial, solver, output",
+        ],
+    },
+    Case {
+        file: "wrong-types.toml",
+        text: r#"[model]
+name = 7
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = "origin"
+[[node]]
+name = "ball"
+mass = "heavy"
+position = [2.0, "zero"]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = "two"
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+law = 1
+[solver]
+t_end = 1.0
+[output]
+plots = "yes"
+"#,
+        errors: &[
+            "wrong-types.toml:2:8: model.name: expected a string, found 7",
+            "wrong-types.toml:6:12: anchor.pin.position: expected an array of 2 numbers, found \"origin\"",
+            "wrong-types.toml:9:8: node.ball.mass: expected a number >= 0, found \"heavy\"",
+            "wrong-types.toml:10:18: node.ball.position[1]: expected a number, found \"zero\"",
+            "wrong-types.toml:15:12: tether.rope.elements: expected an integer >= 1, found \"two\"",
+            "wrong-types.toml:19:7: tether.rope.law: expected one of: \"bilateral\", \"tension-only\", found 1",
+            "wrong-types.toml:23:9: output.plots: expected true or false, found \"yes\"",
+        ],
+    },
+    Case {
+        file: "vector-length.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[gravity]
+uniform = [-9.8]
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+velocity = [0.0, 1.0, 0.0]
+[[force]]
+node = "ball"
+value = []
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "vector-length.toml:5:11: gravity.uniform: expected an array of 2 numbers (dimensions = 2), found 1 number",
+            "vector-length.toml:8:12: anchor.pin.position: expected an array of 2 numbers (dimensions = 2), found 3 numbers",
+            "vector-length.toml:13:12: node.ball.velocity: expected an array of 2 numbers (dimensions = 2), found 3 numbers",
+            "vector-length.toml:16:9: force[0].value: expected an array of 2 numbers (dimensions = 2), found 0 numbers",
+        ],
+    },
+    Case {
+        file: "tether-numbers.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 0
+rest_length = 0.0
+young_modulus = -1.6e9
+area = 0
+density = -1.0
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "tether-numbers.toml:15:12: tether.rope.elements: expected an integer >= 1, found 0",
+            "tether-numbers.toml:16:15: tether.rope.rest_length: expected a number > 0, found 0.0",
+            "tether-numbers.toml:17:17: tether.rope.young_modulus: expected a number > 0, found -1.6e9",
+            "tether-numbers.toml:18:8: tether.rope.area: expected a number > 0, found 0",
+            "tether-numbers.toml:19:11: tether.rope.density: expected a number > 0, found -1.0",
+        ],
+    },
+    Case {
+        file: "negative-mass.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = -5.0
+position = [2.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "negative-mass.toml:6:8: node.ball.mass: expected a number >= 0, found -5.0",
+        ],
+    },
+    Case {
+        file: "duplicates.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "pin"
+mass = 1.0
+position = [1.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "ball"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "duplicates.toml:8:8: node.pin.name: duplicate name: \"pin\" is already the name of the anchor on line 5",
+            "duplicates.toml:16:8: tether.ball.name: duplicate name: \"ball\" is already the name of the node on line 12",
+        ],
+    },
+    Case {
+        file: "tether-ends.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "peg"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[[tether]]
+name = "loop"
+from = "ball"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "tether-ends.toml:13:8: tether.rope.from: no anchor or node is named \"peg\"; known: pin, ball",
+            "tether-ends.toml:22:6: tether.loop.to: expected a point other than `from`: the tether would join \"ball\" to itself",
+        ],
+    },
+    Case {
+        file: "stiffness-and-mass-ways.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "both"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+young_modulus = 1e9
+area = 1e-4
+axial_stiffness = 100.0
+density = 1000.0
+mass_per_length = 0.5
+[[tether]]
+name = "neither"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "stiffness-and-mass-ways.toml:19:1: tether.both.axial_stiffness: expected either young_modulus (with area) or axial_stiffness, not both",
+            "stiffness-and-mass-ways.toml:21:1: tether.both.mass_per_length: expected either density (with area) or mass_per_length, not both",
+            "stiffness-and-mass-ways.toml:22:1: tether.neither.axial_stiffness: missing; expected young_modulus (with area) or axial_stiffness (EF, N)",
+            "stiffness-and-mass-ways.toml:22:1: tether.neither.mass_per_length: missing; expected density (with area) or mass_per_length (kg/m)",
+        ],
+    },
+    Case {
+        file: "area.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "needs"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+young_modulus = 1e9
+mass_per_length = 0.5
+[[tether]]
+name = "unused"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+area = 1e-4
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "area.toml:11:1: tether.needs.area: missing; expected a number > 0 (m²): young_modulus needs it",
+            "area.toml:27:1: tether.unused.area: unused: area goes with young_modulus or density",
+        ],
+    },
+    Case {
+        file: "forces.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[force]]
+node = "pin"
+value = [1.0, 0.0]
+[[force]]
+node = "tug"
+value = [1.0, 0.0]
+[[force]]
+value = [1.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "forces.toml:12:8: force[0].node: expected a node: \"pin\" is an anchor; forces act on nodes",
+            "forces.toml:15:8: force[1].node: no node is named \"tug\"; known nodes: ball",
+            "forces.toml:17:1: force[2].node: missing; expected a string",
+        ],
+    },
+    Case {
+        file: "constraints.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "a"
+mass = 1.0
+position = [0.0, 0.0]
+constraint = { line = [0.0, 0.0] }
+[[node]]
+name = "b"
+mass = 1.0
+position = [1.0, 0.0]
+constraint = { plane = [0.0, 1.0] }
+[[node]]
+name = "c"
+mass = 1.0
+position = [2.0, 0.0]
+constraint = "pinned"
+[[node]]
+name = "d"
+mass = 1.0
+position = [3.0, 0.0]
+constraint = { line = [1.0, 0.0], plane = [0.0, 1.0] }
+[[node]]
+name = "e"
+mass = 1.0
+position = [4.0, 0.0]
+velocity = [1.0, 0.0]
+constraint = "fixed"
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "constraints.toml:8:23: node.a.constraint.line: expected a nonzero direction, found [0.0, 0.0]",
+            "constraints.toml:13:16: node.b.constraint.plane: a plane constraint needs dimensions = 3; expected { line = [dx, dy] } in 2D",
+            "constraints.toml:18:14: node.c.constraint: expected \"fixed\", { line = [direction] } or { plane = [normal] }, found \"pinned\"",
+            "constraints.toml:23:35: node.d.constraint.plane: expected one of line or plane, not both",
+            "constraints.toml:28:12: node.e.velocity: expected zero velocity: a fixed node cannot move",
+        ],
+    },
+    Case {
+        file: "no-dof.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "post"
+mass = 1.0
+position = [2.0, 0.0, 0.0]
+constraint = "fixed"
+[[tether]]
+name = "rope"
+from = "pin"
+to = "post"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "no-dof.toml:1:1: model: the model has no degrees of freedom: expected at least one node or tether interior that is not fixed",
+        ],
+    },
+    Case {
+        file: "held.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[initial]
+state = "static"
+held = ["pin", "ghost", 3, "ball"]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "held.toml:13:9: initial.held[0]: expected a node: \"pin\" is an anchor; only nodes can be held",
+            "held.toml:13:16: initial.held[1]: no node is named \"ghost\"; known nodes: ball",
+            "held.toml:13:25: initial.held[2]: expected a string, found 3",
+        ],
+    },
+    Case {
+        file: "held-as-given.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[initial]
+held = ["ball"]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "held-as-given.toml:9:1: initial.held: unused: held goes with state = \"static\"",
+        ],
+    },
+    Case {
+        file: "output.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[solver]
+t_end = 12.0
+[output]
+interval = -0.5
+shape_times = [0.0, 12.0, 12.5, -1.0]
+"#,
+        errors: &[
+            "output.toml:11:12: output.interval: expected a number > 0, found -0.5",
+            "output.toml:12:27: output.shape_times[2]: expected a time in [0, t_end] = [0, 12], found 12.5",
+            "output.toml:12:33: output.shape_times[3]: expected a time in [0, t_end] = [0, 12], found -1.0",
+        ],
+    },
+    Case {
+        file: "t-end-missing.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[solver]
+atol = 1e-9
+[output]
+shape_times = [0.0, 100.0]
+"#,
+        errors: &[
+            "t-end-missing.toml:8:1: solver.t_end: missing; expected a number > 0",
+        ],
+    },
+    Case {
+        file: "solver.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[solver]
+t_end = 0.0
+atol = 0.0
+rtol = -1e-3
+min_step = 1e-3
+max_step = 1e-4
+max_steps = 0
+initial_step = -1.0
+"#,
+        errors: &[
+            "solver.toml:9:9: solver.t_end: expected a number > 0, found 0.0",
+            "solver.toml:10:8: solver.atol: expected a number > 0, found 0.0",
+            "solver.toml:11:8: solver.rtol: expected a number >= 0, found -1e-3",
+            "solver.toml:12:12: solver.min_step: expected min_step <= max_step, found min_step = 0.001 and max_step = 0.0001",
+            "solver.toml:14:13: solver.max_steps: expected an integer >= 1, found 0",
+            "solver.toml:15:16: solver.initial_step: expected a number > 0, found -1.0",
+        ],
+    },
+    Case {
+        file: "unknown-words.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+law = "elastic"
+[initial]
+state = "relaxed"
+[solver]
+method = "euler"
+t_end = 1.0
+"#,
+        errors: &[
+            "unknown-words.toml:19:7: tether.rope.law: unknown law \"elastic\"; expected one of: \"bilateral\", \"tension-only\"",
+            "unknown-words.toml:21:9: initial.state: unknown state \"relaxed\"; expected one of: \"as-given\", \"static\"",
+            "unknown-words.toml:23:10: solver.method: unknown method \"euler\"; expected one of: \"rkf45\"",
+        ],
+    },
+    Case {
+        file: "massless-node.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+position = [2.0, 0.0]
+[[node]]
+name = "bead"
+mass = 0.0
+position = [3.0, 0.0]
+constraint = { line = [1.0, 0.0] }
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.0
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "massless-node.toml:7:1: node.ball.mass: node ball has no mass: give it a mass or a tether with mass",
+            "massless-node.toml:12:8: node.bead.mass: node bead has no mass: give it a mass or a tether with mass",
+        ],
+    },
+    Case {
+        file: "massless-tether.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 4
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.0
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "massless-tether.toml:18:19: tether.rope.mass_per_length: tether rope has no mass, so its 3 interior nodes would have none: expected mass_per_length > 0, or elements = 1 for a massless tether",
+        ],
+    },
+    Case {
+        file: "dimensions.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 4
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "dimensions.toml:3:14: model.dimensions: expected 2 or 3, found 4",
+        ],
+    },
+    Case {
+        file: "non-finite.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = nan
+position = [inf, 0.0]
+[solver]
+t_end = +inf
+"#,
+        errors: &[
+            "non-finite.toml:6:8: node.ball.mass: expected a finite number, found nan",
+            "non-finite.toml:7:13: node.ball.position[0]: expected a finite number, found inf",
+            "non-finite.toml:9:9: solver.t_end: expected a finite number, found +inf",
+        ],
+    },
+    Case {
+        file: "central-gravity.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[gravity]
+central = { mu = 3.986e14, center = [0.0, 0.0, 0.0] }
+[[node]]
+name = "sat"
+mass = 1.0
+position = [7e6, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "central-gravity.toml:5:1: gravity.central: central gravity is not supported yet; expected uniform = [gx, gy(, gz)]",
+        ],
+    },
+    Case {
+        file: "missing-sections.toml",
+        text: r#"# nothing but a node
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+"#,
+        errors: &[
+            "missing-sections.toml:1:1: model: missing table [model]; expected name and dimensions",
+            "missing-sections.toml:1:1: solver.t_end: missing table [solver]; expected at least t_end = <seconds>",
+        ],
+    },
+    Case {
+        file: "names.toml",
+        text: r#"[model]
+name = "9lives"
+dimensions = 2
+[[anchor]]
+name = "Pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball one"
+mass = 1.0
+position = [2.0, 0.0]
+[[node]]
+mass = 1.0
+position = [3.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "names.toml:2:8: model.name: expected a name of lowercase letters, digits, '-' and '_' starting with a letter, found \"9lives\"",
+            "names.toml:5:8: anchor[0].name: expected a name of lowercase letters, digits, '-' and '_' starting with a letter, found \"Pin\"",
+            "names.toml:8:8: node[0].name: expected a name of lowercase letters, digits, '-' and '_' starting with a letter, found \"ball one\"",
+            "names.toml:11:1: node[1].name: missing; expected a string",
+        ],
+    },
+    Case {
+        file: "not-an-array.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[anchor]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "not-an-array.toml:4:1: anchor: expected an array of tables [[anchor]], found a table",
+        ],
+    },
+    Case {
+        file: "zero-elements.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 0
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "zero-elements.toml:15:12: tether.rope.elements: expected an integer >= 1, found 0",
+        ],
+    },
+    Case {
+        file: "empty.toml",
+        text: "",
+        errors: &[
+            "empty.toml:1:1: model: missing table [model]; expected name and dimensions",
+            "empty.toml:1:1: solver.t_end: missing table [solver]; expected at least t_end = <seconds>",
+        ],
+    },
+];
+
+#[test]
+fn every_bad_spec_reports_exactly_its_errors() {
+    let mut failures = Vec::new();
+    for case in CASES {
+        let got: Vec<String> = match parse(case.text, case.file) {
+            Ok(_) => vec!["(parsed without errors)".to_string()],
+            Err(e) => e.lines(),
+        };
+        let want: Vec<String> = case.errors.iter().map(|s| s.to_string()).collect();
+        if got != want {
+            failures.push(format!(
+                "{}:\n  want:\n    {}\n  got:\n    {}",
+                case.file,
+                want.join("\n    "),
+                got.join("\n    ")
+            ));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {} cases differ:\n{}",
+        failures.len(),
+        CASES.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn spans_agree_with_line_and_column() {
+    for case in CASES {
+        let Err(errors) = parse(case.text, case.file) else {
+            panic!("{} parsed", case.file)
+        };
+        assert_eq!(errors.file, case.file);
+        for e in &errors.errors {
+            let end = e.offset + e.len;
+            assert!(end <= case.text.len(), "{e}");
+            assert!(
+                case.text.is_char_boundary(e.offset) && case.text.is_char_boundary(end),
+                "{e}"
+            );
+            // Line and column counted independently from the offset.
+            let before = &case.text[..e.offset];
+            let line = 1 + before.bytes().filter(|b| *b == b'\n').count();
+            let column = 1 + before.chars().rev().take_while(|c| *c != '\n').count();
+            assert_eq!((e.line, e.column), (line, column), "{e}");
+            assert_eq!(e.file, case.file);
+        }
+    }
+}
+
+#[test]
+fn unknown_key_span_is_the_key_itself() {
+    let case = CASES
+        .iter()
+        .find(|c| c.file == "unknown-keys.toml")
+        .unwrap();
+    let errors = parse(case.text, case.file).unwrap_err();
+    let spans: Vec<&str> = errors
+        .errors
+        .iter()
+        .map(|e| &case.text[e.offset..e.offset + e.len])
+        .collect();
+    assert_eq!(spans, ["colour", "speed", "length", "plot"]);
+}
+
+#[test]
+fn miette_report_shows_every_error_in_context() {
+    let case = CASES
+        .iter()
+        .find(|c| c.file == "tether-numbers.toml")
+        .unwrap();
+    let errors = parse(case.text, case.file).unwrap_err();
+    let mut out = String::new();
+    miette::GraphicalReportHandler::new_themed(miette::GraphicalTheme::unicode_nocolor())
+        .render_report(&mut out, &errors)
+        .unwrap();
+    assert!(out.contains("tether-numbers.toml"), "{out}");
+    for e in &errors.errors {
+        assert!(
+            out.contains(&e.message),
+            "missing {:?} in\n{out}",
+            e.message
+        );
+    }
+    assert!(out.contains("young_modulus = -1.6e9"), "{out}");
+    // Display: one line per error.
+    assert_eq!(errors.to_string().lines().count(), errors.errors.len());
+}
+
+#[test]
+fn load_names_the_file_as_given() {
+    let err = tros_spec::load(std::path::Path::new("no/such/spec.toml")).unwrap_err();
+    assert_eq!(err.errors.len(), 1);
+    assert!(err.errors[0]
+        .to_string()
+        .starts_with("no/such/spec.toml:1:1: file: cannot read the spec"));
+}
