@@ -67,14 +67,24 @@ pub struct FnSystem<F, G = fn(f64, &[f64], &mut [f64])> {
 impl<F: FnMut(f64, &[f64], &mut [f64])> FnSystem<F> {
     /// A system of `n` unknowns without events.
     pub fn new(n: usize, rhs: F) -> Self {
-        FnSystem { n, rhs, n_events: 0, events: None }
+        FnSystem {
+            n,
+            rhs,
+            n_events: 0,
+            events: None,
+        }
     }
 }
 
 impl<F: FnMut(f64, &[f64], &mut [f64]), G: FnMut(f64, &[f64], &mut [f64])> FnSystem<F, G> {
     /// A system of `n` unknowns with `n_events` event functions.
     pub fn with_events(n: usize, rhs: F, n_events: usize, events: G) -> Self {
-        FnSystem { n, rhs, n_events, events: Some(events) }
+        FnSystem {
+            n,
+            rhs,
+            n_events,
+            events: Some(events),
+        }
     }
 }
 
@@ -170,7 +180,11 @@ impl Default for Options {
 impl Options {
     /// Defaults with the given tolerances.
     pub fn with_tolerances(atol: f64, rtol: f64) -> Self {
-        Options { atol, rtol, ..Options::default() }
+        Options {
+            atol,
+            rtol,
+            ..Options::default()
+        }
     }
 
     /// Checks the settings make sense.
@@ -256,7 +270,11 @@ pub enum Termination {
     Stopped { t: f64, reason: String },
     /// The integration could not go on. `component` is the index in `y` of
     /// the offending component, where one can be named.
-    Diverged { t: f64, component: Option<usize>, divergence: Divergence },
+    Diverged {
+        t: f64,
+        component: Option<usize>,
+        divergence: Divergence,
+    },
 }
 
 /// Result of [`integrate`]: the last accepted time and state.
@@ -273,11 +291,19 @@ pub struct Solution {
 pub enum IntegrateError {
     InvalidOptions(String),
     /// `y0` does not match [`OdeSystem::len`].
-    DimensionMismatch { expected: usize, got: usize },
+    DimensionMismatch {
+        expected: usize,
+        got: usize,
+    },
     /// `t_end < t0` or a non-finite time.
-    InvalidSpan { t0: f64, t_end: f64 },
+    InvalidSpan {
+        t0: f64,
+        t_end: f64,
+    },
     /// The initial state contains NaN or infinity at this index.
-    NonFiniteInitialState { component: usize },
+    NonFiniteInitialState {
+        component: usize,
+    },
 }
 
 impl fmt::Display for IntegrateError {
@@ -285,7 +311,10 @@ impl fmt::Display for IntegrateError {
         match self {
             IntegrateError::InvalidOptions(s) => write!(f, "invalid solver settings: {s}"),
             IntegrateError::DimensionMismatch { expected, got } => {
-                write!(f, "initial state has {got} components, the system has {expected}")
+                write!(
+                    f,
+                    "initial state has {got} components, the system has {expected}"
+                )
             }
             IntegrateError::InvalidSpan { t0, t_end } => {
                 write!(f, "cannot integrate from t = {t0} to t_end = {t_end}")
@@ -321,10 +350,23 @@ const A63: f64 = -3544.0 / 2565.0;
 const A64: f64 = 1859.0 / 4104.0;
 const A65: f64 = -11.0 / 40.0;
 /// 4th-order weights.
-const B4: [f64; 6] = [25.0 / 216.0, 0.0, 1408.0 / 2565.0, 2197.0 / 4104.0, -1.0 / 5.0, 0.0];
+const B4: [f64; 6] = [
+    25.0 / 216.0,
+    0.0,
+    1408.0 / 2565.0,
+    2197.0 / 4104.0,
+    -1.0 / 5.0,
+    0.0,
+];
 /// 5th-order weights.
-const B5: [f64; 6] =
-    [16.0 / 135.0, 0.0, 6656.0 / 12825.0, 28561.0 / 56430.0, -9.0 / 50.0, 2.0 / 55.0];
+const B5: [f64; 6] = [
+    16.0 / 135.0,
+    0.0,
+    6656.0 / 12825.0,
+    28561.0 / 56430.0,
+    -9.0 / 50.0,
+    2.0 / 55.0,
+];
 
 /// Work arrays of one integration (allocated once).
 struct Work {
@@ -459,19 +501,27 @@ fn initial_step<S: OdeSystem>(
     w.k1_valid = true;
     let d0 = scaled_norm(y0, y0, opts);
     let d1 = scaled_norm(&w.k[0], y0, opts);
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
     let h0 = h0.min(opts.max_step);
-    for i in 0..y0.len() {
-        w.ytmp[i] = y0[i] + h0 * w.k[0][i];
+    for ((yt, y), f) in w.ytmp.iter_mut().zip(y0).zip(&w.k[0]) {
+        *yt = y + h0 * f;
     }
     sys.rhs(t0 + h0, &w.ytmp, &mut w.k[1]);
     stats.rhs_evaluations += 1;
-    for i in 0..y0.len() {
-        w.err[i] = (w.k[1][i] - w.k[0][i]) / h0;
+    for ((e, f1), f0) in w.err.iter_mut().zip(&w.k[1]).zip(&w.k[0]) {
+        *e = (f1 - f0) / h0;
     }
     let d2 = scaled_norm(&w.err, y0, opts);
     let dm = d1.max(d2);
-    let h1 = if !(dm > 1e-15) { (h0 * 1e-3).max(1e-6) } else { (0.01 / dm).powf(1.0 / 5.0) };
+    let h1 = if dm <= 1e-15 || dm.is_nan() {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / dm).powf(1.0 / 5.0)
+    };
     let h = (100.0 * h0).min(h1);
     if h.is_finite() && h > 0.0 {
         h
@@ -509,7 +559,10 @@ pub fn integrate<S: OdeSystem, O: Observer>(
     opts.validate()?;
     let n = sys.len();
     if y0.len() != n {
-        return Err(IntegrateError::DimensionMismatch { expected: n, got: y0.len() });
+        return Err(IntegrateError::DimensionMismatch {
+            expected: n,
+            got: y0.len(),
+        });
     }
     if !(t0.is_finite() && t_end.is_finite() && t_end >= t0) {
         return Err(IntegrateError::InvalidSpan { t0, t_end });
@@ -521,8 +574,11 @@ pub fn integrate<S: OdeSystem, O: Observer>(
     // Output targets, ascending, deduplicated, within (t0, t_end]; t_end is
     // always a landing target.
     let mut targets: Vec<(f64, bool)> = Vec::new(); // (time, is requested output)
-    let mut outs: Vec<f64> =
-        output_times.iter().copied().filter(|t| t.is_finite() && *t >= t0 && *t <= t_end).collect();
+    let mut outs: Vec<f64> = output_times
+        .iter()
+        .copied()
+        .filter(|t| t.is_finite() && *t >= t0 && *t <= t_end)
+        .collect();
     outs.sort_by(f64::total_cmp);
     outs.dedup();
     for &t in &outs {
@@ -545,7 +601,11 @@ pub fn integrate<S: OdeSystem, O: Observer>(
     }
 
     // Events: signs at the current step start (0 = unknown, i.e. at a root).
-    let ne = if opts.locate_events { sys.n_events() } else { 0 };
+    let ne = if opts.locate_events {
+        sys.n_events()
+    } else {
+        0
+    };
     let mut g_old = vec![0.0; ne];
     let mut g_new = vec![0.0; ne];
     let mut g_trial = vec![0.0; ne];
@@ -562,7 +622,12 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         if stats.smallest_step == f64::INFINITY {
             stats.smallest_step = 0.0;
         }
-        Ok(Solution { t, y, stats, termination })
+        Ok(Solution {
+            t,
+            y,
+            stats,
+            termination,
+        })
     };
     stats.smallest_step = f64::INFINITY;
     let mut clipped_min = f64::INFINITY;
@@ -592,7 +657,9 @@ pub fn integrate<S: OdeSystem, O: Observer>(
                 Termination::Diverged {
                     t,
                     component: None,
-                    divergence: Divergence::StepBudget { max_steps: opts.max_steps },
+                    divergence: Divergence::StepBudget {
+                        max_steps: opts.max_steps,
+                    },
                 },
             );
         }
@@ -632,14 +699,18 @@ pub fn integrate<S: OdeSystem, O: Observer>(
             last_rejected = true;
             if h < opts.min_step {
                 let st = fix_minmax(stats, clipped_min, clipped_max);
+                let component = worst_component(&w.err, &y, &w.ynew, opts);
                 return finish(
                     t,
                     y,
                     st,
                     Termination::Diverged {
                         t,
-                        component: worst_component(&w.err, &y, &w.ynew, opts),
-                        divergence: Divergence::StepTooSmall { h, min_step: opts.min_step },
+                        component,
+                        divergence: Divergence::StepTooSmall {
+                            h,
+                            min_step: opts.min_step,
+                        },
                     },
                 );
             }
@@ -750,17 +821,21 @@ pub fn integrate<S: OdeSystem, O: Observer>(
             target_idx += 1;
         }
         if h < opts.min_step {
-            // Only reachable through max_step < min_step, excluded by validate;
-            // kept as a guard against an endless loop.
+            // The controller's proposal after an accepted step (at most a
+            // 10 % shrink) fell below min_step.
             let st = fix_minmax(stats, clipped_min, clipped_max);
+            let component = worst_component(&w.err, &y, &y, opts);
             return finish(
                 t,
                 y,
                 st,
                 Termination::Diverged {
                     t,
-                    component: None,
-                    divergence: Divergence::StepTooSmall { h, min_step: opts.min_step },
+                    component,
+                    divergence: Divergence::StepTooSmall {
+                        h,
+                        min_step: opts.min_step,
+                    },
                 },
             );
         }
@@ -820,7 +895,11 @@ fn locate_event<S: OdeSystem>(
         for k in 0..n_ev {
             if gb[k] * signs[k] < 0.0 {
                 let denom = ga[k] - gb[k];
-                let frac = if denom != 0.0 { (ga[k] / denom).clamp(0.0, 1.0) } else { 0.5 };
+                let frac = if denom != 0.0 {
+                    (ga[k] / denom).clamp(0.0, 1.0)
+                } else {
+                    0.5
+                };
                 let tc = lo + frac * (hi - lo);
                 if best.is_none_or(|(_, b)| tc < b) {
                     best = Some((k, tc));
@@ -837,14 +916,18 @@ fn locate_event<S: OdeSystem>(
     let mut gb = g_end[k];
     let mut g_at_a = g_start.to_vec();
     let mut side = 0i32;
-    let tol = (1e-12 * h).max(8.0 * f64::EPSILON * t.abs().max(h));
+    let tol = (1e-10 * h).max(8.0 * f64::EPSILON * t.abs().max(h));
     let mut iterations = 0;
     loop {
         if b - a <= tol || iterations >= 100 {
             break;
         }
         iterations += 1;
-        let mut c = if ga != gb { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
+        let mut c = if ga != gb {
+            b - gb * (b - a) / (gb - ga)
+        } else {
+            0.5 * (a + b)
+        };
         // Keep strictly inside; bisect when regula falsi stalls at an end.
         if !(c > a && c < b) {
             c = 0.5 * (a + b);
