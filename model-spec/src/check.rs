@@ -45,6 +45,8 @@ const SOLVER_KEYS: &[&str] = &[
     "max_step",
     "max_steps",
 ];
+/// Most elements one tether may have.
+const MAX_ELEMENTS: i64 = 1_000_000;
 const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots"];
 
 /// Collects errors while reading one file.
@@ -767,6 +769,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 }
             }
         };
+        let head = ctx.head(&item.span);
         let from = end(ctx, "from");
         let mut to = end(ctx, "to");
         if let (Some((a, _)), Some((b, nb))) = (&from, &to) {
@@ -779,14 +782,26 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 to = None;
             }
         }
-        let elements = ctx.integer(&t, "elements", true, 1).map(|e| e as usize);
+        let elements = ctx.integer(&t, "elements", true, 1).and_then(|e| {
+            // A bound on the expansion, so that a typo cannot exhaust memory.
+            if e > MAX_ELEMENTS {
+                let span = t.get("elements").map_or(head.clone(), |i| i.span.clone());
+                ctx.error(
+                    span,
+                    &t.field("elements"),
+                    format!("expected at most {MAX_ELEMENTS} elements, found {e}"),
+                );
+                None
+            } else {
+                Some(e as usize)
+            }
+        });
         let rest_length = ctx.number(&t, "rest_length", true, Bound::Positive);
         let young = ctx.number(&t, "young_modulus", false, Bound::Positive);
         let stiffness = ctx.number(&t, "axial_stiffness", false, Bound::Positive);
         let density = ctx.number(&t, "density", false, Bound::Positive);
         let mpl = ctx.number(&t, "mass_per_length", false, Bound::NonNegative);
         let has = |k: &str| t.get(k).is_some();
-        let head = ctx.head(&item.span);
         let mut ea = None;
         match (has("young_modulus"), has("axial_stiffness")) {
             (true, true) => {

@@ -11,6 +11,8 @@ use schemars::JsonSchema;
 /// A tros model spec (TOML). See model-spec/README.md for the full reference.
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
+/// Vectors (positions, velocities, forces, directions) have `model.dimensions`
+/// components; names match `^[a-z][a-z0-9_-]*$`.
 struct Spec {
     model: Model,
     gravity: Option<Gravity>,
@@ -31,20 +33,11 @@ struct Spec {
     output: Option<Output>,
 }
 
-/// `[a-z][a-z0-9_-]*`
-#[derive(JsonSchema)]
-#[schemars(transparent)]
-struct Name(#[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))] String);
-
-/// A vector with `model.dimensions` components.
-#[derive(JsonSchema)]
-#[schemars(transparent)]
-struct Vector(#[schemars(length(min = 2, max = 3))] Vec<f64>);
-
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Model {
-    name: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    name: String,
     /// 2 (planar) or 3.
     #[schemars(range(min = 2, max = 3))]
     dimensions: u8,
@@ -55,41 +48,53 @@ struct Model {
 #[schemars(deny_unknown_fields)]
 struct Gravity {
     /// Uniform field g (m/s²).
-    uniform: Vector,
+    #[schemars(length(min = 2, max = 3))]
+    uniform: Vec<f64>,
 }
 
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Anchor {
-    name: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    name: String,
     /// m
-    position: Vector,
+    #[schemars(length(min = 2, max = 3))]
+    position: Vec<f64>,
 }
 
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Node {
-    name: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    name: String,
     /// kg, >= 0; default 0 (then tether mass must be lumped on it).
     #[schemars(range(min = 0))]
     mass: Option<f64>,
     /// m
-    position: Vector,
+    #[schemars(length(min = 2, max = 3))]
+    position: Vec<f64>,
     /// m/s, default zero.
-    velocity: Option<Vector>,
+    #[schemars(length(min = 2, max = 3))]
+    velocity: Option<Vec<f64>>,
     /// Default: free.
     constraint: Option<Constraint>,
 }
 
 #[derive(JsonSchema)]
-#[serde(untagged)]
+#[serde(untagged, deny_unknown_fields)]
 enum Constraint {
     /// Held in place.
     Fixed(FixedWord),
     /// Slides along the line through its initial position with this direction.
-    Line { line: Vector },
+    Line {
+        #[schemars(length(min = 2, max = 3))]
+        line: Vec<f64>,
+    },
     /// 3D only: slides in the plane through its initial position with this normal.
-    Plane { plane: Vector },
+    Plane {
+        #[schemars(length(min = 3, max = 3))]
+        plane: Vec<f64>,
+    },
 }
 
 #[derive(JsonSchema)]
@@ -103,11 +108,14 @@ enum FixedWord {
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Tether {
-    name: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    name: String,
     /// Anchor or node name.
-    from: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    from: String,
     /// Anchor or node name, not `from`.
-    to: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    to: String,
     /// Number of equal elements, >= 1.
     #[schemars(range(min = 1))]
     elements: u64,
@@ -141,9 +149,11 @@ enum LawWord {
 #[schemars(deny_unknown_fields)]
 struct Force {
     /// Node name (not an anchor).
-    node: Name,
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    node: String,
     /// N
-    value: Vector,
+    #[schemars(length(min = 2, max = 3))]
+    value: Vec<f64>,
 }
 
 #[derive(JsonSchema)]
@@ -153,7 +163,7 @@ struct Initial {
     state: Option<StateWord>,
     /// With state = "static": nodes held at their given positions while the
     /// equilibrium is found.
-    held: Option<Vec<Name>>,
+    held: Option<Vec<String>>,
 }
 
 #[derive(JsonSchema)]
@@ -204,7 +214,10 @@ struct Output {
 }
 
 pub(crate) fn json_schema() -> String {
-    let schema = schemars::schema_for!(Spec);
+    // TOML has no null: an optional key is simply absent.
+    let settings =
+        schemars::gen::SchemaSettings::draft07().with(|s| s.option_add_null_type = false);
+    let schema = settings.into_generator().into_root_schema_for::<Spec>();
     let mut s = serde_json::to_string_pretty(&schema).unwrap_or_default();
     s.push('\n');
     s

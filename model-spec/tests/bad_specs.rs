@@ -761,6 +761,33 @@ t_end = 1.0
         ],
     },
     Case {
+        file: "too-many-elements.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 9223372036854775807
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "too-many-elements.toml:15:12: tether.rope.elements: expected at most 1000000 elements, found 9223372036854775807",
+        ],
+    },
+    Case {
         file: "empty.toml",
         text: "",
         errors: &[
