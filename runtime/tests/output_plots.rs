@@ -132,3 +132,16 @@ fn shape_legend_names_the_nearest_samples() {
     assert_eq!(svg.matches("t = 4 s").count(), 1);
     assert!(!svg.contains("t = 9"));
 }
+
+#[test]
+fn without_element_ends_points_are_joined_in_record_order() {
+    let mut rec = record(2);
+    rec.element_ends.clear();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let w = write_run(&rec, &dir, &with_plots(vec![2.0])).unwrap();
+    check_plots(&dir, &w.files, 2);
+    // one shape, one legend entry
+    let svg = fs::read_to_string(dir.join("shapes.svg")).unwrap();
+    assert_eq!(svg.matches("t = 2 s").count(), 1);
+}
