@@ -788,6 +788,25 @@ t_end = 1.0
         ],
     },
     Case {
+        file: "gravity-empty.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[gravity]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+velocity = 1979-05-27
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "gravity-empty.toml:4:1: gravity.uniform: missing; expected an array of numbers (m/s²), e.g. uniform = [0.0, -9.8]",
+            "gravity-empty.toml:9:12: node.ball.velocity: expected an array of 2 numbers, found a date-time",
+        ],
+    },
+    Case {
         file: "empty.toml",
         text: "",
         errors: &[
