@@ -5,6 +5,7 @@
 //! Rust kernels implementing `tros_runtime::Model` ([`emit`]).
 
 pub mod diff;
+pub mod emit;
 pub mod interp;
 pub mod ir;
 pub mod lower;
@@ -14,3 +15,12 @@ pub use interp::Interpreter;
 pub use ir::{ExprId, Graph, Node, Op};
 pub use lower::{compile, ElementKernel, ElementRun, ModelIr, PointKernel, PointRun};
 pub use tape::Tape;
+
+pub use emit::emit_tokens;
+
+/// Generated Rust source of a system's kernels: the `@generated` header line,
+/// then `pub struct Kernels;` and its `tros_runtime::Model` implementation,
+/// formatted by prettyplease. Deterministic byte for byte.
+pub fn emit_file(system: &tros_spec::System) -> String {
+    emit::emit_ir_file(&compile(system))
+}

@@ -1,0 +1,671 @@
+//! Rust emission: a [`ModelIr`] becomes `pub struct Kernels;` and an
+//! `impl ::tros_runtime::Model for Kernels`, built with `quote` and printed by
+//! `prettyplease`, byte-for-byte deterministic.
+//!
+//! Each kernel body binds the symbols it reads (`let qa0 = q[a];`), then every
+//! DAG node used more than once as a `let t<n>` in topological order; nodes
+//! used once are inlined. Instances of a kind run in one loop (or a loop over
+//! a small table of runs), so the code grows with the number of kinds only.
+//! Floats are printed with `{:?}`, the shortest representation that
+//! round-trips; the IR holds no NaN, infinity or negative zero.
+
+use proc_macro2::{Ident, Literal, TokenStream};
+use quote::{format_ident, quote};
+
+use crate::interp::nonzero_block;
+use crate::ir::{ExprId, Graph, Op};
+use crate::lower::{ElementKernel, ModelIr, PointKernel};
+
+/// A float literal that round-trips exactly (sign handled by the caller).
+fn float_lit(v: f64, suffixed: bool) -> TokenStream {
+    debug_assert!(v.is_finite() && v >= 0.0);
+    let mut s = format!("{v:?}");
+    if suffixed {
+        s.push_str("_f64");
+    }
+    let lit: Literal = s.parse().expect("float literal");
+    quote!(#lit)
+}
+
+fn usize_lit(v: usize) -> Literal {
+    Literal::usize_unsuffixed(v)
+}
+
+/// `base + k·stride` as an index expression (`k` the loop variable).
+fn index(base: TokenStream, offset: usize) -> TokenStream {
+    if offset == 0 {
+        base
+    } else {
+        let o = usize_lit(offset);
+        quote!(#base + #o)
+    }
+}
+
+// Operator precedence of an emitted expression (higher binds tighter).
+// `if` expressions: fine as a whole statement value, parenthesized as operands.
+const P_IF: u8 = 0;
+const P_ADD: u8 = 1;
+const P_MUL: u8 = 2;
+const P_UNARY: u8 = 3;
+const P_ATOM: u8 = 4;
+
+/// Emits one kernel body: symbol loads, shared temporaries, output exprs.
+struct Body<'g> {
+    g: &'g Graph,
+    names: Vec<Option<Ident>>,
+    stmts: Vec<TokenStream>,
+}
+
+impl<'g> Body<'g> {
+    /// Prepare `outputs`; `load(sym)` is the expression reading a symbol.
+    fn new(g: &'g Graph, outputs: &[ExprId], load: &dyn Fn(&str) -> TokenStream) -> Self {
+        let order = g.reachable(outputs);
+        let mut uses = vec![0u32; g.len()];
+        for &id in &order {
+            for c in g.op(id).operands() {
+                uses[c.index()] += 1;
+            }
+        }
+        for &o in outputs {
+            uses[o.index()] += 1;
+        }
+        let mut body = Body {
+            g,
+            names: vec![None; g.len()],
+            stmts: Vec::new(),
+        };
+        let mut n_temps = 0usize;
+        for &id in &order {
+            match g.op(id) {
+                Op::Const(_) => {}
+                Op::Sym(s) => {
+                    let name = g.symbol_name(s);
+                    let ident = format_ident!("{}", name);
+                    let rhs = load(name);
+                    body.stmts.push(quote!(let #ident = #rhs;));
+                    body.names[id.index()] = Some(ident);
+                }
+                _ if uses[id.index()] >= 2 => {
+                    let (e, _) = body.render(id);
+                    let ident = format_ident!("t{}", n_temps);
+                    n_temps += 1;
+                    body.stmts.push(quote!(let #ident = #e;));
+                    body.names[id.index()] = Some(ident);
+                }
+                _ => {}
+            }
+        }
+        body
+    }
+
+    /// Render with at least precedence `min` (parenthesized otherwise).
+    fn operand(&self, id: ExprId, min: u8) -> TokenStream {
+        let (e, p) = self.render(id);
+        if p >= min {
+            e
+        } else {
+            quote!((#e))
+        }
+    }
+
+    fn receiver(&self, id: ExprId) -> TokenStream {
+        if let Op::Const(c) = self.g.op(id) {
+            let lit = float_lit(c.abs(), true);
+            return if c < 0.0 { quote!((-#lit)) } else { lit };
+        }
+        self.operand(id, P_ATOM)
+    }
+
+    fn render(&self, id: ExprId) -> (TokenStream, u8) {
+        if let Some(n) = &self.names[id.index()] {
+            return (quote!(#n), P_ATOM);
+        }
+        let bin = |a: ExprId, b: ExprId, p: u8, op: TokenStream| {
+            // Left-associative parse: the right operand must bind tighter so
+            // the evaluation order is exactly the DAG's.
+            let l = self.operand(a, p);
+            let r = self.operand(b, p + 1);
+            (quote!(#l #op #r), p)
+        };
+        match self.g.op(id) {
+            Op::Const(c) => {
+                let lit = float_lit(c.abs(), false);
+                if c < 0.0 {
+                    (quote!(-#lit), P_UNARY)
+                } else {
+                    (lit, P_ATOM)
+                }
+            }
+            Op::Sym(_) => unreachable!("symbols are bound"),
+            Op::Add(a, b) => bin(a, b, P_ADD, quote!(+)),
+            Op::Sub(a, b) => bin(a, b, P_ADD, quote!(-)),
+            Op::Mul(a, b) => bin(a, b, P_MUL, quote!(*)),
+            Op::Div(a, b) => bin(a, b, P_MUL, quote!(/)),
+            Op::Neg(a) => {
+                let x = self.operand(a, P_UNARY);
+                (quote!(-#x), P_UNARY)
+            }
+            Op::Recip(a) => {
+                let x = self.operand(a, P_MUL + 1);
+                (quote!(1.0 / #x), P_MUL)
+            }
+            Op::Powi(a, n) => {
+                let x = self.receiver(a);
+                let n = Literal::i32_unsuffixed(n);
+                (quote!(#x.powi(#n)), P_ATOM)
+            }
+            Op::Sqrt(a) => {
+                let x = self.receiver(a);
+                (quote!(#x.sqrt()), P_ATOM)
+            }
+            Op::Relu(a) => {
+                let x = self.receiver(a);
+                (quote!(#x.max(0.0)), P_ATOM)
+            }
+            Op::Step(a) => {
+                let x = self.operand(a, P_ADD);
+                (quote!(if #x > 0.0 { 1.0 } else { 0.0 }), P_IF)
+            }
+            Op::Sin(a) => {
+                let x = self.receiver(a);
+                (quote!(#x.sin()), P_ATOM)
+            }
+            Op::Cos(a) => {
+                let x = self.receiver(a);
+                (quote!(#x.cos()), P_ATOM)
+            }
+        }
+    }
+
+    fn expr(&self, id: ExprId) -> TokenStream {
+        self.render(id).0
+    }
+}
+
+/// Which loop variables a body needs.
+#[derive(Clone, Copy)]
+struct Need {
+    element: bool,
+    event: bool,
+}
+
+fn element_load(name: &str) -> TokenStream {
+    let (end, i): (&str, usize) = (&name[..2], name[2..].parse().expect("symbol index"));
+    let base = if end == "qa" { quote!(a) } else { quote!(b) };
+    let ix = index(base, i);
+    quote!(q[#ix])
+}
+
+/// `base + k·step` (`k·step` when `base` is the literal 0, `base + k` for a
+/// step of 1).
+fn advance(base: TokenStream, step: usize) -> TokenStream {
+    let kk = if step == 1 {
+        quote!(k)
+    } else {
+        let s = usize_lit(step);
+        quote!(k * #s)
+    };
+    if base.to_string() == "0" {
+        kk
+    } else {
+        quote!(#base + #kk)
+    }
+}
+
+/// Global dof of local coordinate `i` of an element.
+fn element_dof(k: &ElementKernel, i: usize) -> TokenStream {
+    if i < k.n_a {
+        index(quote!(a), i)
+    } else {
+        index(quote!(b), i - k.n_a)
+    }
+}
+
+/// Wrap `body` in the loop over an element kind's instances.
+fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> TokenStream {
+    let bindings =
+        |a: TokenStream, b: TokenStream, e: TokenStream, ev: TokenStream, single: bool| {
+            let step = |x: TokenStream, s: usize| if single { x } else { advance(x, s) };
+            let mut t = TokenStream::new();
+            if k.n_a > 0 {
+                let x = step(a, k.stride);
+                t.extend(quote!(let a = #x;));
+            }
+            if k.n_b > 0 {
+                let x = step(b, k.stride);
+                t.extend(quote!(let b = #x;));
+            }
+            if need.element {
+                let x = step(e, 1);
+                t.extend(quote!(let e = #x;));
+            }
+            if need.event {
+                let x = step(ev, 1);
+                t.extend(quote!(let ev = #x;));
+            }
+            t
+        };
+    if k.runs.len() == 1 {
+        let r = k.runs[0];
+        let (a, b, e, ev) = (
+            usize_lit(r.dof_a),
+            usize_lit(r.dof_b),
+            usize_lit(r.element),
+            usize_lit(r.event),
+        );
+        if r.count == 1 {
+            let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), true);
+            quote!({ #bd #body })
+        } else {
+            let n = usize_lit(r.count);
+            let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), false);
+            quote!(for k in 0..#n { #bd #body })
+        }
+    } else {
+        let rows = k.runs.iter().map(|r| {
+            let (a, b, e, ev, n) = (
+                usize_lit(r.dof_a),
+                usize_lit(r.dof_b),
+                usize_lit(r.element),
+                usize_lit(r.event),
+                usize_lit(r.count),
+            );
+            quote!((#a, #b, #e, #ev, #n))
+        });
+        let bd = bindings(quote!(a0), quote!(b0), quote!(e0), quote!(ev0), false);
+        quote! {
+            for &(a0, b0, e0, ev0, n) in [#(#rows),*].iter() {
+                for k in 0..n { #bd #body }
+            }
+        }
+    }
+}
+
+fn point_load(name: &str) -> TokenStream {
+    let (var, i): (&str, usize) = (&name[..1], name[1..].parse().expect("symbol index"));
+    let ix = index(quote!(d), i);
+    match var {
+        "q" => quote!(q[#ix]),
+        "v" => quote!(v[#ix]),
+        _ => quote!(acc[#ix]),
+    }
+}
+
+/// Wrap `body` in the loop over a point kind's instances (`d` dof, `p` point).
+fn point_loop(k: &PointKernel, need_point: bool, body: TokenStream) -> TokenStream {
+    let bindings = |d: TokenStream, p: TokenStream, single: bool| {
+        let mut t = TokenStream::new();
+        if k.n_dof > 0 {
+            let x = if single { d } else { advance(d, k.n_dof) };
+            t.extend(quote!(let d = #x;));
+        }
+        if need_point {
+            let x = if single { p } else { advance(p, 1) };
+            t.extend(quote!(let p = #x;));
+        }
+        t
+    };
+    if k.runs.len() == 1 {
+        let r = k.runs[0];
+        let (d, p) = (usize_lit(r.dof), usize_lit(r.point));
+        if r.count == 1 {
+            let bd = bindings(quote!(#d), quote!(#p), true);
+            quote!({ #bd #body })
+        } else {
+            let n = usize_lit(r.count);
+            let bd = bindings(quote!(#d), quote!(#p), false);
+            quote!(for k in 0..#n { #bd #body })
+        }
+    } else {
+        let rows = k.runs.iter().map(|r| {
+            let (d, p, n) = (usize_lit(r.dof), usize_lit(r.point), usize_lit(r.count));
+            quote!((#d, #p, #n))
+        });
+        let bd = bindings(quote!(d0), quote!(p0), false);
+        quote! {
+            for &(d0, p0, n) in [#(#rows),*].iter() {
+                for k in 0..n { #bd #body }
+            }
+        }
+    }
+}
+
+/// Per-kind element code for one method: the body's outputs and how each is
+/// stored.
+fn for_elements(
+    ir: &ModelIr,
+    need: Need,
+    outputs: impl Fn(&ElementKernel) -> Vec<(ExprId, Box<dyn Fn(TokenStream) -> TokenStream>)>,
+) -> TokenStream {
+    let mut code = TokenStream::new();
+    for k in &ir.elements {
+        let outs = outputs(k);
+        if outs.is_empty() {
+            continue;
+        }
+        let ids: Vec<ExprId> = outs.iter().map(|o| o.0).collect();
+        let body = Body::new(&ir.graph, &ids, &element_load);
+        let mut stmts = body.stmts.clone();
+        for (id, store) in &outs {
+            stmts.push(store(body.expr(*id)));
+        }
+        code.extend(element_loop(k, need, quote!(#(#stmts)*)));
+    }
+    code
+}
+
+fn for_points(
+    ir: &ModelIr,
+    need_point: bool,
+    outputs: impl Fn(&PointKernel) -> Vec<(ExprId, Box<dyn Fn(TokenStream) -> TokenStream>)>,
+) -> TokenStream {
+    let mut code = TokenStream::new();
+    for k in &ir.points {
+        let outs = outputs(k);
+        if outs.is_empty() {
+            continue;
+        }
+        let ids: Vec<ExprId> = outs.iter().map(|o| o.0).collect();
+        let body = Body::new(&ir.graph, &ids, &point_load);
+        let mut stmts = body.stmts.clone();
+        for (id, store) in &outs {
+            stmts.push(store(body.expr(*id)));
+        }
+        code.extend(point_loop(k, need_point, quote!(#(#stmts)*)));
+    }
+    code
+}
+
+type Store = Box<dyn Fn(TokenStream) -> TokenStream>;
+
+fn store(f: impl Fn(TokenStream) -> TokenStream + 'static) -> Store {
+    Box::new(f)
+}
+
+/// The items `pub struct Kernels;` and its `Model` implementation.
+pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
+    let g = &ir.graph;
+    let name = &ir.name;
+    let hash = &ir.spec_hash;
+    let dim = usize_lit(ir.dimensions);
+    let n_dof = usize_lit(ir.n_dof);
+    let n_points = usize_lit(ir.n_points);
+    let n_elements = usize_lit(ir.n_elements);
+    let n_events = usize_lit(ir.event_elements.len());
+    let not_zero = |e: ExprId| e != Graph::ZERO;
+    let no = Need {
+        element: false,
+        event: false,
+    };
+
+    // forces
+    let el_forces = for_elements(ir, no, |k| {
+        (0..k.n_local())
+            .filter(|&i| not_zero(k.force[i]))
+            .map(|i| {
+                let ix = element_dof(k, i);
+                (k.force[i], store(move |e| quote!(f[#ix] += #e;)))
+            })
+            .collect()
+    });
+    let pt_forces = for_points(ir, false, |k| {
+        (0..k.n_dof)
+            .filter(|&i| not_zero(k.force[i]))
+            .map(|i| {
+                let ix = index(quote!(d), i);
+                (k.force[i], store(move |e| quote!(f[#ix] += #e;)))
+            })
+            .collect()
+    });
+
+    // accelerations: a = M⁻¹ F per point, in place.
+    let pt_acc = for_points(ir, false, |k| {
+        (0..k.acceleration.len())
+            .map(|i| {
+                let ix = index(quote!(d), i);
+                (k.acceleration[i], store(move |e| quote!(acc[#ix] = #e;)))
+            })
+            .collect()
+    });
+
+    // jacobian
+    let el_jac = for_elements(ir, no, |k| {
+        let n = k.n_local();
+        nonzero_block(&k.jacobian, n)
+            .into_iter()
+            .map(|(r, c, e)| {
+                let (ri, ci) = (element_dof(k, r), element_dof(k, c));
+                (e, store(move |x| quote!(jac.push(#ri, #ci, #x);)))
+            })
+            .collect()
+    });
+    let pt_jac = for_points(ir, false, |k| {
+        nonzero_block(&k.jacobian, k.n_dof)
+            .into_iter()
+            .map(|(r, c, e)| {
+                let (ri, ci) = (index(quote!(d), r), index(quote!(d), c));
+                (e, store(move |x| quote!(jac.push(#ri, #ci, #x);)))
+            })
+            .collect()
+    });
+    let pt_mass = for_points(ir, false, |k| {
+        nonzero_block(&k.mass_matrix, k.n_dof)
+            .into_iter()
+            .map(|(r, c, e)| {
+                let (ri, ci) = (index(quote!(d), r), index(quote!(d), c));
+                (e, store(move |x| quote!(m.push(#ri, #ci, #x);)))
+            })
+            .collect()
+    });
+
+    // energy
+    let has_kinetic = ir.points.iter().any(|k| not_zero(k.kinetic));
+    let has_gravity = ir.points.iter().any(|k| not_zero(k.gravity));
+    let has_external = ir.points.iter().any(|k| not_zero(k.external));
+    let has_elastic = ir.elements.iter().any(|k| not_zero(k.energy));
+    let decl = |name: &str, has: bool| {
+        let id = format_ident!("{}", name);
+        if has {
+            quote!(let mut #id = 0.0;)
+        } else {
+            quote!(let #id = 0.0;)
+        }
+    };
+    let energy_decls = [
+        decl("kinetic", has_kinetic),
+        decl("elastic", has_elastic),
+        decl("gravity", has_gravity),
+        decl("external", has_external),
+    ];
+    let el_energy = for_elements(ir, no, |k| {
+        if not_zero(k.energy) {
+            vec![(k.energy, store(|e| quote!(elastic += #e;)))]
+        } else {
+            vec![]
+        }
+    });
+    let pt_energy = for_points(ir, false, |k| {
+        let mut v: Vec<(ExprId, Store)> = Vec::new();
+        if not_zero(k.kinetic) {
+            v.push((k.kinetic, store(|e| quote!(kinetic += #e;))));
+        }
+        if not_zero(k.gravity) {
+            v.push((k.gravity, store(|e| quote!(gravity += #e;))));
+        }
+        if not_zero(k.external) {
+            v.push((k.external, store(|e| quote!(external += #e;))));
+        }
+        v
+    });
+
+    // element states
+    let el_states = {
+        let mut code = TokenStream::new();
+        for k in &ir.elements {
+            let ids = [k.tension, k.length, k.strain];
+            let body = Body::new(g, &ids, &element_load);
+            let stmts = &body.stmts;
+            let (t, l, s) = (
+                body.expr(k.tension),
+                body.expr(k.length),
+                body.expr(k.strain),
+            );
+            let b = quote! {
+                #(#stmts)*
+                out[e] = ::tros_runtime::ElementState { tension: #t, length: #l, strain: #s };
+            };
+            code.extend(element_loop(
+                k,
+                Need {
+                    element: true,
+                    event: false,
+                },
+                b,
+            ));
+        }
+        code
+    };
+    let el_events = {
+        let mut code = TokenStream::new();
+        for k in &ir.elements {
+            if let Some(ev) = k.event {
+                let body = Body::new(g, &[ev], &element_load);
+                let stmts = &body.stmts;
+                let x = body.expr(ev);
+                code.extend(element_loop(
+                    k,
+                    Need {
+                        element: false,
+                        event: true,
+                    },
+                    quote!(#(#stmts)* g[ev] = #x;),
+                ));
+            }
+        }
+        code
+    };
+    // event → element: contiguous blocks as match arms.
+    let event_arms = {
+        let mut blocks: Vec<(usize, usize, usize)> = Vec::new(); // (event0, element0, count)
+        for (ev, &el) in ir.event_elements.iter().enumerate() {
+            match blocks.last_mut() {
+                Some(b) if b.0 + b.2 == ev && b.1 + b.2 == el => b.2 += 1,
+                _ => blocks.push((ev, el, 1)),
+            }
+        }
+        blocks
+            .iter()
+            .map(|&(k0, e0, n)| {
+                let (lo, hi) = (usize_lit(k0), usize_lit(k0 + n - 1));
+                let e0 = usize_lit(e0);
+                if n == 1 {
+                    quote!(#lo => #e0,)
+                } else if k0 == 0 {
+                    quote!(#lo..=#hi => k + #e0,)
+                } else {
+                    quote!(#lo..=#hi => k - #lo + #e0,)
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+
+    let dim_n = ir.dimensions;
+    let pt_positions = for_points(ir, true, |k| {
+        (0..dim_n)
+            .map(|i| {
+                let dl = usize_lit(dim_n);
+                let ix = index(quote!(#dl * p), i);
+                (k.position[i], store(move |e| quote!(out[#ix] = #e;)))
+            })
+            .collect()
+    });
+    let pt_velocities = for_points(ir, true, |k| {
+        (0..dim_n)
+            .map(|i| {
+                let dl = usize_lit(dim_n);
+                let ix = index(quote!(#dl * p), i);
+                (k.velocity[i], store(move |e| quote!(out[#ix] = #e;)))
+            })
+            .collect()
+    });
+
+    let [kd, ed, gd, xd] = &energy_decls;
+    quote! {
+        /// Kernels of the model, generated by tros-codegen.
+        pub struct Kernels;
+
+        #[allow(unused_variables, clippy::all, clippy::pedantic)]
+        impl ::tros_runtime::Model for Kernels {
+            fn name(&self) -> &str { #name }
+            fn spec_hash(&self) -> &str { #hash }
+            fn dimensions(&self) -> usize { #dim }
+            fn n_dof(&self) -> usize { #n_dof }
+            fn n_points(&self) -> usize { #n_points }
+            fn n_elements(&self) -> usize { #n_elements }
+            fn n_events(&self) -> usize { #n_events }
+            fn forces(&self, q: &[f64], f: &mut [f64]) {
+                f[..#n_dof].fill(0.0);
+                #el_forces
+                #pt_forces
+            }
+            fn accelerations(&self, q: &[f64], v: &[f64], acc: &mut [f64]) {
+                <Self as ::tros_runtime::Model>::forces(self, q, acc);
+                #pt_acc
+            }
+            fn jacobian(&self, q: &[f64], jac: &mut ::tros_runtime::Triplets) {
+                #el_jac
+                #pt_jac
+            }
+            fn mass_matrix(&self, q: &[f64], m: &mut ::tros_runtime::Triplets) {
+                #pt_mass
+            }
+            fn energy(&self, q: &[f64], v: &[f64]) -> ::tros_runtime::Energy {
+                #kd #ed #gd #xd
+                #el_energy
+                #pt_energy
+                ::tros_runtime::Energy { kinetic, elastic, gravity, external }
+            }
+            fn element_states(&self, q: &[f64], out: &mut [::tros_runtime::ElementState]) {
+                #el_states
+            }
+            fn events(&self, q: &[f64], g: &mut [f64]) {
+                #el_events
+            }
+            fn event_element(&self, k: usize) -> usize {
+                match k {
+                    #(#event_arms)*
+                    _ => panic!("event {} out of range (the model has {} events)", k, #n_events),
+                }
+            }
+            fn positions(&self, q: &[f64], out: &mut [f64]) {
+                #pt_positions
+            }
+            fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+                #pt_velocities
+            }
+        }
+    }
+}
+
+/// Pretty-printed items of [`emit_tokens`] (no header).
+pub fn format_tokens(tokens: TokenStream) -> String {
+    let file: syn::File = syn::parse2(tokens).expect("emitted tokens parse as a Rust file");
+    prettyplease::unparse(&file)
+}
+
+/// The header line of a generated file.
+pub fn header(source: &str, spec_hash: &str) -> String {
+    format!(
+        "// @generated by tros-codegen {} from {} (spec hash {}). Do not edit.\n",
+        env!("CARGO_PKG_VERSION"),
+        source,
+        spec_hash
+    )
+}
+
+/// Header plus formatted kernels of a lowered model.
+pub fn emit_ir_file(ir: &ModelIr) -> String {
+    let mut s = header(&ir.source, &ir.spec_hash);
+    s.push_str(&format_tokens(emit_tokens(ir)));
+    s
+}
