@@ -21,7 +21,10 @@ impl Rng {
 fn same(a: &[f64], b: &[f64], what: &str, model: &str) {
     assert_eq!(a.len(), b.len(), "{model}: {what} length");
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
-        assert!(x.to_bits() == y.to_bits(), "{model}: {what}[{i}]: compiled {x} vs interpreted {y}");
+        assert!(
+            x.to_bits() == y.to_bits(),
+            "{model}: {what}[{i}]: compiled {x} vs interpreted {y}"
+        );
     }
 }
 
@@ -33,7 +36,11 @@ fn compiled_kernels_match_the_interpreter() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     for entry in models {
         let sys = tros_spec::load(&root.join(entry.source)).expect("bundled spec loads");
-        assert_eq!(sys.spec_hash, entry.spec_hash, "{}: registry hash is the spec's", entry.name);
+        assert_eq!(
+            sys.spec_hash, entry.spec_hash,
+            "{}: registry hash is the spec's",
+            entry.name
+        );
         let it = Interpreter::new(&sys);
         let m = (entry.make)();
         let name = entry.name;
@@ -68,10 +75,18 @@ fn compiled_kernels_match_the_interpreter() {
             m.mass_matrix(&q, &mut mm);
             assert_eq!(mm.entries, it.mass_matrix(&q), "{name}: mass matrix");
             let e = m.energy(&q, &v);
-            same(&[e.kinetic, e.elastic, e.gravity, e.external], &it.energy(&q, &v), "energy", name);
+            same(
+                &[e.kinetic, e.elastic, e.gravity, e.external],
+                &it.energy(&q, &v),
+                "energy",
+                name,
+            );
             let mut st = vec![ElementState::default(); sys.elements.len()];
             m.element_states(&q, &mut st);
-            let flat: Vec<f64> = st.iter().flat_map(|s| [s.tension, s.length, s.strain]).collect();
+            let flat: Vec<f64> = st
+                .iter()
+                .flat_map(|s| [s.tension, s.length, s.strain])
+                .collect();
             let want: Vec<f64> = it.element_states(&q).into_iter().flatten().collect();
             same(&flat, &want, "element states", name);
             let (mut ga, mut gb) = (vec![0.0; m.n_events()], vec![0.0; m.n_events()]);
