@@ -2,18 +2,23 @@
 //! expression DAGs of each kind of element and point ([`lower`]), derives
 //! forces, Jacobians and mass blocks symbolically ([`diff`]), and either
 //! evaluates them ([`interp::Interpreter`], the reference semantics) or emits
-//! Rust kernels implementing `tros_runtime::Model` ([`emit`]).
+//! Rust kernels implementing `tros_runtime::Model` ([`emit`]); with the
+//! `report` feature, a Markdown/LaTeX report of the derived equations.
 
 pub mod diff;
 pub mod emit;
 pub mod interp;
 pub mod ir;
 pub mod lower;
+#[cfg(feature = "report")]
+pub mod report;
 pub mod tape;
 
 pub use interp::Interpreter;
 pub use ir::{ExprId, Graph, Node, Op};
 pub use lower::{compile, ElementKernel, ElementRun, ModelIr, PointKernel, PointRun};
+#[cfg(feature = "report")]
+pub use report::equations_markdown;
 pub use tape::Tape;
 
 pub use emit::emit_tokens;

@@ -1,0 +1,415 @@
+//! The equations report (feature `report`): a LaTeX printer of the IR and a
+//! Markdown document, rendered with a `tera` template, listing per kind of
+//! element and of point the derived equations (energy, tension, forces,
+//! Jacobian entries, mass block) exactly as the compiler derived them.
+
+use serde::Serialize;
+use tros_spec::{Law, PointKind, System};
+
+use crate::interp::nonzero_block;
+use crate::ir::{ExprId, Graph, Op};
+use crate::lower::{compile, ModelIr};
+
+const P_ADD: u8 = 1;
+const P_MUL: u8 = 2;
+const P_UNARY: u8 = 3;
+const P_ATOM: u8 = 4;
+
+/// LaTeX of a number: shortest round-trip digits, `a \cdot 10^{b}` for
+/// exponents.
+pub fn latex_number(v: f64) -> String {
+    let s = format!("{:?}", v.abs());
+    let body = match s.split_once('e') {
+        Some((m, e)) => format!("{m} \\cdot 10^{{{e}}}"),
+        None => s.strip_suffix(".0").unwrap_or(&s).to_string(),
+    };
+    if v < 0.0 {
+        format!("-{body}")
+    } else {
+        body
+    }
+}
+
+/// LaTeX name of a kernel symbol: `qa0` → `q_{a,1}`, `v1` → `\dot q_{2}`.
+pub fn latex_symbol(name: &str) -> String {
+    let digits = name.trim_start_matches(|c: char| c.is_ascii_alphabetic());
+    let prefix = &name[..name.len() - digits.len()];
+    let i = digits.parse::<usize>().map(|i| i + 1).unwrap_or(0);
+    match prefix {
+        "qa" => format!("q_{{a,{i}}}"),
+        "qb" => format!("q_{{b,{i}}}"),
+        "q" => format!("q_{{{i}}}"),
+        "v" => format!("\\dot q_{{{i}}}"),
+        "f" => format!("F_{{{i}}}"),
+        _ => format!("\\mathrm{{{name}}}"),
+    }
+}
+
+/// Prints IR nodes as LaTeX; nodes with a name (given, or shared and
+/// numbered by [`LatexPrinter::share`]) print as that name.
+pub struct LatexPrinter<'g> {
+    g: &'g Graph,
+    names: Vec<Option<String>>,
+}
+
+impl<'g> LatexPrinter<'g> {
+    pub fn new(g: &'g Graph) -> Self {
+        LatexPrinter {
+            g,
+            names: vec![None; g.len()],
+        }
+    }
+
+    /// Print `id` as `name` from now on.
+    pub fn name(&mut self, id: ExprId, name: &str) {
+        if !matches!(self.g.op(id), Op::Const(_) | Op::Sym(_)) {
+            self.names[id.index()] = Some(name.to_string());
+        }
+    }
+
+    /// Name every non-trivial node used more than once among `outputs` as
+    /// `t_k`; returns the definitions `(name, latex)` in dependency order.
+    pub fn share(&mut self, outputs: &[ExprId]) -> Vec<(String, String)> {
+        let order = self.g.reachable(outputs);
+        let mut uses = vec![0u32; self.g.len()];
+        for &id in &order {
+            for c in self.g.op(id).operands() {
+                uses[c.index()] += 1;
+            }
+        }
+        let mut defs = Vec::new();
+        let mut temps = 0;
+        for &id in &order {
+            let trivial = matches!(self.g.op(id), Op::Const(_) | Op::Sym(_) | Op::Neg(_));
+            if trivial {
+                continue;
+            }
+            let named = self.names[id.index()].clone();
+            if named.is_some() || uses[id.index()] >= 2 {
+                // Define it by its structure, then refer to it by name.
+                self.names[id.index()] = None;
+                let body = self.latex(id);
+                let name = named.unwrap_or_else(|| {
+                    temps += 1;
+                    format!("t_{{{temps}}}")
+                });
+                self.names[id.index()] = Some(name.clone());
+                defs.push((name, body));
+            }
+        }
+        defs
+    }
+
+    pub fn latex(&self, id: ExprId) -> String {
+        self.render(id).0
+    }
+
+    fn operand(&self, id: ExprId, min: u8) -> String {
+        let (s, p) = self.render(id);
+        if p >= min {
+            s
+        } else {
+            format!("\\left({s}\\right)")
+        }
+    }
+
+    fn render(&self, id: ExprId) -> (String, u8) {
+        if let Some(n) = &self.names[id.index()] {
+            return (n.clone(), P_ATOM);
+        }
+        match self.g.op(id) {
+            Op::Const(c) => (latex_number(c), if c < 0.0 { P_UNARY } else { P_ATOM }),
+            Op::Sym(s) => (latex_symbol(self.g.symbol_name(s)), P_ATOM),
+            Op::Add(a, b) => {
+                let (l, r) = (self.operand(a, P_ADD), self.render(b));
+                if r.0.starts_with('-') {
+                    (format!("{l} {}", r.0), P_ADD)
+                } else {
+                    (format!("{l} + {}", self.operand(b, P_ADD)), P_ADD)
+                }
+            }
+            Op::Sub(a, b) => (
+                format!("{} - {}", self.operand(a, P_ADD), self.operand(b, P_MUL)),
+                P_ADD,
+            ),
+            Op::Mul(a, b) => {
+                let l = self.operand(a, P_MUL);
+                let r = self.operand(b, P_MUL);
+                let sep = if self.g.as_const(b).is_some()
+                    || r.starts_with(|c: char| c.is_ascii_digit())
+                {
+                    " \\cdot "
+                } else {
+                    " \\, "
+                };
+                (format!("{l}{sep}{r}"), P_MUL)
+            }
+            Op::Div(a, b) => (
+                format!("\\frac{{{}}}{{{}}}", self.latex(a), self.latex(b)),
+                P_ATOM,
+            ),
+            Op::Neg(a) => (format!("-{}", self.operand(a, P_MUL)), P_UNARY),
+            Op::Recip(a) => (format!("\\frac{{1}}{{{}}}", self.latex(a)), P_ATOM),
+            Op::Powi(a, n) if n < 0 => {
+                let base = self.operand(a, P_ATOM);
+                let p = if n == -1 {
+                    base
+                } else {
+                    format!("{base}^{{{}}}", -n)
+                };
+                (format!("\\frac{{1}}{{{p}}}"), P_ATOM)
+            }
+            Op::Powi(a, n) => (format!("{}^{{{n}}}", self.operand(a, P_ATOM)), P_ATOM),
+            Op::Sqrt(a) => (format!("\\sqrt{{{}}}", self.latex(a)), P_ATOM),
+            Op::Relu(a) => (format!("\\max\\left({}, 0\\right)", self.latex(a)), P_ATOM),
+            Op::Step(a) => (format!("H\\left({}\\right)", self.latex(a)), P_ATOM),
+            Op::Sin(a) => (format!("\\sin\\left({}\\right)", self.latex(a)), P_ATOM),
+            Op::Cos(a) => (format!("\\cos\\left({}\\right)", self.latex(a)), P_ATOM),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Eq {
+    lhs: String,
+    rhs: String,
+}
+
+#[derive(Serialize)]
+struct KindSection {
+    title: String,
+    instances: String,
+    definitions: Vec<Eq>,
+    equations: Vec<Eq>,
+}
+
+#[derive(Serialize)]
+struct Report {
+    name: String,
+    source: String,
+    spec_hash: String,
+    version: &'static str,
+    elements: Vec<KindSection>,
+    points: Vec<KindSection>,
+}
+
+const TEMPLATE: &str = r#"# Equations of `{{ name }}`
+
+Derived by tros-codegen {{ version }} from `{{ source }}` (spec hash `{{ spec_hash }}`).
+Symbols: $q_{a,i}$, $q_{b,i}$ are the generalized coordinates of an element's
+ends, $q_i$, $\dot q_i$ those of a point and their rates, $F_i$ the total
+generalized force on a point; $H$ is the Heaviside step ($H(0) = 0$).
+Numbers are the folded constants of the kernels.
+
+## Element kinds
+{% for k in elements %}
+### {{ loop.index }}. {{ k.title }}
+
+{{ k.instances }}
+{% if k.definitions %}
+where
+{% for d in k.definitions %}
+$$ {{ d.lhs }} = {{ d.rhs }} $$
+{% endfor %}{% endif %}
+{% for e in k.equations %}
+$$ {{ e.lhs }} = {{ e.rhs }} $$
+{% endfor %}
+{% endfor %}
+## Point kinds
+{% for k in points %}
+### {{ loop.index }}. {{ k.title }}
+
+{{ k.instances }}
+{% if k.definitions %}
+where
+{% for d in k.definitions %}
+$$ {{ d.lhs }} = {{ d.rhs }} $$
+{% endfor %}{% endif %}
+{% for e in k.equations %}
+$$ {{ e.lhs }} = {{ e.rhs }} $$
+{% endfor %}
+{% endfor %}"#;
+
+fn kind_name(k: &PointKind) -> &'static str {
+    match k {
+        PointKind::Fixed => "fixed",
+        PointKind::Free => "free",
+        PointKind::Line { .. } => "on a line",
+        PointKind::Plane { .. } => "in a plane",
+    }
+}
+
+fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
+    let g = &ir.graph;
+    ir.elements
+        .iter()
+        .map(|k| {
+            let mut p = LatexPrinter::new(g);
+            p.name(k.length, "L");
+            p.name(k.tension, "N");
+            let n = k.n_local();
+            let jac = nonzero_block(&k.jacobian, n);
+            let mut outputs = vec![k.length, k.tension, k.energy, k.strain];
+            outputs.extend(&k.force);
+            outputs.extend(jac.iter().map(|e| e.2));
+            let defs = p.share(&outputs);
+            let coord = |i: usize| {
+                let name = g.symbol_name(match g.node(k.coords[i]) {
+                    crate::ir::Node::Sym(s) => s,
+                    _ => 0,
+                });
+                latex_symbol(name)
+            };
+            let mut eqs = vec![
+                Eq {
+                    lhs: "V".into(),
+                    rhs: p.latex(k.energy),
+                },
+                Eq {
+                    lhs: "\\varepsilon".into(),
+                    rhs: p.latex(k.strain),
+                },
+            ];
+            for i in 0..n {
+                eqs.push(Eq {
+                    lhs: format!("F_{{{}}}", coord(i)),
+                    rhs: p.latex(k.force[i]),
+                });
+            }
+            for (r, c, e) in &jac {
+                eqs.push(Eq {
+                    lhs: format!(
+                        "\\frac{{\\partial F_{{{}}}}}{{\\partial {}}}",
+                        coord(*r),
+                        coord(*c)
+                    ),
+                    rhs: p.latex(*e),
+                });
+            }
+            let count: usize = k.runs.iter().map(|r| r.count).sum();
+            let first = &system.elements[k.runs[0].element].name;
+            let law = match k.law {
+                Law::Bilateral => "bilateral",
+                Law::TensionOnly => "tension-only",
+            };
+            KindSection {
+                title: format!(
+                    "{law}, EF = {} N, l = {} m, ends {} – {}",
+                    k.ea,
+                    k.rest_length,
+                    kind_name(&k.kind_a),
+                    kind_name(&k.kind_b)
+                ),
+                instances: format!(
+                    "{count} element(s), first `{first}`, in {} run(s).",
+                    k.runs.len()
+                ),
+                definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+                equations: eqs,
+            }
+        })
+        .collect()
+}
+
+fn point_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
+    let g = &ir.graph;
+    ir.points
+        .iter()
+        .map(|k| {
+            let mut p = LatexPrinter::new(g);
+            let n = k.n_dof;
+            let mass = nonzero_block(&k.mass_matrix, n);
+            let jac = nonzero_block(&k.jacobian, n);
+            let mut outputs = vec![k.kinetic, k.gravity, k.external];
+            outputs.extend(&k.position);
+            outputs.extend(&k.force);
+            outputs.extend(&k.acceleration);
+            let defs = p.share(&outputs);
+            let axis = ["x", "y", "z"];
+            let mut eqs: Vec<Eq> = k
+                .position
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| Eq {
+                    lhs: axis[i].to_string(),
+                    rhs: p.latex(x),
+                })
+                .collect();
+            if n > 0 {
+                eqs.push(Eq {
+                    lhs: "T".into(),
+                    rhs: p.latex(k.kinetic),
+                });
+                eqs.push(Eq {
+                    lhs: "V_g".into(),
+                    rhs: p.latex(k.gravity),
+                });
+                if k.external != Graph::ZERO {
+                    eqs.push(Eq {
+                        lhs: "V_P".into(),
+                        rhs: p.latex(k.external),
+                    });
+                }
+                for i in 0..n {
+                    eqs.push(Eq {
+                        lhs: format!("Q_{{{}}}", i + 1),
+                        rhs: p.latex(k.force[i]),
+                    });
+                }
+                for (r, c, e) in &jac {
+                    eqs.push(Eq {
+                        lhs: format!(
+                            "\\frac{{\\partial Q_{{{}}}}}{{\\partial q_{{{}}}}}",
+                            r + 1,
+                            c + 1
+                        ),
+                        rhs: p.latex(*e),
+                    });
+                }
+                for (r, c, e) in &mass {
+                    eqs.push(Eq {
+                        lhs: format!("M_{{{}{}}}", r + 1, c + 1),
+                        rhs: p.latex(*e),
+                    });
+                }
+                for i in 0..n {
+                    eqs.push(Eq {
+                        lhs: format!("\\ddot q_{{{}}}", i + 1),
+                        rhs: p.latex(k.acceleration[i]),
+                    });
+                }
+            }
+            let count: usize = k.runs.iter().map(|r| r.count).sum();
+            let first = &system.points[k.runs[0].point].name;
+            KindSection {
+                title: if n > 0 {
+                    format!("{}, m = {} kg", kind_name(&k.kind), k.mass)
+                } else {
+                    "fixed".into()
+                },
+                instances: format!(
+                    "{count} point(s), first `{first}`, in {} run(s).",
+                    k.runs.len()
+                ),
+                definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+                equations: eqs,
+            }
+        })
+        .collect()
+}
+
+/// Markdown (with `$$` LaTeX) of the equations the compiler derived for each
+/// kind of element and point of `system`.
+pub fn equations_markdown(system: &System) -> String {
+    let ir = compile(system);
+    let report = Report {
+        name: ir.name.clone(),
+        source: ir.source.clone(),
+        spec_hash: ir.spec_hash.clone(),
+        version: env!("CARGO_PKG_VERSION"),
+        elements: element_sections(&ir, system),
+        points: point_sections(&ir, system),
+    };
+    let ctx = tera::Context::from_serialize(&report).expect("report context serializes");
+    tera::Tera::one_off(TEMPLATE, &ctx, false).expect("the report template renders")
+}
