@@ -137,7 +137,20 @@ impl<'g> Body<'g> {
                 }
             }
             Op::Sym(_) => unreachable!("symbols are bound"),
-            Op::Add(a, b) => bin(a, b, P_ADD, quote!(+)),
+            // `c + x` prints as `x + c` / `x - |c|`: IEEE addition commutes
+            // and `x - y` is `x + (-y)` exactly, so the value is unchanged.
+            Op::Add(a, b) => match self.g.as_const(a) {
+                Some(c) if self.g.as_const(b).is_none() => {
+                    let x = self.operand(b, P_ADD);
+                    let lit = float_lit(c.abs(), false);
+                    if c < 0.0 {
+                        (quote!(#x - #lit), P_ADD)
+                    } else {
+                        (quote!(#x + #lit), P_ADD)
+                    }
+                }
+                _ => bin(a, b, P_ADD, quote!(+)),
+            },
             Op::Sub(a, b) => bin(a, b, P_ADD, quote!(-)),
             Op::Mul(a, b) => bin(a, b, P_MUL, quote!(*)),
             Op::Div(a, b) => bin(a, b, P_MUL, quote!(/)),

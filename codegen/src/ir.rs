@@ -11,8 +11,9 @@
 //! - `x + 0 → x`, `x·1 → x`, `x·0 → 0` (finite `x`), `−(−x) → x`;
 //! - like terms: `c·x + d·x → (c+d)·x`, hence `a − a → 0` and `x + x → 2·x`;
 //!   constants are pulled to the front of products, `c·(d·x) → (cd)·x`;
-//! - powers: `x·x → x²`, `xⁿ·xᵐ → xⁿ⁺ᵐ` only for `n, m ≥ 1` (never creates a
-//!   division), `(xⁿ)ᵐ → xⁿᵐ`, `1/xⁿ → x⁻ⁿ`, `1/(1/x) → x`;
+//! - powers: `x·x → x²`, `xⁿ·xᵐ → xⁿ⁺ᵐ` only for exponents of one sign
+//!   (`x²·x⁻¹` stays: it is NaN at 0, `x` is not; `1/x` counts as `x⁻¹`),
+//!   `(xⁿ)ᵐ → xⁿᵐ`, `1/xⁿ → x⁻ⁿ`, `1/(1/x) → x`;
 //! - `relu(x)·step(x) → relu(x)`, `step(x)ⁿ → step(x)`, `relu(relu x) → relu x`.
 //!
 //! Never applied: `x/x → 1`, `x·x⁻¹ → 1`, `√(x²) → x` (all wrong at zero or
@@ -351,13 +352,21 @@ impl Graph {
         if x == y {
             return Some(self.powi(x, 2));
         }
-        let (nx, ny) = (self.node(x), self.node(y));
-        match (nx, ny) {
-            (Node::Powi(p, n), _) if p == y && n >= 1 => Some(self.powi(p, n + 1)),
-            (_, Node::Powi(p, n)) if p == x && n >= 1 => Some(self.powi(p, n + 1)),
-            (Node::Powi(p, n), Node::Powi(r, m)) if p == r && n >= 1 && m >= 1 => {
-                Some(self.powi(p, n + m))
+        // Both factors as powers `base^n` (`1/b` is `b^-1`); merging is exact
+        // in real arithmetic and, with exponents of one sign, never turns a
+        // 0·∞ (NaN) into a number.
+        let power = |g: &Graph, e: ExprId| match g.node(e) {
+            Node::Powi(b, n) => (b, n),
+            Node::Recip(b) => (b, -1),
+            _ => (e, 1),
+        };
+        let ((bx, n), (by, m)) = (power(self, x), power(self, y));
+        if bx == by && n.signum() == m.signum() {
+            if let Some(k) = n.checked_add(m) {
+                return Some(self.powi(bx, k));
             }
+        }
+        match (self.node(x), self.node(y)) {
             (Node::Relu(p), Node::Step(r)) if p == r => Some(x),
             (Node::Step(r), Node::Relu(p)) if p == r => Some(y),
             _ => None,

@@ -120,6 +120,15 @@ impl<'g> LatexPrinter<'g> {
         match self.g.op(id) {
             Op::Const(c) => (latex_number(c), if c < 0.0 { P_UNARY } else { P_ATOM }),
             Op::Sym(s) => (latex_symbol(self.g.symbol_name(s)), P_ATOM),
+            Op::Add(a, b) if self.g.as_const(a).is_some() && self.g.as_const(b).is_none() => {
+                let c = self.g.as_const(a).unwrap_or(0.0);
+                let x = self.operand(b, P_ADD);
+                if c < 0.0 {
+                    (format!("{x} - {}", latex_number(-c)), P_ADD)
+                } else {
+                    (format!("{x} + {}", latex_number(c)), P_ADD)
+                }
+            }
             Op::Add(a, b) => {
                 let (l, r) = (self.operand(a, P_ADD), self.render(b));
                 if r.0.starts_with('-') {

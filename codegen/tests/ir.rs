@@ -109,6 +109,10 @@ fn like_terms_and_powers() {
     let _ = y;
 }
 
+fn rx_of(g: &mut Graph, x: ExprId) -> ExprId {
+    g.recip(x)
+}
+
 #[test]
 fn unsound_rules_are_not_applied() {
     let mut g = Graph::new();
@@ -118,7 +122,11 @@ fn unsound_rules_are_not_applied() {
     assert_ne!(q, Graph::ONE);
     assert!(g.eval(&[q], &[0.0, 0.0])[0].is_nan());
     assert_eq!(g.eval(&[q], &[3.0, 0.0])[0], 1.0);
-    // x²·x⁻¹ is not merged into x (it is NaN at 0).
+    // Powers of one sign merge (x⁻¹·x⁻² = x⁻³ also at 0: ∞ either way)...
+    let xm2 = g.powi(x, -2);
+    let m3 = g.mul(rx_of(&mut g, x), xm2);
+    assert_eq!(m3, g.powi(x, -3));
+    // ...but x²·x⁻¹ is not merged into x (it is NaN at 0).
     let x2 = g.powi(x, 2);
     let rx = g.recip(x);
     let m = g.mul(x2, rx);
