@@ -109,10 +109,6 @@ fn like_terms_and_powers() {
     let _ = y;
 }
 
-fn rx_of(g: &mut Graph, x: ExprId) -> ExprId {
-    g.recip(x)
-}
-
 #[test]
 fn unsound_rules_are_not_applied() {
     let mut g = Graph::new();
@@ -124,7 +120,8 @@ fn unsound_rules_are_not_applied() {
     assert_eq!(g.eval(&[q], &[3.0, 0.0])[0], 1.0);
     // Powers of one sign merge (x⁻¹·x⁻² = x⁻³ also at 0: ∞ either way)...
     let xm2 = g.powi(x, -2);
-    let m3 = g.mul(rx_of(&mut g, x), xm2);
+    let r1 = g.recip(x);
+    let m3 = g.mul(r1, xm2);
     assert_eq!(m3, g.powi(x, -3));
     // ...but x²·x⁻¹ is not merged into x (it is NaN at 0).
     let x2 = g.powi(x, 2);
