@@ -16,6 +16,15 @@ pub fn load(spec: &Path) -> Result<System> {
     tros_spec::load(spec).map_err(miette::Report::new)
 }
 
+/// Write to stdout; a closed pipe (`tros emit … | head`) is not an error.
+fn print_out(text: &str) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(text.as_bytes()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        r => r.into_diagnostic(),
+    }
+}
+
 fn say_backend(backend: &Backend) {
     if let Backend::Interpreted { why } = backend {
         eprintln!("note: interpreting the symbolic kernels: {why}");
@@ -84,8 +93,11 @@ pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
     model.positions(&q, &mut x);
     let mut elements = vec![tros_runtime::ElementState::default(); system.elements.len()];
     model.element_states(&q, &mut elements);
+    use std::fmt::Write as _;
+    let mut text = String::new();
     if let Some(r) = report {
-        println!(
+        let _ = writeln!(
+            text,
             "{}: static equilibrium in {} Newton iterations, residual {:.3e} N, held: [{}]",
             system.name,
             r.iterations,
@@ -93,16 +105,16 @@ pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
             r.held.join(", ")
         );
     }
-    println!("\npoint,{}", ["x", "y", "z"][..dim].join(","));
+    let _ = writeln!(text, "\npoint,{}", ["x", "y", "z"][..dim].join(","));
     for (i, p) in system.points.iter().enumerate() {
         let c: Vec<String> = x[i * dim..(i + 1) * dim].iter().map(|v| format!("{v:.9}")).collect();
-        println!("{},{}", p.name, c.join(","));
+        let _ = writeln!(text, "{},{}", p.name, c.join(","));
     }
-    println!("\nelement,tension,length,strain");
+    let _ = writeln!(text, "\nelement,tension,length,strain");
     for (e, s) in system.elements.iter().zip(&elements) {
-        println!("{},{:.6},{:.9},{:.6e}", e.name, s.tension, s.length, s.strain);
+        let _ = writeln!(text, "{},{:.6},{:.9},{:.6e}", e.name, s.tension, s.length, s.strain);
     }
-    Ok(())
+    print_out(&text)
 }
 
 /// `tros check`: validate every spec given; all errors of all files.
@@ -147,18 +159,11 @@ pub fn list() -> Result<()> {
 /// `tros equations`: the derived equations as Markdown with LaTeX.
 pub fn equations(spec: &Path) -> Result<()> {
     let system = load(spec)?;
-    let md = tros_codegen::equations_markdown(&system);
-    use std::io::Write;
-    std::io::stdout().write_all(md.as_bytes()).into_diagnostic()?;
-    Ok(())
+    print_out(&tros_codegen::equations_markdown(&system))
 }
 
 /// `tros emit`: the generated Rust kernels of a spec.
 pub fn emit(spec: &Path) -> Result<()> {
     let system = load(spec)?;
-    use std::io::Write;
-    std::io::stdout()
-        .write_all(tros_codegen::emit_file(&system).as_bytes())
-        .into_diagnostic()?;
-    Ok(())
+    print_out(&tros_codegen::emit_file(&system))
 }
