@@ -561,31 +561,3 @@ impl Graph {
             .collect()
     }
 }
-
-/// The value of one operation applied to operand values: the reference
-/// semantics shared by the tape, the tests and (textually) the emitter.
-#[inline]
-pub fn apply(op: &Op, x: f64, y: f64) -> f64 {
-    match *op {
-        Op::Const(c) => c,
-        Op::Sym(_) => unreachable!("symbols are inputs"),
-        Op::Add(..) => x + y,
-        Op::Sub(..) => x - y,
-        Op::Mul(..) => x * y,
-        Op::Div(..) => x / y,
-        Op::Neg(_) => -x,
-        Op::Recip(_) => 1.0 / x,
-        Op::Powi(_, n) => x.powi(n),
-        Op::Sqrt(_) => x.sqrt(),
-        Op::Relu(_) => x.max(0.0),
-        Op::Step(_) => {
-            if x > 0.0 {
-                1.0
-            } else {
-                0.0
-            }
-        }
-        Op::Sin(_) => x.sin(),
-        Op::Cos(_) => x.cos(),
-    }
-}

@@ -1,29 +1,37 @@
 //! The interpreter's evaluation form of the IR: a flat tape of instructions in
 //! topological order for a fixed set of outputs, evaluated without hashing or
-//! recursion. This is the reference semantics the tests compare against.
+//! recursion. This is the reference semantics the tests compare against:
+//! each instruction is one f64 operation, the same the emitter prints
+//! (`relu` is `max(x, 0)`, `step` is `x > 0 ? 1 : 0`).
 
-use crate::ir::{apply, ExprId, Graph, Op};
+use crate::ir::{ExprId, Graph, Op};
 
+/// One instruction; operands are slot numbers. Slots `0..n_inputs` hold the
+/// tape's inputs, slot `n_inputs + k` the result of instruction `k`.
 #[derive(Debug, Clone, Copy)]
-enum Arg {
-    None,
-    Slot(u32),
-    Input(u32),
-}
-
-#[derive(Debug, Clone)]
-struct Instr {
-    op: Op,
-    a: Arg,
-    b: Arg,
+enum Ins {
+    Const(f64),
+    Add(u32, u32),
+    Sub(u32, u32),
+    Mul(u32, u32),
+    Div(u32, u32),
+    Neg(u32),
+    Recip(u32),
+    Powi(u32, i32),
+    Sqrt(u32),
+    Relu(u32),
+    Step(u32),
+    Sin(u32),
+    Cos(u32),
 }
 
 /// Compiled evaluation of a list of outputs.
 #[derive(Debug, Clone)]
 pub struct Tape {
-    instrs: Vec<Instr>,
-    outputs: Vec<Arg>,
-    n_inputs: usize,
+    /// Symbol number of each input slot.
+    inputs: Vec<u32>,
+    instrs: Vec<Ins>,
+    outputs: Vec<u32>,
 }
 
 impl Tape {
@@ -32,27 +40,41 @@ impl Tape {
     pub fn new(g: &Graph, outputs: &[ExprId]) -> Self {
         let order = g.reachable(outputs);
         let mut slot = vec![u32::MAX; g.len()];
-        let mut instrs = Vec::new();
-        let arg = |slot: &[u32], g: &Graph, id: ExprId| match g.op(id) {
-            Op::Sym(s) => Arg::Input(s),
-            _ => Arg::Slot(slot[id.index()]),
-        };
+        let mut inputs = Vec::new();
         for &id in &order {
-            let op = g.op(id);
-            if let Op::Sym(_) = op {
-                continue;
+            if let Op::Sym(s) = g.op(id) {
+                slot[id.index()] = inputs.len() as u32;
+                inputs.push(s);
             }
-            let (ch, _) = op.children();
-            let a = ch[0].map_or(Arg::None, |c| arg(&slot, g, c));
-            let b = ch[1].map_or(Arg::None, |c| arg(&slot, g, c));
-            slot[id.index()] = instrs.len() as u32;
-            instrs.push(Instr { op, a, b });
         }
-        let outputs = outputs.iter().map(|&o| arg(&slot, g, o)).collect();
+        let n_in = inputs.len() as u32;
+        let mut instrs = Vec::new();
+        for &id in &order {
+            let s = |e: ExprId| slot[e.index()];
+            let ins = match g.op(id) {
+                Op::Sym(_) => continue,
+                Op::Const(c) => Ins::Const(c),
+                Op::Add(a, b) => Ins::Add(s(a), s(b)),
+                Op::Sub(a, b) => Ins::Sub(s(a), s(b)),
+                Op::Mul(a, b) => Ins::Mul(s(a), s(b)),
+                Op::Div(a, b) => Ins::Div(s(a), s(b)),
+                Op::Neg(a) => Ins::Neg(s(a)),
+                Op::Recip(a) => Ins::Recip(s(a)),
+                Op::Powi(a, n) => Ins::Powi(s(a), n),
+                Op::Sqrt(a) => Ins::Sqrt(s(a)),
+                Op::Relu(a) => Ins::Relu(s(a)),
+                Op::Step(a) => Ins::Step(s(a)),
+                Op::Sin(a) => Ins::Sin(s(a)),
+                Op::Cos(a) => Ins::Cos(s(a)),
+            };
+            slot[id.index()] = n_in + instrs.len() as u32;
+            instrs.push(ins);
+        }
+        let outputs = outputs.iter().map(|&o| slot[o.index()]).collect();
         Tape {
+            inputs,
             instrs,
             outputs,
-            n_inputs: g.symbols().len(),
         }
     }
 
@@ -69,26 +91,41 @@ impl Tape {
         self.instrs.is_empty()
     }
 
-    /// Evaluate: `inputs` indexed by symbol number (at least as many as the
-    /// graph had symbols when the tape was built), results into `out`.
-    /// `scratch` is reused between calls.
-    pub fn eval(&self, inputs: &[f64], scratch: &mut Vec<f64>, out: &mut [f64]) {
-        debug_assert!(inputs.len() >= self.n_inputs);
-        scratch.clear();
-        scratch.reserve(self.instrs.len());
-        let get = |s: &[f64], a: Arg| match a {
-            Arg::Slot(i) => s[i as usize],
-            Arg::Input(i) => inputs[i as usize],
-            Arg::None => 0.0,
-        };
-        for ins in &self.instrs {
-            let x = get(scratch, ins.a);
-            let y = get(scratch, ins.b);
-            let v = apply(&ins.op, x, y);
-            scratch.push(v);
+    /// Evaluate: `inputs` indexed by symbol number, results into `out`.
+    /// `slots` is scratch space reused between calls.
+    pub fn eval(&self, inputs: &[f64], slots: &mut Vec<f64>, out: &mut [f64]) {
+        let n_in = self.inputs.len();
+        slots.resize(n_in + self.instrs.len(), 0.0);
+        for (x, &s) in slots.iter_mut().zip(&self.inputs) {
+            *x = inputs[s as usize];
         }
-        for (o, &a) in out.iter_mut().zip(&self.outputs) {
-            *o = get(scratch, a);
+        for (k, ins) in self.instrs.iter().enumerate() {
+            let v = |i: u32| slots[i as usize];
+            let r = match *ins {
+                Ins::Const(c) => c,
+                Ins::Add(a, b) => v(a) + v(b),
+                Ins::Sub(a, b) => v(a) - v(b),
+                Ins::Mul(a, b) => v(a) * v(b),
+                Ins::Div(a, b) => v(a) / v(b),
+                Ins::Neg(a) => -v(a),
+                Ins::Recip(a) => 1.0 / v(a),
+                Ins::Powi(a, n) => v(a).powi(n),
+                Ins::Sqrt(a) => v(a).sqrt(),
+                Ins::Relu(a) => v(a).max(0.0),
+                Ins::Step(a) => {
+                    if v(a) > 0.0 {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                }
+                Ins::Sin(a) => v(a).sin(),
+                Ins::Cos(a) => v(a).cos(),
+            };
+            slots[n_in + k] = r;
+        }
+        for (o, &s) in out.iter_mut().zip(&self.outputs) {
+            *o = slots[s as usize];
         }
     }
 
