@@ -278,6 +278,15 @@ impl Recorder<'_> {
         Ok(())
     }
 
+    fn progress_permille(&self, t: f64) -> u64 {
+        let frac = if self.t_end > 0.0 {
+            (t / self.t_end).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        (frac * 1000.0) as u64
+    }
+
     fn progress(&mut self, t: f64) {
         self.steps += 1;
         if !self.progress_wanted {
@@ -289,14 +298,18 @@ impl Recorder<'_> {
             if !self.steps.is_multiple_of(64) || self.start.elapsed() < Duration::from_secs(1) {
                 return;
             }
-            let bar = indicatif::ProgressBar::new(1000);
+            let bar = indicatif::ProgressBar::new(1000).with_elapsed(self.start.elapsed());
             bar.set_style(
                 indicatif::ProgressStyle::with_template(
-                    "{elapsed_precise} [{bar:40}] {msg} (eta {eta})",
+                    "{elapsed_precise} [{wide_bar}] {msg} eta {eta}",
                 )
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                 .progress_chars("=> "),
             );
+            // Start from where the run is, so the rate (and eta) only counts
+            // progress made while the bar is shown.
+            bar.set_position(self.progress_permille(t));
+            bar.reset_eta();
             self.bar = Some(bar);
         }
         if let Some(bar) = &self.bar {
@@ -307,7 +320,7 @@ impl Recorder<'_> {
                     1.0
                 };
                 bar.set_position((frac * 1000.0) as u64);
-                bar.set_message(format!("t = {t:.4} s of {:.4} s", self.t_end));
+                bar.set_message(format!("t = {t:.4}/{} s", self.t_end));
             }
         }
     }
