@@ -20,6 +20,8 @@ fn shortened(dir: &Path, name: &str, t_end: &str) -> PathBuf {
     for line in text.lines() {
         if line.trim_start().starts_with("t_end") {
             out.push_str(&format!("t_end = {t_end}\n"));
+        } else if line.trim_start().starts_with("shape_times") {
+            // The bundled shape times lie beyond the shortened end.
         } else {
             out.push_str(line);
             out.push('\n');

@@ -135,7 +135,7 @@ fn lumped_statics_converge_to_the_elastic_catenary_at_second_order() {
         ("shape", errs(&|l| l.shape_error)),
     ];
     for (what, e) in &quantities {
-        eprintln!("{what}: errors {e:.3e?}");
+        eprintln!("{what}: errors {:?}", e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>());
         for w in e.windows(2) {
             let order = (w[0] / w[1]).log2();
             assert!((1.8..2.3).contains(&order), "{what}: observed order {order:.3} ({e:?})");

@@ -4,7 +4,7 @@
 
 mod common;
 use common::*;
-use tros_runtime::{ElementState, Model, Triplets};
+use tros_runtime::{ElementState, Triplets};
 
 const STATES: usize = 25;
 

@@ -40,7 +40,7 @@ fn rk4(mut s: [f64; 4], t_end: f64, h: f64) -> [f64; 4] {
 #[test]
 fn elastic_pendulum_matches_an_independent_polar_integration() {
     // Start stretched, off vertical, moving sideways: swing and stretch couple.
-    let (x0, y0, vx0, vy0) = (1.0, -1.3, 0.4, 0.0);
+    let (x0, y0, vx0, vy0): (f64, f64, f64, f64) = (1.0, -1.3, 0.4, 0.0);
     let spec = format!(
         r#"
 [model]
