@@ -166,7 +166,8 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
 
 /// Output times: `0, interval, 2·interval, …, t_end` (t_end always
 /// included) and the shape times within `[0, t_end]`, sorted, with times
-/// closer than `1e-9·interval` merged (the multiple of the interval wins).
+/// closer than `1e-9·interval` merged (the shape time's value wins, except
+/// at 0 and t_end).
 pub fn output_times(system: &System) -> Vec<f64> {
     let t_end = system.solver.t_end;
     let dt = system.output.interval;
@@ -185,11 +186,16 @@ pub fn output_times(system: &System) -> Vec<f64> {
         times.push(t_end);
     }
     for &t in &system.output.shape_times {
-        if t.is_finite()
-            && (0.0..=t_end).contains(&t)
-            && !times.iter().any(|&u| (u - t).abs() <= eps)
-        {
-            times.push(t);
+        if !(t.is_finite() && (0.0..=t_end).contains(&t)) {
+            continue;
+        }
+        // A shape time on the grid (up to rounding of k·interval) replaces
+        // that grid time, so the sample carries the time the user wrote;
+        // 0 and t_end stay exact.
+        match times.iter().position(|&u| (u - t).abs() <= eps) {
+            Some(i) if times[i] != 0.0 && times[i] != t_end => times[i] = t,
+            Some(_) => {}
+            None => times.push(t),
         }
     }
     times.sort_by(f64::total_cmp);

@@ -79,15 +79,17 @@ fn energy_is_conserved_to_the_tolerance() {
 }
 
 /// Samples at 0, 0.1, …, 2.0 (each exactly k·0.1) plus the shape time
-/// 0.25; the shape time 0.3 coincides with a multiple of the interval and
-/// 5.0 is outside the run.
+/// 0.25; the shape time 0.3 coincides with 3·0.1 = 0.30000000000000004 up
+/// to rounding and replaces it; 5.0 is outside the run.
 #[test]
 fn samples_at_the_right_times() {
     let (net, mut system) = pendulum(false);
     system.solver.t_end = 2.0;
     system.output.interval = 0.1;
-    system.output.shape_times = vec![0.25, 0.30000000000000004, 5.0];
+    system.output.shape_times = vec![0.25, 0.3, 5.0];
     let mut expected: Vec<f64> = (0..=20).map(|k| k as f64 * 0.1).collect();
+    assert_ne!(expected[3], 0.3);
+    expected[3] = 0.3;
     expected[20] = 2.0;
     expected.push(0.25);
     expected.sort_by(f64::total_cmp);
