@@ -918,6 +918,8 @@ fn locate_event<S: OdeSystem>(
     let mut side = 0i32;
     let tol = (1e-10 * h).max(8.0 * f64::EPSILON * t.abs().max(h));
     let mut iterations = 0;
+    // `w.ynew` holds the state at `b` (on entry: the accepted full step).
+    let mut ynew_at_b = true;
     loop {
         if b - a <= tol || iterations >= 100 {
             break;
@@ -939,6 +941,7 @@ fn locate_event<S: OdeSystem>(
         if let Some((k2, _)) = pick(&g_at_a, g_trial, a, c) {
             // Some event crossed before c: the earliest root lies in (a, c).
             b = c;
+            ynew_at_b = true;
             if k2 != k {
                 k = k2;
                 ga = g_at_a[k];
@@ -955,6 +958,7 @@ fn locate_event<S: OdeSystem>(
         } else {
             // c is on the old side of every event.
             a = c;
+            ynew_at_b = false;
             ga = g_trial[k];
             g_at_a.copy_from_slice(g_trial);
             if side == 1 {
@@ -963,9 +967,11 @@ fn locate_event<S: OdeSystem>(
             side = 1;
         }
     }
-    // Final step onto b (past the root), so the kink lies on its end.
-    if let StepError::NonFinite(i) = rk_step(sys, t, y, b, opts, w, stats) {
-        return Err(i);
+    // The step onto b (past the root), so the kink lies on its end.
+    if !ynew_at_b {
+        if let StepError::NonFinite(i) = rk_step(sys, t, y, b, opts, w, stats) {
+            return Err(i);
+        }
     }
     Ok((b, k))
 }
