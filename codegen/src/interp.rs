@@ -2,6 +2,10 @@
 //! one compiled [`Tape`] per kernel and method, mirroring the methods of
 //! `tros_runtime::Model`. It is the reference the emitted code is tested
 //! against, and a way to run a spec without compiling it.
+//!
+//! Instances of a run are evaluated in blocks of [`BLOCK`] lanes (one
+//! instruction dispatch per block), and results are accumulated instance by
+//! instance in the same order as the emitted code, so both agree bit for bit.
 
 use std::sync::Mutex;
 
@@ -9,7 +13,7 @@ use tros_spec::System;
 
 use crate::ir::{ExprId, Graph, Node};
 use crate::lower::{compile, ElementRun, ModelIr, PointRun};
-use crate::tape::Tape;
+use crate::tape::{Tape, BLOCK};
 
 /// Entries of a row-major `n×n` block that are not the constant zero:
 /// `(row, col, expr)`.
@@ -20,50 +24,107 @@ pub(crate) fn nonzero_block(block: &[ExprId], n: usize) -> Vec<(usize, usize, Ex
         .collect()
 }
 
-fn sym_index(g: &Graph, ids: &[ExprId]) -> Vec<usize> {
-    ids.iter()
-        .map(|&s| match g.node(s) {
-            Node::Sym(k) => k as usize,
-            _ => unreachable!("kernel inputs are symbols"),
-        })
-        .collect()
+fn sym_number(g: &Graph, id: ExprId) -> u32 {
+    match g.node(id) {
+        Node::Sym(k) => k,
+        _ => unreachable!("kernel inputs are symbols"),
+    }
+}
+
+/// A tape and, per input, which local value feeds it: for elements the local
+/// coordinate index, for points `(0 = q | 1 = v | 2 = f, index)` packed as
+/// `3·index + source`.
+struct KTape {
+    tape: Tape,
+    locals: Vec<usize>,
+}
+
+impl KTape {
+    fn new(g: &Graph, outputs: &[ExprId], local_of: &dyn Fn(u32) -> usize) -> Self {
+        let tape = Tape::new(g, outputs);
+        let locals = tape.input_symbols().iter().map(|&s| local_of(s)).collect();
+        KTape { tape, locals }
+    }
 }
 
 struct ElementTapes {
     n_a: usize,
     n_b: usize,
     stride: usize,
-    inputs: Vec<usize>,
-    force: Tape,
-    jacobian: Tape,
+    force: KTape,
+    jacobian: KTape,
     jacobian_at: Vec<(usize, usize)>,
-    states: Tape,
-    energy: Tape,
-    event: Option<Tape>,
+    states: KTape,
+    energy: KTape,
+    event: Option<KTape>,
     runs: Vec<ElementRun>,
+}
+
+/// Where one element instance sits.
+#[derive(Clone, Copy)]
+struct ElementAt {
+    da: usize,
+    db: usize,
+    element: usize,
+    event: usize,
+}
+
+impl ElementAt {
+    fn new(t: &ElementTapes, r: &ElementRun, k: usize) -> Self {
+        ElementAt {
+            da: r.dof_a + if t.n_a > 0 { k * t.stride } else { 0 },
+            db: r.dof_b + if t.n_b > 0 { k * t.stride } else { 0 },
+            element: r.element + k,
+            event: r.event + k,
+        }
+    }
+    /// Global dof of local coordinate `i`.
+    #[inline]
+    fn dof(&self, t: &ElementTapes, i: usize) -> usize {
+        if i < t.n_a {
+            self.da + i
+        } else {
+            self.db + i - t.n_a
+        }
+    }
 }
 
 struct PointTapes {
     n: usize,
-    coords: Vec<usize>,
-    rates: Vec<usize>,
-    force_inputs: Vec<usize>,
-    position: Tape,
-    velocity: Tape,
-    force: Tape,
-    jacobian: Tape,
+    position: KTape,
+    velocity: KTape,
+    force: KTape,
+    jacobian: KTape,
     jacobian_at: Vec<(usize, usize)>,
-    mass: Tape,
+    mass: KTape,
     mass_at: Vec<(usize, usize)>,
-    energy: Tape,
-    acceleration: Tape,
+    energy: KTape,
+    acceleration: KTape,
     runs: Vec<PointRun>,
 }
 
+/// The arrays point kernels read: coordinates, rates, forces.
+struct Sources<'s> {
+    q: &'s [f64],
+    v: &'s [f64],
+    f: &'s [f64],
+}
+
+impl Sources<'_> {
+    #[inline]
+    fn get(&self, local: usize, dof: usize) -> f64 {
+        let i = dof + local / 3;
+        match local % 3 {
+            0 => self.q[i],
+            1 => self.v[i],
+            _ => self.f[i],
+        }
+    }
+}
+
 struct Scratch {
-    inputs: Vec<f64>,
     slots: Vec<f64>,
-    out: Vec<f64>,
+    forces: Vec<f64>,
 }
 
 /// Numerical evaluation of a system's kernels.
@@ -77,18 +138,7 @@ pub struct Interpreter {
     event_elements: Vec<usize>,
     elements: Vec<ElementTapes>,
     points: Vec<PointTapes>,
-    n_symbols: usize,
     scratch: Mutex<Scratch>,
-}
-
-impl Scratch {
-    fn new(n_symbols: usize) -> Self {
-        Scratch {
-            inputs: vec![0.0; n_symbols],
-            slots: Vec::new(),
-            out: Vec::new(),
-        }
-    }
 }
 
 // Scratch buffers live behind a mutex so the interpreter is `Sync` (the
@@ -107,18 +157,24 @@ impl Interpreter {
             .iter()
             .map(|k| {
                 let n = k.n_local();
+                let syms: Vec<u32> = k.coords.iter().map(|&c| sym_number(g, c)).collect();
+                let local_of = |s: u32| {
+                    syms.iter()
+                        .position(|&x| x == s)
+                        .expect("element input is a coordinate")
+                };
                 let jac = nonzero_block(&k.jacobian, n);
+                let jac_exprs: Vec<ExprId> = jac.iter().map(|e| e.2).collect();
                 ElementTapes {
                     n_a: k.n_a,
                     n_b: k.n_b,
                     stride: k.stride,
-                    inputs: sym_index(g, &k.coords),
-                    force: Tape::new(g, &k.force),
-                    jacobian: Tape::new(g, &jac.iter().map(|e| e.2).collect::<Vec<_>>()),
+                    force: KTape::new(g, &k.force, &local_of),
+                    jacobian: KTape::new(g, &jac_exprs, &local_of),
                     jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
-                    states: Tape::new(g, &[k.tension, k.length, k.strain]),
-                    energy: Tape::new(g, &[k.energy]),
-                    event: k.event.map(|e| Tape::new(g, &[e])),
+                    states: KTape::new(g, &[k.tension, k.length, k.strain], &local_of),
+                    energy: KTape::new(g, &[k.energy], &local_of),
+                    event: k.event.map(|e| KTape::new(g, &[e], &local_of)),
                     runs: k.runs.clone(),
                 }
             })
@@ -128,22 +184,30 @@ impl Interpreter {
             .iter()
             .map(|k| {
                 let n = k.n_dof;
+                let groups = [&k.coords, &k.rates, &k.force_inputs];
+                let local_of = |s: u32| {
+                    for (src, group) in groups.iter().enumerate() {
+                        if let Some(i) = group.iter().position(|&x| sym_number(g, x) == s) {
+                            return 3 * i + src;
+                        }
+                    }
+                    unreachable!("point input is q, v or f")
+                };
                 let jac = nonzero_block(&k.jacobian, n);
                 let mass = nonzero_block(&k.mass_matrix, n);
+                let exprs =
+                    |b: &[(usize, usize, ExprId)]| b.iter().map(|e| e.2).collect::<Vec<_>>();
                 PointTapes {
                     n,
-                    coords: sym_index(g, &k.coords),
-                    rates: sym_index(g, &k.rates),
-                    force_inputs: sym_index(g, &k.force_inputs),
-                    position: Tape::new(g, &k.position),
-                    velocity: Tape::new(g, &k.velocity),
-                    force: Tape::new(g, &k.force),
-                    jacobian: Tape::new(g, &jac.iter().map(|e| e.2).collect::<Vec<_>>()),
+                    position: KTape::new(g, &k.position, &local_of),
+                    velocity: KTape::new(g, &k.velocity, &local_of),
+                    force: KTape::new(g, &k.force, &local_of),
+                    jacobian: KTape::new(g, &exprs(&jac), &local_of),
                     jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
-                    mass: Tape::new(g, &mass.iter().map(|e| e.2).collect::<Vec<_>>()),
+                    mass: KTape::new(g, &exprs(&mass), &local_of),
                     mass_at: mass.iter().map(|e| (e.0, e.1)).collect(),
-                    energy: Tape::new(g, &[k.kinetic, k.gravity, k.external]),
-                    acceleration: Tape::new(g, &k.acceleration),
+                    energy: KTape::new(g, &[k.kinetic, k.gravity, k.external], &local_of),
+                    acceleration: KTape::new(g, &k.acceleration, &local_of),
                     runs: k.runs.clone(),
                 }
             })
@@ -158,8 +222,10 @@ impl Interpreter {
             event_elements: ir.event_elements.clone(),
             elements,
             points,
-            n_symbols: g.symbols().len(),
-            scratch: Mutex::new(Scratch::new(g.symbols().len())),
+            scratch: Mutex::new(Scratch {
+                slots: Vec::new(),
+                forces: Vec::new(),
+            }),
         }
     }
 
@@ -189,284 +255,269 @@ impl Interpreter {
         self.event_elements[k]
     }
 
-    /// Visit every element instance: `(tapes, element, dof_a, dof_b, event)`.
-    fn each_element(&self, mut f: impl FnMut(&ElementTapes, usize, usize, usize, usize)) {
+    /// Run `f` with the scratch buffers (fresh ones if another thread holds
+    /// them).
+    fn with_scratch<R>(&self, f: impl FnOnce(&mut Scratch) -> R) -> R {
+        match self.scratch.try_lock() {
+            Ok(mut s) => f(&mut s),
+            Err(_) => f(&mut Scratch {
+                slots: Vec::new(),
+                forces: Vec::new(),
+            }),
+        }
+    }
+
+    /// Evaluate the tape `pick` chooses for every element instance, then hand
+    /// each instance's outputs to `sink(tapes, outputs, at)` in order.
+    fn elements_eval<'a>(
+        &'a self,
+        slots: &mut Vec<f64>,
+        q: &[f64],
+        pick: impl Fn(&'a ElementTapes) -> Option<&'a KTape>,
+        mut sink: impl FnMut(&ElementTapes, &dyn Fn(usize) -> f64, ElementAt),
+    ) {
         for t in &self.elements {
+            let Some(kt) = pick(t) else { continue };
             for r in &t.runs {
-                for k in 0..r.count {
-                    let da = r.dof_a + if t.n_a > 0 { k * t.stride } else { 0 };
-                    let db = r.dof_b + if t.n_b > 0 { k * t.stride } else { 0 };
-                    f(t, r.element + k, da, db, r.event + k);
+                let mut start = 0;
+                while start < r.count {
+                    let n = (r.count - start).min(BLOCK);
+                    kt.tape.eval_block(n, slots, |i, lane| {
+                        let at = ElementAt::new(t, r, start + lane);
+                        q[at.dof(t, kt.locals[i])]
+                    });
+                    for lane in 0..n {
+                        let at = ElementAt::new(t, r, start + lane);
+                        let s: &[f64] = slots;
+                        sink(t, &|o| kt.tape.block_output(s, o, lane), at);
+                    }
+                    start += n;
                 }
             }
         }
     }
 
-    fn each_point(&self, mut f: impl FnMut(&PointTapes, usize, usize)) {
+    /// Like [`Self::elements_eval`] for points; `sink(tapes, outputs, dof, point)`.
+    fn points_eval<'a>(
+        &'a self,
+        slots: &mut Vec<f64>,
+        src: &Sources,
+        pick: impl Fn(&'a PointTapes) -> Option<&'a KTape>,
+        mut sink: impl FnMut(&PointTapes, &dyn Fn(usize) -> f64, usize, usize),
+    ) {
         for t in &self.points {
+            let Some(kt) = pick(t) else { continue };
             for r in &t.runs {
-                for k in 0..r.count {
-                    f(t, r.point + k, r.dof + k * t.n);
+                let mut start = 0;
+                while start < r.count {
+                    let n = (r.count - start).min(BLOCK);
+                    kt.tape.eval_block(n, slots, |i, lane| {
+                        src.get(kt.locals[i], r.dof + (start + lane) * t.n)
+                    });
+                    for lane in 0..n {
+                        let k = start + lane;
+                        let s: &[f64] = slots;
+                        sink(
+                            t,
+                            &|o| kt.tape.block_output(s, o, lane),
+                            r.dof + k * t.n,
+                            r.point + k,
+                        );
+                    }
+                    start += n;
                 }
             }
         }
-    }
-
-    /// Evaluate an element tape at the element's end coordinates.
-    fn run_element(
-        s: &mut Scratch,
-        t: &ElementTapes,
-        tape: &Tape,
-        q: &[f64],
-        da: usize,
-        db: usize,
-    ) {
-        for (i, &sym) in t.inputs.iter().enumerate() {
-            s.inputs[sym] = if i < t.n_a {
-                q[da + i]
-            } else {
-                q[db + i - t.n_a]
-            };
-        }
-        s.out.resize(tape.n_outputs(), 0.0);
-        tape.eval(&s.inputs, &mut s.slots, &mut s.out);
-    }
-
-    /// Global dof of local coordinate `i` of an element.
-    fn element_dof(t: &ElementTapes, i: usize, da: usize, db: usize) -> usize {
-        if i < t.n_a {
-            da + i
-        } else {
-            db + i - t.n_a
-        }
-    }
-
-    fn run_point(
-        s: &mut Scratch,
-        t: &PointTapes,
-        tape: &Tape,
-        q: &[f64],
-        v: Option<&[f64]>,
-        dof: usize,
-    ) {
-        for (i, &sym) in t.coords.iter().enumerate() {
-            s.inputs[sym] = q[dof + i];
-        }
-        if let Some(v) = v {
-            for (i, &sym) in t.rates.iter().enumerate() {
-                s.inputs[sym] = v[dof + i];
-            }
-        }
-        s.out.resize(tape.n_outputs(), 0.0);
-        tape.eval(&s.inputs, &mut s.slots, &mut s.out);
     }
 
     /// Generalized forces `F(q)` (overwrites `f`).
     pub fn forces(&self, q: &[f64], f: &mut [f64]) {
         f[..self.n_dof].fill(0.0);
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_element(|t, _, da, db, _| {
-            Self::run_element(s, t, &t.force, q, da, db);
-            for i in 0..t.n_a + t.n_b {
-                f[Self::element_dof(t, i, da, db)] += s.out[i];
-            }
-        });
-        self.each_point(|t, _, dof| {
-            if t.n > 0 {
-                Self::run_point(s, t, &t.force, q, None, dof);
-                for i in 0..t.n {
-                    f[dof + i] += s.out[i];
-                }
-            }
+        self.with_scratch(|s| {
+            self.elements_eval(
+                &mut s.slots,
+                q,
+                |t| Some(&t.force),
+                |t, out, at| {
+                    for i in 0..t.n_a + t.n_b {
+                        f[at.dof(t, i)] += out(i);
+                    }
+                },
+            );
+            let src = Sources { q, v: &[], f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| (t.n > 0).then_some(&t.force),
+                |t, out, dof, _| {
+                    for i in 0..t.n {
+                        f[dof + i] += out(i);
+                    }
+                },
+            );
         });
     }
 
     /// Generalized accelerations `M⁻¹ F(q)`.
     pub fn accelerations(&self, q: &[f64], _v: &[f64], a: &mut [f64]) {
         self.forces(q, a);
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_point(|t, _, dof| {
-            if t.n == 0 {
-                return;
-            }
-            for i in 0..t.n {
-                s.inputs[t.force_inputs[i]] = a[dof + i];
-            }
-            Self::run_point(s, t, &t.acceleration, q, None, dof);
-            a[dof..dof + t.n].copy_from_slice(&s.out[..t.n]);
+        self.with_scratch(|s| {
+            let mut forces = std::mem::take(&mut s.forces);
+            forces.clear();
+            forces.extend_from_slice(&a[..self.n_dof]);
+            let src = Sources {
+                q,
+                v: &[],
+                f: &forces,
+            };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| (t.n > 0).then_some(&t.acceleration),
+                |t, out, dof, _| {
+                    for i in 0..t.n {
+                        a[dof + i] = out(i);
+                    }
+                },
+            );
+            s.forces = forces;
         });
     }
 
     /// Static Jacobian `∂F/∂q` as triplets (duplicates add up).
     pub fn jacobian(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
-        let mut out = Vec::new();
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_element(|t, _, da, db, _| {
-            Self::run_element(s, t, &t.jacobian, q, da, db);
-            for (k, &(r, c)) in t.jacobian_at.iter().enumerate() {
-                out.push((
-                    Self::element_dof(t, r, da, db),
-                    Self::element_dof(t, c, da, db),
-                    s.out[k],
-                ));
-            }
+        let mut jac = Vec::new();
+        self.with_scratch(|s| {
+            self.elements_eval(
+                &mut s.slots,
+                q,
+                |t| Some(&t.jacobian),
+                |t, out, at| {
+                    for (k, &(r, c)) in t.jacobian_at.iter().enumerate() {
+                        jac.push((at.dof(t, r), at.dof(t, c), out(k)));
+                    }
+                },
+            );
+            let src = Sources { q, v: &[], f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| (!t.jacobian_at.is_empty()).then_some(&t.jacobian),
+                |t, out, dof, _| {
+                    for (k, &(r, c)) in t.jacobian_at.iter().enumerate() {
+                        jac.push((dof + r, dof + c, out(k)));
+                    }
+                },
+            );
         });
-        self.each_point(|t, _, dof| {
-            if !t.jacobian_at.is_empty() {
-                Self::run_point(s, t, &t.jacobian, q, None, dof);
-                for (k, &(r, c)) in t.jacobian_at.iter().enumerate() {
-                    out.push((dof + r, dof + c, s.out[k]));
-                }
-            }
-        });
-        out
+        jac
     }
 
     /// Mass matrix as triplets.
     pub fn mass_matrix(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
-        let mut out = Vec::new();
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_point(|t, _, dof| {
-            if !t.mass_at.is_empty() {
-                Self::run_point(s, t, &t.mass, q, None, dof);
-                for (k, &(r, c)) in t.mass_at.iter().enumerate() {
-                    out.push((dof + r, dof + c, s.out[k]));
-                }
-            }
+        let mut m = Vec::new();
+        self.with_scratch(|s| {
+            let src = Sources { q, v: &[], f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| (!t.mass_at.is_empty()).then_some(&t.mass),
+                |t, out, dof, _| {
+                    for (k, &(r, c)) in t.mass_at.iter().enumerate() {
+                        m.push((dof + r, dof + c, out(k)));
+                    }
+                },
+            );
         });
-        out
+        m
     }
 
     /// `[kinetic, elastic, gravity, external]` (J).
     pub fn energy(&self, q: &[f64], v: &[f64]) -> [f64; 4] {
         let mut e = [0.0; 4];
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_element(|t, _, da, db, _| {
-            Self::run_element(s, t, &t.energy, q, da, db);
-            e[1] += s.out[0];
-        });
-        self.each_point(|t, _, dof| {
-            if t.n > 0 {
-                Self::run_point(s, t, &t.energy, q, Some(v), dof);
-                e[0] += s.out[0];
-                e[2] += s.out[1];
-                e[3] += s.out[2];
-            }
+        self.with_scratch(|s| {
+            self.elements_eval(
+                &mut s.slots,
+                q,
+                |t| Some(&t.energy),
+                |_, out, _| e[1] += out(0),
+            );
+            let src = Sources { q, v, f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| (t.n > 0).then_some(&t.energy),
+                |_, out, _, _| {
+                    e[0] += out(0);
+                    e[2] += out(1);
+                    e[3] += out(2);
+                },
+            );
         });
         e
     }
 
     /// `[tension, length, strain]` of every element.
     pub fn element_states(&self, q: &[f64]) -> Vec<[f64; 3]> {
-        let mut out = vec![[0.0; 3]; self.n_elements];
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_element(|t, e, da, db, _| {
-            Self::run_element(s, t, &t.states, q, da, db);
-            out[e] = [s.out[0], s.out[1], s.out[2]];
+        let mut states = vec![[0.0; 3]; self.n_elements];
+        self.with_scratch(|s| {
+            self.elements_eval(
+                &mut s.slots,
+                q,
+                |t| Some(&t.states),
+                |_, out, at| {
+                    states[at.element] = [out(0), out(1), out(2)];
+                },
+            );
         });
-        out
+        states
     }
 
     /// Event functions `L − l` of the tension-only elements.
     pub fn events(&self, q: &[f64], g: &mut [f64]) {
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_element(|t, _, da, db, ev| {
-            if let Some(tape) = &t.event {
-                Self::run_element(s, t, tape, q, da, db);
-                g[ev] = s.out[0];
-            }
+        self.with_scratch(|s| {
+            self.elements_eval(
+                &mut s.slots,
+                q,
+                |t| t.event.as_ref(),
+                |_, out, at| g[at.event] = out(0),
+            );
         });
     }
 
     /// Positions of all points, `dimensions` each.
     pub fn positions(&self, q: &[f64], out: &mut [f64]) {
         let d = self.dimensions;
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_point(|t, p, dof| {
-            Self::run_point(s, t, &t.position, q, None, dof);
-            out[p * d..(p + 1) * d].copy_from_slice(&s.out[..d]);
+        self.with_scratch(|s| {
+            let src = Sources { q, v: &[], f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| Some(&t.position),
+                |_, x, _, p| {
+                    for i in 0..d {
+                        out[p * d + i] = x(i);
+                    }
+                },
+            );
         });
     }
 
     /// Velocities of all points, `dimensions` each.
     pub fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
         let d = self.dimensions;
-        let mut local;
-        let mut guard = self.scratch.try_lock();
-        let s: &mut Scratch = match guard.as_deref_mut() {
-            Ok(s) => s,
-            Err(_) => {
-                local = Scratch::new(self.n_symbols);
-                &mut local
-            }
-        };
-        self.each_point(|t, p, dof| {
-            Self::run_point(s, t, &t.velocity, q, Some(v), dof);
-            out[p * d..(p + 1) * d].copy_from_slice(&s.out[..d]);
+        self.with_scratch(|s| {
+            let src = Sources { q, v, f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| Some(&t.velocity),
+                |_, x, _, p| {
+                    for i in 0..d {
+                        out[p * d + i] = x(i);
+                    }
+                },
+            );
         });
     }
 }

@@ -25,6 +25,9 @@ enum Ins {
     Cos(u32),
 }
 
+/// Lanes of [`Tape::eval_block`].
+pub const BLOCK: usize = 32;
+
 /// Compiled evaluation of a list of outputs.
 #[derive(Debug, Clone)]
 pub struct Tape {
@@ -127,6 +130,72 @@ impl Tape {
         for (o, &s) in out.iter_mut().zip(&self.outputs) {
             *o = slots[s as usize];
         }
+    }
+
+    /// Symbol number of each input, in the order [`Tape::eval_block`] asks
+    /// for them.
+    pub fn input_symbols(&self) -> &[u32] {
+        &self.inputs
+    }
+
+    /// Evaluate `n ≤ BLOCK` instances at once, instruction by instruction
+    /// over all lanes (one dispatch per instruction, not per instance).
+    /// `load(i, lane)` gives input `i` (see [`Tape::input_symbols`]) of lane
+    /// `lane`; read results with [`Tape::block_output`].
+    pub fn eval_block(&self, n: usize, slots: &mut Vec<f64>, load: impl Fn(usize, usize) -> f64) {
+        debug_assert!(n <= BLOCK);
+        let n_in = self.inputs.len();
+        slots.resize((n_in + self.instrs.len()) * BLOCK, 0.0);
+        for i in 0..n_in {
+            for (lane, x) in slots[i * BLOCK..i * BLOCK + n].iter_mut().enumerate() {
+                *x = load(i, lane);
+            }
+        }
+        for (k, ins) in self.instrs.iter().enumerate() {
+            // Operands always precede the result: split there.
+            let (done, rest) = slots.split_at_mut((n_in + k) * BLOCK);
+            let dst = &mut rest[..n];
+            let src = |a: u32| &done[a as usize * BLOCK..a as usize * BLOCK + n];
+            match *ins {
+                Ins::Const(c) => dst.fill(c),
+                Ins::Add(a, b) => dst
+                    .iter_mut()
+                    .zip(src(a).iter().zip(src(b)))
+                    .for_each(|(d, (x, y))| *d = x + y),
+                Ins::Sub(a, b) => dst
+                    .iter_mut()
+                    .zip(src(a).iter().zip(src(b)))
+                    .for_each(|(d, (x, y))| *d = x - y),
+                Ins::Mul(a, b) => dst
+                    .iter_mut()
+                    .zip(src(a).iter().zip(src(b)))
+                    .for_each(|(d, (x, y))| *d = x * y),
+                Ins::Div(a, b) => dst
+                    .iter_mut()
+                    .zip(src(a).iter().zip(src(b)))
+                    .for_each(|(d, (x, y))| *d = x / y),
+                Ins::Neg(a) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = -x),
+                Ins::Recip(a) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = 1.0 / x),
+                Ins::Powi(a, p) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = x.powi(p)),
+                Ins::Sqrt(a) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = x.sqrt()),
+                Ins::Relu(a) => dst
+                    .iter_mut()
+                    .zip(src(a))
+                    .for_each(|(d, x)| *d = x.max(0.0)),
+                Ins::Step(a) => dst
+                    .iter_mut()
+                    .zip(src(a))
+                    .for_each(|(d, x)| *d = if *x > 0.0 { 1.0 } else { 0.0 }),
+                Ins::Sin(a) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = x.sin()),
+                Ins::Cos(a) => dst.iter_mut().zip(src(a)).for_each(|(d, x)| *d = x.cos()),
+            }
+        }
+    }
+
+    /// Output `o` of lane `lane` after [`Tape::eval_block`].
+    #[inline]
+    pub fn block_output(&self, slots: &[f64], o: usize, lane: usize) -> f64 {
+        slots[self.outputs[o] as usize * BLOCK + lane]
     }
 
     /// Convenience: evaluate into a fresh vector.
