@@ -410,3 +410,104 @@ fn every_point_kind_in_3d() {
         assert_eq!(sys.elements[it.event_element(k)].law, Law::TensionOnly);
     }
 }
+
+#[test]
+fn long_tether_crosses_evaluation_blocks() {
+    // 100 elements: the interior run spans several 32-lane blocks of the
+    // interpreter, with a partial last block.
+    let sys = falling(100, 5.0, Law::TensionOnly);
+    let it = Interpreter::new(&sys);
+    let mut rng = Rng(21);
+    for _ in 0..5 {
+        let (q, _) = random_state(&sys, &mut rng, 0.05, 0.0);
+        let mut f = vec![0.0; it.n_dof()];
+        it.forces(&q, &mut f);
+        let (hand, scale) = hand_point_forces(&sys, &q);
+        for (pi, p) in sys.points.iter().enumerate().skip(1) {
+            for i in 0..2 {
+                assert_close(
+                    f[p.dof_offset + i],
+                    hand[pi][i],
+                    scale[pi][i],
+                    1e-12,
+                    &format!("force on {}", p.name),
+                );
+            }
+        }
+        let x = positions(&sys, &q);
+        let states = it.element_states(&q);
+        let mut g = vec![0.0; it.n_events()];
+        it.events(&q, &mut g);
+        for (k, e) in sys.elements.iter().enumerate() {
+            let len = norm(&sub(&x[e.b], &x[e.a]));
+            assert_close(states[k][1], len, len, 1e-14, "length");
+            assert_close(g[k], len - e.rest_length, len, 1e-12, "event");
+        }
+        let mut pos = vec![0.0; 2 * sys.points.len()];
+        it.positions(&q, &mut pos);
+        for (pi, xp) in x.iter().enumerate() {
+            assert_eq!(&pos[2 * pi..2 * pi + 2], &xp[..]);
+        }
+    }
+}
+
+#[test]
+fn two_identical_tethers_share_kinds() {
+    // Two tethers of one make from one anchor: their interiors are one kind
+    // each for elements and nodes, laid out as several runs.
+    let mut sys = falling(6, 5.0, Law::Bilateral);
+    let dof = sys.n_dof;
+    sys.points.push(tros_spec::Point {
+        name: "second".into(),
+        mass: 5.0,
+        position: vec![0.0, -30.0],
+        velocity: vec![0.0, 0.0],
+        kind: tros_spec::PointKind::Free,
+        dof_offset: dof,
+        origin: tros_spec::PointOrigin::Node,
+    });
+    let second = sys.points.len() - 1;
+    add_tether(
+        &mut sys,
+        "other",
+        0,
+        second,
+        6,
+        30.0,
+        1.6e9 * 1.5e-4,
+        1.1e3 * 1.5e-4,
+        Law::Bilateral,
+        dof + 2,
+    );
+    let ir = tros_codegen::compile(&sys);
+    let free_free = ir
+        .elements
+        .iter()
+        .filter(|k| k.n_a == 2 && k.n_b == 2)
+        .count();
+    assert_eq!(
+        free_free, 1,
+        "one kind for every free–free element of this make"
+    );
+    assert!(
+        ir.elements.iter().any(|k| k.runs.len() > 1),
+        "several runs of one kind"
+    );
+    let it = Interpreter::new(&sys);
+    let mut rng = Rng(77);
+    let (q, _) = random_state(&sys, &mut rng, 0.3, 0.0);
+    let mut f = vec![0.0; it.n_dof()];
+    it.forces(&q, &mut f);
+    let (hand, scale) = hand_point_forces(&sys, &q);
+    for (pi, p) in sys.points.iter().enumerate().skip(1) {
+        for i in 0..2 {
+            assert_close(
+                f[p.dof_offset + i],
+                hand[pi][i],
+                scale[pi][i],
+                1e-12,
+                &p.name,
+            );
+        }
+    }
+}
