@@ -149,7 +149,20 @@ impl<'g> Body<'g> {
                         (quote!(#x + #lit), P_ADD)
                     }
                 }
-                _ => bin(a, b, P_ADD, quote!(+)),
+                // `x + (-c)·y` prints as `x - c·y`: `(-c)·y` is `-(c·y)`
+                // exactly (the sign of a product is exact), so again the
+                // value is unchanged.
+                _ => match (self.negative_term(b), self.negative_term(a)) {
+                    (Some(t), _) => {
+                        let l = self.operand(a, P_ADD);
+                        (quote!(#l - #t), P_ADD)
+                    }
+                    (None, Some(t)) => {
+                        let l = self.operand(b, P_ADD);
+                        (quote!(#l - #t), P_ADD)
+                    }
+                    _ => bin(a, b, P_ADD, quote!(+)),
+                },
             },
             Op::Sub(a, b) => bin(a, b, P_ADD, quote!(-)),
             Op::Mul(a, b) => bin(a, b, P_MUL, quote!(*)),
@@ -187,6 +200,26 @@ impl<'g> Body<'g> {
                 let x = self.receiver(a);
                 (quote!(#x.cos()), P_ATOM)
             }
+        }
+    }
+
+    /// For an unnamed `(-c)·y` with `c > 0`, the tokens of `c * y`.
+    fn negative_term(&self, id: ExprId) -> Option<TokenStream> {
+        if self.names[id.index()].is_some() {
+            return None;
+        }
+        match self.g.op(id) {
+            Op::Mul(k, y) | Op::Div(k, y) if self.g.as_const(y).is_none() => {
+                let c = self.g.as_const(k).filter(|c| *c < 0.0)?;
+                let lit = float_lit(-c, false);
+                let r = self.operand(y, P_MUL + 1);
+                Some(if matches!(self.g.op(id), Op::Div(..)) {
+                    quote!(#lit / #r)
+                } else {
+                    quote!(#lit * #r)
+                })
+            }
+            _ => None,
         }
     }
 
