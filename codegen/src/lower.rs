@@ -277,17 +277,13 @@ pub fn compile(system: &System) -> ModelIr {
             ));
         }
         let k = &mut points[ki];
-        let stride = k.n_dof;
+        // A point without dofs has dof 0 (and stride 0): only its index runs.
+        let dof = if n > 0 { p.dof_offset } else { 0 };
         match k.runs.last_mut() {
-            Some(r)
-                if r.point + r.count == pi
-                    && r.dof + r.count * stride == p.dof_offset * usize::from(n > 0) =>
-            {
-                r.count += 1
-            }
+            Some(r) if r.point + r.count == pi && r.dof + r.count * k.n_dof == dof => r.count += 1,
             _ => k.runs.push(PointRun {
                 point: pi,
-                dof: if n > 0 { p.dof_offset } else { 0 },
+                dof,
                 count: 1,
             }),
         }
@@ -331,13 +327,18 @@ pub fn compile(system: &System) -> ModelIr {
             if k.n_a > 0 { pa.dof_offset } else { 0 },
             if k.n_b > 0 { pb.dof_offset } else { 0 },
         );
-        let s = k.stride;
+        // Instance k of a run has its ends at `dof + k·stride` (a fixed end
+        // stays at 0); an element between two fixed points never runs.
+        let (sa, sb) = (
+            if k.n_a > 0 { k.stride } else { 0 },
+            if k.n_b > 0 { k.stride } else { 0 },
+        );
         match k.runs.last_mut() {
             Some(r)
-                if s > 0
+                if k.stride > 0
                     && r.element + r.count == ei
-                    && r.dof_a + r.count * s * usize::from(k.n_a > 0) == da
-                    && r.dof_b + r.count * s * usize::from(k.n_b > 0) == db =>
+                    && r.dof_a + r.count * sa == da
+                    && r.dof_b + r.count * sb == db =>
             {
                 r.count += 1
             }
