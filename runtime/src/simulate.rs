@@ -344,13 +344,12 @@ impl Observer for Recorder<'_> {
     }
 }
 
-/// Integrates the system from its initial state to `solver.t_end`.
-pub fn run(system: &System, model: &dyn Model, opts: &RunOptions) -> Result<RunRecord, RunError> {
-    let wall = Instant::now();
-    let (q0, v0, statics) = initial_state(system, model)?;
-    let n = system.n_dof;
+/// Integrator settings from the spec's `[solver]`: tolerances and step
+/// limits; the rest (controller constants, max-norm, 4th-order propagation,
+/// event location) are [`Options::default`].
+pub fn integrator_options(system: &System) -> Options {
     let s = &system.solver;
-    let iopts = Options {
+    Options {
         atol: s.atol,
         rtol: s.rtol,
         initial_step: s.initial_step,
@@ -358,7 +357,27 @@ pub fn run(system: &System, model: &dyn Model, opts: &RunOptions) -> Result<RunR
         max_step: s.max_step,
         max_steps: s.max_steps,
         ..Options::default()
-    };
+    }
+}
+
+/// Integrates the system from its initial state to `solver.t_end` with
+/// [`integrator_options`].
+pub fn run(system: &System, model: &dyn Model, opts: &RunOptions) -> Result<RunRecord, RunError> {
+    run_with(system, model, opts, &integrator_options(system))
+}
+
+/// [`run`] with explicit integrator settings (e.g. local extrapolation);
+/// `t_end` still comes from the system.
+pub fn run_with(
+    system: &System,
+    model: &dyn Model,
+    opts: &RunOptions,
+    iopts: &Options,
+) -> Result<RunRecord, RunError> {
+    let wall = Instant::now();
+    let (q0, v0, statics) = initial_state(system, model)?;
+    let n = system.n_dof;
+    let s = &system.solver;
     iopts
         .validate()
         .map_err(|e| RunError::Setup(e.to_string()))?;
@@ -406,7 +425,7 @@ pub fn run(system: &System, model: &dyn Model, opts: &RunOptions) -> Result<RunR
 
     let times = output_times(system);
     let mut dynamics = Dynamics { model, n };
-    let sol = integrate::integrate(&mut dynamics, 0.0, &y0, s.t_end, &times, &iopts, &mut rec)
+    let sol = integrate::integrate(&mut dynamics, 0.0, &y0, s.t_end, &times, iopts, &mut rec)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     if let Some(bar) = rec.bar.take() {
         bar.finish_and_clear();

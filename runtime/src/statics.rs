@@ -673,17 +673,30 @@ fn parabola_end_slope(d: f64, length: f64) -> f64 {
     0.5 * (lo + hi)
 }
 
-/// Places the interior nodes of every tether whose chord is shorter than its
-/// rest length on a parabola through its ends, in the plane of the chord and
-/// gravity, sagging along gravity; node `k` sits at the arc-length fraction
-/// of the rest lengths of the elements before it. The parabola's length is
-/// the rest length, adjusted (a fraction of a percent) so that the polyline
-/// through the nodes is the rest length stretched by the estimated sag
-/// tension: the elements then start slightly in tension, where the
-/// Jacobian is positive definite. Tethers that are taut (chord ≥ rest length) are
-/// left as they are. Without gravity (or with gravity along the chord) the
-/// sag goes to an arbitrary fixed side. Only points with generalized
-/// coordinates are moved (projected onto their constraints).
+/// Starting shape for tethers whose chord is shorter than their rest length
+/// (a straight, compressed line is a poor start for Newton).
+///
+/// With gravity (not along the chord) the interior nodes are put at the
+/// exact equilibrium of the tether alone with its ends where they are: the
+/// lumped weights `m_k |g|` on an elastic chain, found by shooting on the
+/// tension `(H, V)` at the `from` end (tension vectors `T_k = T_0 + Σ w`,
+/// element `k` of length `l_k (1 + |T_k|/EF)` along `T_k`, two equations
+/// for the far end), started from the inextensible catenary through the
+/// ends. This is the static solution itself when the tether's ends are
+/// anchors or held points and nothing else loads it, and otherwise a close
+/// one; stiff, near-inextensible tethers need it (from a parabola, Newton
+/// fights length changes of second order in the shape error).
+///
+/// Otherwise (no gravity, gravity along the chord, shooting not converging)
+/// the nodes go on a parabola through the ends, in the plane of the chord
+/// and gravity (or an arbitrary fixed plane), node `k` at the arc-length
+/// fraction of the rest lengths before it, the parabola's length chosen so
+/// that the polyline is the rest length stretched by an estimate of the sag
+/// tension (elements slightly in tension: positive definite Jacobian).
+///
+/// Tethers that are taut (chord ≥ rest length) are left as they are. Only
+/// points with generalized coordinates are moved (projected onto their
+/// constraints).
 pub fn sag_guess(system: &System, q: &mut [f64]) {
     let dim = system.dimensions;
     let g = match &system.gravity {
@@ -703,6 +716,11 @@ pub fn sag_guess(system: &System, q: &mut [f64]) {
         if d.is_nan() || d <= 0.0 || d >= rest || !rest.is_finite() {
             continue;
         }
+        let elements = &system.elements[tether.elements.clone()];
+        if let Some(nodes) = hanging_chain(system, tether, &a, &chord, &g) {
+            set_interior(system, tether, &nodes, q);
+            continue;
+        }
         let e: Vec<f64> = chord.iter().map(|c| c / d).collect();
         // Sag direction: gravity's part normal to the chord.
         let ge = dot(&g, &e);
@@ -714,7 +732,6 @@ pub fn sag_guess(system: &System, q: &mut [f64]) {
         s.iter_mut().for_each(|x| *x /= sn);
         // Arc-length fraction of each interior node (by the rest lengths of
         // the elements before it).
-        let elements = &system.elements[tether.elements.clone()];
         let total: f64 = elements.iter().map(|el| el.rest_length).sum();
         let n_int = tether.interior.len();
         let mut fracs = Vec::with_capacity(n_int);
@@ -760,19 +777,176 @@ pub fn sag_guess(system: &System, q: &mut [f64]) {
             }
             nodes = parabola_nodes(d, arc, &fracs);
         }
-        for (&(u, sag), pi) in nodes.iter().zip(tether.interior.clone()) {
-            let Some(point) = system.points.get(pi) else {
-                continue;
-            };
-            let nd = point.kind.n_dof(dim);
-            if nd == 0 {
-                continue;
-            }
-            let x: Vec<f64> = (0..dim).map(|i| a[i] + u * chord[i] + sag * s[i]).collect();
-            let c = point.coordinates_of(&x);
-            q[point.dof_offset..point.dof_offset + nd].copy_from_slice(&c);
+        let world: Vec<Vec<f64>> = nodes
+            .iter()
+            .map(|&(u, sag)| (0..dim).map(|i| a[i] + u * chord[i] + sag * s[i]).collect())
+            .collect();
+        set_interior(system, tether, &world, q);
+    }
+}
+
+/// Writes physical positions of a tether's interior nodes into `q`.
+fn set_interior(system: &System, tether: &tros_spec::Tether, world: &[Vec<f64>], q: &mut [f64]) {
+    for (x, pi) in world.iter().zip(tether.interior.clone()) {
+        let Some(point) = system.points.get(pi) else {
+            continue;
+        };
+        let nd = point.kind.n_dof(system.dimensions);
+        if nd == 0 {
+            continue;
+        }
+        let c = point.coordinates_of(x);
+        q[point.dof_offset..point.dof_offset + nd].copy_from_slice(&c);
+    }
+}
+
+/// Interior node positions of the tether hanging in equilibrium between `a`
+/// and `a + chord` under gravity `g` (see [`sag_guess`]); `None` when the
+/// construction does not apply or the shooting does not converge.
+fn hanging_chain(
+    system: &System,
+    tether: &tros_spec::Tether,
+    a: &[f64],
+    chord: &[f64],
+    g: &[f64],
+) -> Option<Vec<Vec<f64>>> {
+    let gn = norm(g);
+    if gn <= 0.0 || !gn.is_finite() {
+        return None;
+    }
+    let up: Vec<f64> = g.iter().map(|x| -x / gn).collect();
+    let hv = dot(chord, &up);
+    let perp: Vec<f64> = chord.iter().zip(&up).map(|(c, u)| c - hv * u).collect();
+    let span = norm(&perp);
+    if span <= 1e-9 * norm(chord) {
+        return None; // vertical chord: no sag plane
+    }
+    let ex: Vec<f64> = perp.iter().map(|x| x / span).collect();
+    let elements = &system.elements[tether.elements.clone()];
+    let n = elements.len();
+    if n < 2 || tether.interior.len() != n - 1 {
+        return None;
+    }
+    let rest: Vec<f64> = elements.iter().map(|e| e.rest_length).collect();
+    let flex: Vec<f64> = elements
+        .iter()
+        .map(|e| if e.ea > 0.0 { 1.0 / e.ea } else { 0.0 })
+        .collect();
+    let weights: Vec<f64> = tether
+        .interior
+        .clone()
+        .map(|i| system.points.get(i).map_or(0.0, |p| p.mass) * gn)
+        .collect();
+    let length: f64 = rest.iter().sum();
+    let total_weight: f64 = weights.iter().sum();
+    if total_weight.is_nan() || total_weight <= 0.0 || length * length - hv * hv <= span * span {
+        return None;
+    }
+    // Inextensible catenary through (0, 0) and (span, hv) with this length:
+    // sinh(z)/z = sqrt(L² − hv²)/span, α = span/(2z), lowest point at
+    // u1 = atanh(hv/L) − z; H = w α, V0 = H sinh(u1).
+    let ratio = (length * length - hv * hv).sqrt() / span;
+    let sinhc = |z: f64| {
+        if z < 1e-8 {
+            1.0 + z * z / 6.0
+        } else {
+            z.sinh() / z
+        }
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    while sinhc(hi) < ratio && hi < 700.0 {
+        hi *= 2.0;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if sinhc(mid) < ratio {
+            lo = mid;
+        } else {
+            hi = mid;
         }
     }
+    let z = 0.5 * (lo + hi);
+    let alpha = span / (2.0 * z);
+    let u1 = (hv / length).atanh() - z;
+    let mut h = total_weight / length * alpha;
+    let mut v0 = h * u1.sinh();
+
+    // Shooting: end point and its Jacobian in (H, V0).
+    let shoot = |h: f64, v0: f64, nodes: Option<&mut Vec<(f64, f64)>>| {
+        let (mut x, mut y) = (0.0, 0.0);
+        let (mut jxh, mut jxv, mut jyh, mut jyv) = (0.0, 0.0, 0.0, 0.0);
+        let mut tv = v0;
+        let mut out = nodes;
+        for k in 0..n {
+            if k > 0 {
+                tv += weights[k - 1];
+            }
+            let nk = (h * h + tv * tv).sqrt();
+            // Element k: l_k (1/N + 1/EF) T_k.
+            let c = rest[k] * (1.0 / nk + flex[k]);
+            x += c * h;
+            y += c * tv;
+            // d(c T)/dT = l_k [(1/N + 1/EF) I − T Tᵀ/N³].
+            let n3 = nk * nk * nk;
+            jxh += c - rest[k] * h * h / n3;
+            jxv += -rest[k] * h * tv / n3;
+            jyh += -rest[k] * tv * h / n3;
+            jyv += c - rest[k] * tv * tv / n3;
+            if let Some(o) = out.as_deref_mut() {
+                if k + 1 < n {
+                    o.push((x, y));
+                }
+            }
+        }
+        (x - span, y - hv, [[jxh, jxv], [jyh, jyv]])
+    };
+    let tol = 1e-13 * length;
+    let mut converged = false;
+    for _ in 0..100 {
+        let (rx, ry, j) = shoot(h, v0, None);
+        let r = rx.abs().max(ry.abs());
+        if !r.is_finite() {
+            return None;
+        }
+        if r <= tol {
+            converged = true;
+            break;
+        }
+        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let dh = -(j[1][1] * rx - j[0][1] * ry) / det;
+        let dv = -(-j[1][0] * rx + j[0][0] * ry) / det;
+        // Damped: keep H > 0 and reduce the miss.
+        let mut step = 1.0;
+        loop {
+            let (h2, v2) = (h + step * dh, v0 + step * dv);
+            if h2 > 0.0 {
+                let (sx, sy, _) = shoot(h2, v2, None);
+                if sx.abs().max(sy.abs()) < r || step < 1e-6 {
+                    h = h2;
+                    v0 = v2;
+                    break;
+                }
+            }
+            step *= 0.5;
+            if step < 1e-12 {
+                return None;
+            }
+        }
+    }
+    if !converged {
+        return None;
+    }
+    let mut nodes = Vec::with_capacity(n - 1);
+    shoot(h, v0, Some(&mut nodes));
+    Some(
+        nodes
+            .iter()
+            .map(|&(x, y)| (0..a.len()).map(|i| a[i] + x * ex[i] + y * up[i]).collect())
+            .collect(),
+    )
 }
 
 /// Chord fraction `u` and sag of the nodes at arc-length fractions `fracs`

@@ -5,7 +5,9 @@
 mod support;
 
 use support::SpringNet;
-use tros_runtime::simulate::{initial_state, output_times, run, RunError, RunOptions};
+use tros_runtime::simulate::{
+    initial_state, integrator_options, output_times, run, run_with, RunError, RunOptions,
+};
 use tros_runtime::{Model, Outcome};
 use tros_spec::{Initial, System};
 
@@ -249,4 +251,36 @@ fn mismatched_model_is_a_setup_error() {
     system.solver.atol = -1.0;
     let err = run(&system, &net, &quiet()).unwrap_err();
     assert!(err.to_string().contains("atol"), "{err}");
+}
+
+/// `run_with` and local extrapolation: propagating the 5th-order solution
+/// (as the classic RKF45 codes do) is more accurate at the same tolerance
+/// than the 4th-order one; both against a run at tolerance 1e-13.
+#[test]
+fn local_extrapolation_through_run_with() {
+    let (net, mut system) = pendulum(false);
+    system.solver.t_end = 2.0;
+    system.solver.atol = 1e-13;
+    system.solver.rtol = 1e-13;
+    let reference = run(&system, &net, &quiet()).unwrap();
+    let exact = reference.samples.last().unwrap().q.clone();
+    system.solver.atol = 1e-8;
+    system.solver.rtol = 1e-8;
+    let mut errors = Vec::new();
+    for extrapolate in [false, true] {
+        let iopts = tros_runtime::integrate::Options {
+            local_extrapolation: extrapolate,
+            ..integrator_options(&system)
+        };
+        let rec = run_with(&system, &net, &quiet(), &iopts).unwrap();
+        assert_eq!(rec.outcome, Outcome::Completed);
+        let q = &rec.samples.last().unwrap().q;
+        let err = (q[0] - exact[0]).abs().max((q[1] - exact[1]).abs());
+        eprintln!(
+            "extrapolation {extrapolate}: error {err:.3e}, drift {:.3e} J",
+            rec.audit.max_abs_drift
+        );
+        errors.push(err);
+    }
+    assert!(errors[1] < errors[0], "{errors:?}");
 }

@@ -131,11 +131,11 @@ fn shoot(
 }
 
 /// The towing example's static sag: 6 m of polyethylene over a 5.10 m
-/// chord, 17 elements, both ends held. From the straight (compressed)
-/// line Newton fails or wanders; from `sag_guess` it converges, and the
-/// shape agrees with the shooting solution.
+/// chord, 17 elements, both ends held. From `sag_guess` Newton converges
+/// (the guess is the chain's own equilibrium, so in one or two iterations),
+/// and the shape agrees with an independent shooting solution.
 #[test]
-fn towing_sag_from_parabola_guess_matches_shooting() {
+fn towing_sag_from_sag_guess_matches_shooting() {
     let (n, rest, ea) = (17usize, 6.0, 900e6 * 5e-4);
     let node_mass = 940.0 * 5e-4 * rest / n as f64;
     let (a, b) = ([0.0, 1.0], [5.0, 0.0]);
@@ -175,6 +175,7 @@ fn towing_sag_from_parabola_guess_matches_shooting() {
     assert_eq!(free.iter().filter(|f| !**f).count(), 4);
     let opts = StaticOptions::for_system(&system);
     let sol = solve(&net, &q, &free, &opts).expect("converges from the sag guess");
+    assert!(sol.iterations <= 2, "{} iterations", sol.iterations);
     eprintln!(
         "towing sag: {} iterations, residual {:.2e} N (tol {:.2e} N)",
         sol.iterations, sol.residual, sol.tol_force
@@ -219,10 +220,11 @@ fn default_tolerance_is_scaled_to_the_loads() {
     assert!((tol - 1e-9 * 8000.0 * 9.8).abs() < 1e-15, "tol {tol}");
 }
 
-/// Iteration budget exhausted: a clear NotConverged with the residual.
+/// Iteration budget exhausted (one iteration from the straight, compressed
+/// line): a clear NotConverged with the residual.
 #[test]
 fn not_converged_is_reported() {
-    let (net, mut q, tether) = straight_tether(
+    let (net, q, tether) = straight_tether(
         [0.0, 1.0],
         [5.0, 0.0],
         false,
@@ -235,7 +237,6 @@ fn not_converged_is_reported() {
         [0.0, -9.8],
     );
     let system = net.system(&q, &vec![0.0; q.len()], &[tether]);
-    sag_guess(&system, &mut q);
     let free = free_dofs(&system, &[0, 1]);
     let opts = StaticOptions {
         max_iterations: 1,
@@ -288,4 +289,79 @@ fn ten_thousand_elements_solve_fast() {
     let mid = n / 2 - 1;
     assert!((sol.q[2 * mid] - 50.0).abs() < 1e-6);
     assert!(sol.q.chunks(2).all(|p| p[1] >= sol.q[2 * mid + 1] - 1e-12));
+}
+
+/// A near-inextensible cable (Irvine's case: span 400 m, height 200 m,
+/// length 500 m, EF = 7.51e12 N, 200 N/m): the sag guess starts Newton at
+/// the chain's equilibrium, so it converges at once even though the axial
+/// stiffness is 1e11 N/m per element. The horizontal tension agrees with
+/// the continuous elastic catenary (H = 43,694.60 N) to the lumping error,
+/// which is O(1/n²): well under 0.5 % at 40 elements.
+#[test]
+fn stiff_catenary_converges_from_the_sag_guess() {
+    let n = 40;
+    let (net, mut q, tether) = straight_tether(
+        [0.0, 0.0],
+        [400.0, 200.0],
+        true,
+        true,
+        0.0,
+        n,
+        500.0,
+        7.51e12,
+        20.0 * 500.0 / n as f64,
+        [0.0, -10.0],
+    );
+    let system = net.system(&q, &vec![0.0; q.len()], &[tether]);
+    sag_guess(&system, &mut q);
+    let free = vec![true; q.len()];
+    let sol = solve(&net, &q, &free, &StaticOptions::for_system(&system)).expect("converges");
+    eprintln!(
+        "stiff catenary: {} iterations, residual {:.2e} N (tol {:.2e} N)",
+        sol.iterations, sol.residual, sol.tol_force
+    );
+    assert!(sol.iterations <= 3);
+    let mut states = vec![Default::default(); n];
+    net.element_states(&sol.q, &mut states);
+    let h = states[0].tension * sol.q[0] / states[0].length;
+    eprintln!("H = {h:.2} N (continuum 43694.60 N)");
+    assert!((h - 43_694.60).abs() < 5e-3 * 43_694.60, "H = {h}");
+}
+
+/// Without gravity the sag goes on a parabola (an arbitrary side) whose
+/// polyline is the rest length (no weight: no stretch), nodes symmetric.
+#[test]
+fn parabola_without_gravity() {
+    let n = 8;
+    let (net, mut q, tether) = straight_tether(
+        [0.0, 0.0],
+        [4.0, 0.0],
+        true,
+        true,
+        0.0,
+        n,
+        5.0,
+        1e4,
+        0.1,
+        [0.0, 0.0],
+    );
+    let system = net.system(&q, &vec![0.0; q.len()], &[tether]);
+    sag_guess(&system, &mut q);
+    let mut pts = vec![[0.0, 0.0]];
+    pts.extend(q.chunks(2).map(|c| [c[0], c[1]]));
+    pts.push([4.0, 0.0]);
+    let length: f64 = pts
+        .windows(2)
+        .map(|w| ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt())
+        .sum();
+    assert!((length - 5.0).abs() < 1e-9, "length {length}");
+    // Parabola through the ends: y = c x (4 − x) for every node.
+    let c = pts[1][1] / (pts[1][0] * (4.0 - pts[1][0]));
+    for p in &pts[1..n] {
+        assert!((p[1] - c * p[0] * (4.0 - p[0])).abs() < 1e-9, "{p:?}");
+    }
+    for k in 1..n {
+        let (p, m) = (pts[k], pts[n - k]);
+        assert!((p[0] - (4.0 - m[0])).abs() < 1e-9 && (p[1] - m[1]).abs() < 1e-9);
+    }
 }
