@@ -284,3 +284,31 @@ fn local_extrapolation_through_run_with() {
     }
     assert!(errors[1] < errors[0], "{errors:?}");
 }
+
+/// A step floor the stiff spring cannot respect, and a step budget, end
+/// the run as diverged with a reason (and, for the floor, the point).
+#[test]
+fn step_floor_and_budget_are_divergences() {
+    let (net, mut system) = pendulum(false);
+    system.solver.min_step = 0.05; // the axial period is 0.2 s: steps must be smaller
+    system.solver.max_step = 1.0;
+    match run(&system, &net, &quiet()).unwrap().outcome {
+        Outcome::Diverged { point, reason, .. } => {
+            assert_eq!(point.as_deref(), Some("bob"));
+            assert!(reason.contains("min_step"), "{reason}");
+        }
+        other => panic!("expected a divergence, got {other:?}"),
+    }
+    let (net, mut system) = pendulum(false);
+    system.solver.max_steps = 50;
+    let rec = run(&system, &net, &quiet()).unwrap();
+    match &rec.outcome {
+        Outcome::Diverged { t, reason, .. } => {
+            assert!(reason.contains("max_steps = 50"), "{reason}");
+            assert!(*t > 0.0 && *t < system.solver.t_end);
+            assert_eq!(rec.stats.accepted_steps + rec.stats.rejected_steps, 50);
+            assert!(!rec.samples.is_empty());
+        }
+        other => panic!("expected a divergence, got {other:?}"),
+    }
+}
