@@ -594,7 +594,6 @@ pub fn integrate<S: OdeSystem, O: Observer>(
     let mut w = Work::new(n);
     let mut t = t0;
     let mut y = y0.to_vec();
-    let mut ysave = vec![0.0; n]; // state at the start of an event-located step
 
     if outs.first() == Some(&t0) {
         obs.output(t0, &y);
@@ -735,11 +734,10 @@ pub fn integrate<S: OdeSystem, O: Observer>(
             sys.events(t_new, &w.ynew, &mut g_new);
             let crossed = |g: &[f64], s: &[f64]| g.iter().zip(s).any(|(g, s)| g * s < 0.0);
             if crossed(&g_new, &signs) {
-                ysave.copy_from_slice(&y);
                 match locate_event(
                     sys,
                     t,
-                    &ysave,
+                    &y,
                     h_try,
                     &g_old,
                     &g_new,
