@@ -31,9 +31,14 @@ fn time_per_call(f: &mut dyn FnMut()) -> f64 {
 }
 
 fn main() {
-    println!("{:<28} {:>9} {:>14} {:>14} {:>10}", "model", "elements", "compiled ns/el", "interp ns/el", "ratio");
+    println!(
+        "{:<28} {:>9} {:>14} {:>14} {:>10}",
+        "model", "elements", "compiled ns/el", "interp ns/el", "ratio"
+    );
     for entry in tros_generated::models() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(entry.source);
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join(entry.source);
         let Ok(system) = tros_spec::load(&path) else {
             eprintln!("{}: spec not found at {}", entry.name, path.display());
             continue;
@@ -43,9 +48,16 @@ fn main() {
         let (q, v) = system.initial_state();
         let mut a = vec![0.0; system.n_dof];
         let ne = system.elements.len() as f64;
-        let tc = time_per_call(&mut || compiled.accelerations(black_box(&q), black_box(&v), black_box(&mut a)));
+        let tc = time_per_call(&mut || {
+            compiled.accelerations(black_box(&q), black_box(&v), black_box(&mut a))
+        });
         let ti = time_per_call(&mut || {
-            tros_runtime::Model::accelerations(&interp, black_box(&q), black_box(&v), black_box(&mut a))
+            tros_runtime::Model::accelerations(
+                &interp,
+                black_box(&q),
+                black_box(&v),
+                black_box(&mut a),
+            )
         });
         println!(
             "{:<28} {:>9} {:>14.2} {:>14.2} {:>10.1}",

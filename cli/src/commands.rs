@@ -32,7 +32,13 @@ fn say_backend(backend: &Backend) {
 }
 
 /// `tros run`: simulate and write results atomically into the output folder.
-pub fn run(spec: &Path, out: Option<&Path>, plots: bool, interpret: bool, quiet: bool) -> Result<()> {
+pub fn run(
+    spec: &Path,
+    out: Option<&Path>,
+    plots: bool,
+    interpret: bool,
+    quiet: bool,
+) -> Result<()> {
     let system = load(spec)?;
     let (model, backend) = kernels_for(&system, interpret);
     if !quiet {
@@ -86,8 +92,8 @@ pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
     }
     let (model, backend) = kernels_for(&system, interpret);
     say_backend(&backend);
-    let (q, _v, report) =
-        simulate::initial_state(&system, model.as_ref()).map_err(|e| miette!("{}: {e}", spec.display()))?;
+    let (q, _v, report) = simulate::initial_state(&system, model.as_ref())
+        .map_err(|e| miette!("{}: {e}", spec.display()))?;
     let dim = system.dimensions;
     let mut x = vec![0.0; dim * system.points.len()];
     model.positions(&q, &mut x);
@@ -107,12 +113,19 @@ pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
     }
     let _ = writeln!(text, "\npoint,{}", ["x", "y", "z"][..dim].join(","));
     for (i, p) in system.points.iter().enumerate() {
-        let c: Vec<String> = x[i * dim..(i + 1) * dim].iter().map(|v| format!("{v:.9}")).collect();
+        let c: Vec<String> = x[i * dim..(i + 1) * dim]
+            .iter()
+            .map(|v| format!("{v:.9}"))
+            .collect();
         let _ = writeln!(text, "{},{}", p.name, c.join(","));
     }
     let _ = writeln!(text, "\nelement,tension,length,strain");
     for (e, s) in system.elements.iter().zip(&elements) {
-        let _ = writeln!(text, "{},{:.6},{:.9},{:.6e}", e.name, s.tension, s.length, s.strain);
+        let _ = writeln!(
+            text,
+            "{},{:.6},{:.9},{:.6e}",
+            e.name, s.tension, s.length, s.strain
+        );
     }
     print_out(&text)
 }

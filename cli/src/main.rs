@@ -6,7 +6,11 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 #[derive(Parser)]
-#[command(name = "tros", version, about = "Nonlinear dynamics of bodies joined by extensible tethers")]
+#[command(
+    name = "tros",
+    version,
+    about = "Nonlinear dynamics of bodies joined by extensible tethers"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

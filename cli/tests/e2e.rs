@@ -37,21 +37,41 @@ fn run_writes_every_output_and_they_parse() {
     let dir = tempfile::tempdir().unwrap();
     let spec = shortened(dir.path(), "falling-5kg", "0.5");
     let out = dir.path().join("result");
-    let o = tros().args(["run", spec.to_str().unwrap(), "--out", out.to_str().unwrap()]).output().unwrap();
+    let o = tros()
+        .args([
+            "run",
+            spec.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "tros run failed: {stderr}");
-    assert!(stderr.contains("interpreting"), "a changed spec must say it is interpreted: {stderr}");
+    assert!(
+        stderr.contains("interpreting"),
+        "a changed spec must say it is interpreted: {stderr}"
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.lines().last().unwrap().ends_with("result"), "{stdout}");
+    assert!(
+        stdout.lines().last().unwrap().ends_with("result"),
+        "{stdout}"
+    );
 
     let read = |f: &str| csv::Reader::from_path(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
     let mut nodes = read("nodes.csv");
-    assert_eq!(nodes.headers().unwrap(), vec!["t", "node", "x", "y", "z", "vx", "vy", "vz"]);
+    assert_eq!(
+        nodes.headers().unwrap(),
+        vec!["t", "node", "x", "y", "z", "vx", "vy", "vz"]
+    );
     let rows: Vec<csv::StringRecord> = nodes.records().map(|r| r.unwrap()).collect();
     // 23 points (pin, payload, 21 interior) at every output time.
     let times: std::collections::BTreeSet<String> = rows.iter().map(|r| r[0].to_string()).collect();
     assert_eq!(rows.len(), times.len() * 23);
-    assert!(rows.iter().any(|r| &r[1] == "pin"), "anchors appear in nodes.csv");
+    assert!(
+        rows.iter().any(|r| &r[1] == "pin"),
+        "anchors appear in nodes.csv"
+    );
     assert!(rows.iter().any(|r| &r[1] == "cable[21]"));
     for r in &rows {
         for c in [0, 2, 3, 4, 5, 6, 7] {
@@ -59,17 +79,27 @@ fn run_writes_every_output_and_they_parse() {
         }
     }
     let mut el = read("elements.csv");
-    assert_eq!(el.headers().unwrap(), vec!["t", "element", "tension", "length", "strain"]);
+    assert_eq!(
+        el.headers().unwrap(),
+        vec!["t", "element", "tension", "length", "strain"]
+    );
     assert_eq!(el.records().count(), times.len() * 22);
     let mut en = read("energy.csv");
-    assert_eq!(en.headers().unwrap(), vec!["t", "kinetic", "elastic", "gravity", "work", "total"]);
+    assert_eq!(
+        en.headers().unwrap(),
+        vec!["t", "kinetic", "elastic", "gravity", "work", "total"]
+    );
     assert_eq!(en.records().count(), times.len());
 
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary.to_string().contains("accepted"), "{summary}");
     for png in ["coordinates.png", "shapes.png", "energy.png"] {
         let bytes = std::fs::read(out.join(png)).unwrap_or_else(|e| panic!("{png}: {e}"));
-        assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000, "{png}");
+        assert!(
+            bytes.starts_with(b"\x89PNG\r\n\x1a\n") && bytes.len() > 10_000,
+            "{png}"
+        );
     }
 }
 
@@ -82,7 +112,10 @@ fn check_reports_errors_with_positions_and_fails() {
         "[model]\nname = \"bad\"\ndimensions = 2\n[[tether]]\nname = \"t\"\nfrom = \"nowhere\"\nto = \"nothing\"\nelements = 0\nrest_length = -1.0\naxial_stiffness = 1.0\nmass_per_length = 1.0\n[solver]\nt_end = 1.0\n",
     )
     .unwrap();
-    let o = tros().args(["check", bad.to_str().unwrap()]).output().unwrap();
+    let o = tros()
+        .args(["check", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     for needle in ["nowhere", "nothing", "elements", "rest_length"] {
@@ -92,22 +125,34 @@ fn check_reports_errors_with_positions_and_fails() {
 
 #[test]
 fn check_list_and_equations_on_bundled_specs() {
-    let o = tros().args(["check", bundled("towing").to_str().unwrap()]).output().unwrap();
+    let o = tros()
+        .args(["check", bundled("towing").to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = tros().arg("list").output().unwrap();
     let s = String::from_utf8_lossy(&o.stdout);
     for m in ["falling-5kg", "falling-120kg", "towing"] {
         assert!(s.contains(m), "{m} not listed: {s}");
     }
-    let o = tros().args(["equations", bundled("towing").to_str().unwrap()]).output().unwrap();
+    let o = tros()
+        .args(["equations", bundled("towing").to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success());
     let md = String::from_utf8_lossy(&o.stdout);
-    assert!(md.contains("$$") || md.contains("\\frac"), "no LaTeX in the report");
+    assert!(
+        md.contains("$$") || md.contains("\\frac"),
+        "no LaTeX in the report"
+    );
 }
 
 #[test]
 fn static_solves_the_towing_sag() {
-    let o = tros().args(["static", bundled("towing").to_str().unwrap()]).output().unwrap();
+    let o = tros()
+        .args(["static", bundled("towing").to_str().unwrap()])
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("Newton"), "{s}");

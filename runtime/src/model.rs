@@ -42,7 +42,10 @@ pub struct Triplets {
 
 impl Triplets {
     pub fn new(n: usize) -> Self {
-        Self { n, entries: Vec::new() }
+        Self {
+            n,
+            entries: Vec::new(),
+        }
     }
     pub fn clear(&mut self) {
         self.entries.clear();

@@ -356,6 +356,10 @@ pub fn integrator_options(system: &System) -> Options {
         min_step: s.min_step,
         max_step: s.max_step,
         max_steps: s.max_steps,
+        // Propagate the 5th-order solution, as the Watts–Shampine RKF45 and
+        // SLATEC's DEFEHL do: at the paper's tolerances it halves the energy
+        // drift of falling-120kg (5.3e-8 → 2.0e-8 J) for the same steps.
+        local_extrapolation: true,
         ..Options::default()
     }
 }

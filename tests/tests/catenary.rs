@@ -19,7 +19,8 @@ const W: f64 = 200.0; // N per unstretched metre: mass 20 kg/m under g = 10 m/sÂ
 fn catenary(h: f64, v0: f64, s: f64) -> (f64, f64) {
     let v = v0 + W * s;
     let x = h * s / EA + h / W * ((v / h).asinh() - (v0 / h).asinh());
-    let y = (v0 * s + W * s * s / 2.0) / EA + ((h * h + v * v).sqrt() - (h * h + v0 * v0).sqrt()) / W;
+    let y =
+        (v0 * s + W * s * s / 2.0) / EA + ((h * h + v * v).sqrt() - (h * h + v0 * v0).sqrt()) / W;
     (x, y)
 }
 
@@ -104,7 +105,10 @@ t_end = 1.0
         let (cx, cy) = catenary(h_exact, v0_exact, LENGTH * k as f64 / n as f64);
         shape_error = shape_error.max(((x[p][0] - cx).powi(2) + (x[p][1] - cy).powi(2)).sqrt());
     }
-    eprintln!("n = {n}: Newton {} iterations, residual {:.2e} N", report.iterations, report.residual);
+    eprintln!(
+        "n = {n}: Newton {} iterations, residual {:.2e} N",
+        report.iterations, report.residual
+    );
     Lumped {
         h: comp(0, 0),
         // Support reactions: the end element's vertical force plus the weight lumped on the support.
@@ -135,10 +139,16 @@ fn lumped_statics_converge_to_the_elastic_catenary_at_second_order() {
         ("shape", errs(&|l| l.shape_error)),
     ];
     for (what, e) in &quantities {
-        eprintln!("{what}: errors {:?}", e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>());
+        eprintln!(
+            "{what}: errors {:?}",
+            e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
+        );
         for w in e.windows(2) {
             let order = (w[0] / w[1]).log2();
-            assert!((1.8..2.3).contains(&order), "{what}: observed order {order:.3} ({e:?})");
+            assert!(
+                (1.8..2.3).contains(&order),
+                "{what}: observed order {order:.3} ({e:?})"
+            );
         }
     }
     // At 80 elements the lumped model is within 0.01 % of the continuum.

@@ -15,7 +15,11 @@ fn audit(name: &str) -> tros_runtime::RunRecord {
     let record = run(&system, model.as_ref(), &RunOptions { progress: false }).unwrap();
     assert_eq!(record.outcome, Outcome::Completed, "{name}");
     let last = record.samples.last().unwrap();
-    assert!((last.t - system.solver.t_end).abs() < 1e-12, "{name} ends at {}", last.t);
+    assert!(
+        (last.t - system.solver.t_end).abs() < 1e-12,
+        "{name} ends at {}",
+        last.t
+    );
     let a = &record.audit;
     let s = &record.stats;
     eprintln!(
@@ -34,7 +38,11 @@ fn audit(name: &str) -> tros_runtime::RunRecord {
     // Independent check of the audit on the output samples.
     let e0 = record.samples[0].total();
     for smp in &record.samples {
-        assert!((smp.total() - e0).abs() <= a.max_abs_drift * (1.0 + 1e-9) + 1e-15, "{name}: sample at t={} drifts more than the audit says", smp.t);
+        assert!(
+            (smp.total() - e0).abs() <= a.max_abs_drift * (1.0 + 1e-9) + 1e-15,
+            "{name}: sample at t={} drifts more than the audit says",
+            smp.t
+        );
     }
     record
 }
@@ -42,7 +50,11 @@ fn audit(name: &str) -> tros_runtime::RunRecord {
 #[test]
 fn falling_5kg_conserves_energy() {
     let r = audit("falling-5kg");
-    assert!(r.audit.max_abs_drift < 3e-8, "drift {:.3e} J", r.audit.max_abs_drift);
+    assert!(
+        r.audit.max_abs_drift < 3e-8,
+        "drift {:.3e} J",
+        r.audit.max_abs_drift
+    );
     // The payload really fell and swung: not a trivially conserved run.
     assert!(r.audit.peak_kinetic > 1000.0);
 }
@@ -50,13 +62,21 @@ fn falling_5kg_conserves_energy() {
 #[test]
 fn falling_120kg_conserves_energy() {
     let r = audit("falling-120kg");
-    assert!(r.audit.max_abs_drift < 3e-8, "drift {:.3e} J", r.audit.max_abs_drift);
+    assert!(
+        r.audit.max_abs_drift < 3e-8,
+        "drift {:.3e} J",
+        r.audit.max_abs_drift
+    );
 }
 
 #[test]
 fn towing_conserves_energy_with_the_work_of_the_force() {
     let r = audit("towing");
-    assert!(r.audit.max_abs_drift < 3e-8, "drift {:.3e} J", r.audit.max_abs_drift);
+    assert!(
+        r.audit.max_abs_drift < 3e-8,
+        "drift {:.3e} J",
+        r.audit.max_abs_drift
+    );
     // The force did real work: the tug moved.
     let last = r.samples.last().unwrap();
     assert!(last.work > 100.0, "work {}", last.work);

@@ -32,8 +32,20 @@ fn compiled_matches_interpreter_and_hand_formulas() {
             let mut fi = vec![0.0; n];
             compiled.forces(&q, &mut fc);
             interp.forces(&q, &mut fi);
-            assert_close(&format!("{} forces: compiled vs hand", system.name), &fc, &hand, s, 1e-12);
-            assert_close(&format!("{} forces: compiled vs interpreter", system.name), &fc, &fi, s, 1e-12);
+            assert_close(
+                &format!("{} forces: compiled vs hand", system.name),
+                &fc,
+                &hand,
+                s,
+                1e-12,
+            );
+            assert_close(
+                &format!("{} forces: compiled vs interpreter", system.name),
+                &fc,
+                &fi,
+                s,
+                1e-12,
+            );
 
             // Accelerations: the mass matrix is diagonal (m per coordinate).
             let mut ac = vec![0.0; n];
@@ -43,7 +55,10 @@ fn compiled_matches_interpreter_and_hand_formulas() {
             let m = mass.to_dense();
             for i in 0..n {
                 for (j, mij) in m[i].iter().enumerate() {
-                    assert!(i == j || *mij == 0.0, "mass matrix not diagonal at ({i}, {j})");
+                    assert!(
+                        i == j || *mij == 0.0,
+                        "mass matrix not diagonal at ({i}, {j})"
+                    );
                 }
                 let expect = hand[i] / m[i][i];
                 assert!(
@@ -61,26 +76,59 @@ fn compiled_matches_interpreter_and_hand_formulas() {
             let got = [e.kinetic, e.elastic, e.gravity, e.external];
             let inter = [ei.kinetic, ei.elastic, ei.gravity, ei.external];
             let es = scale(&eh);
-            assert_close(&format!("{} energy: compiled vs hand", system.name), &got, &eh, es, 1e-12);
-            assert_close(&format!("{} energy: compiled vs interpreter", system.name), &got, &inter, es, 1e-12);
+            assert_close(
+                &format!("{} energy: compiled vs hand", system.name),
+                &got,
+                &eh,
+                es,
+                1e-12,
+            );
+            assert_close(
+                &format!("{} energy: compiled vs interpreter", system.name),
+                &got,
+                &inter,
+                es,
+                1e-12,
+            );
 
             let mut st = vec![ElementState::default(); system.elements.len()];
             compiled.element_states(&q, &mut st);
             let x = positions(&system, &q);
             for (el, s) in system.elements.iter().zip(&st) {
-                let len = x[el.a].iter().zip(&x[el.b]).map(|(a, b)| (a - b) * (a - b)).sum::<f64>().sqrt();
+                let len = x[el.a]
+                    .iter()
+                    .zip(&x[el.b])
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
                 let n_hand = hand_tension(el.law, el.ea, el.rest_length, len);
                 assert!((s.length - len).abs() <= 1e-13 * len, "{}: length", el.name);
                 // N = EF (L − l)/l cancels in L − l: its round-off is a few ε·EF.
-                assert!((s.tension - n_hand).abs() <= 1e-13 * el.ea, "{}: tension {} vs {}", el.name, s.tension, n_hand);
-                assert!((s.strain - (len - el.rest_length) / el.rest_length).abs() <= 1e-12, "{}: strain", el.name);
+                assert!(
+                    (s.tension - n_hand).abs() <= 1e-13 * el.ea,
+                    "{}: tension {} vs {}",
+                    el.name,
+                    s.tension,
+                    n_hand
+                );
+                assert!(
+                    (s.strain - (len - el.rest_length) / el.rest_length).abs() <= 1e-12,
+                    "{}: strain",
+                    el.name
+                );
             }
 
             let dim = system.dimensions;
             let mut pc = vec![0.0; dim * system.points.len()];
             compiled.positions(&q, &mut pc);
             let flat: Vec<f64> = x.concat();
-            assert_close(&format!("{} positions", system.name), &pc, &flat, 1.0, 1e-15);
+            assert_close(
+                &format!("{} positions", system.name),
+                &pc,
+                &flat,
+                1.0,
+                1e-15,
+            );
         }
     }
 }
@@ -93,7 +141,12 @@ fn generated_jacobians_match_central_differences() {
         let n = system.n_dof;
         let mut rng = Rng::new(11);
         for _ in 0..3 {
-            let (q, _) = random_state(&system, &mut rng, 0.05 * system.elements[0].rest_length, 0.0);
+            let (q, _) = random_state(
+                &system,
+                &mut rng,
+                0.05 * system.elements[0].rest_length,
+                0.0,
+            );
             let mut jac = Triplets::new(n);
             model.jacobian(&q, &mut jac);
             let j = jac.to_dense();

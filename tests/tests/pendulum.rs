@@ -24,7 +24,14 @@ fn polar_rhs(s: [f64; 4]) -> [f64; 4] {
 
 fn rk4(mut s: [f64; 4], t_end: f64, h: f64) -> [f64; 4] {
     let n = (t_end / h).round() as usize;
-    let add = |a: [f64; 4], b: [f64; 4], c: f64| [a[0] + c * b[0], a[1] + c * b[1], a[2] + c * b[2], a[3] + c * b[3]];
+    let add = |a: [f64; 4], b: [f64; 4], c: f64| {
+        [
+            a[0] + c * b[0],
+            a[1] + c * b[1],
+            a[2] + c * b[2],
+            a[3] + c * b[3],
+        ]
+    };
     for _ in 0..n {
         let k1 = polar_rhs(s);
         let k2 = polar_rhs(add(s, k1, h / 2.0));
@@ -93,7 +100,10 @@ plots = false
         let err = ((got[0] - x).powi(2) + (got[1] - y).powi(2)).sqrt();
         worst = worst.max(err);
     }
-    eprintln!("elastic pendulum: worst position difference {worst:.3e} m over {} samples", record.samples.len());
+    eprintln!(
+        "elastic pendulum: worst position difference {worst:.3e} m over {} samples",
+        record.samples.len()
+    );
     // Both integrations at ~1e-11 relative accuracy; 1e-7 m leaves room for
     // the accumulation of RKF45's local errors over ~2,000 steps.
     assert!(worst < 1e-7, "worst {worst:e}");

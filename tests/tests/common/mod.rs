@@ -34,7 +34,12 @@ pub fn parse(text: &str) -> System {
 /// The compiled kernels of a bundled model.
 pub fn compiled(system: &System) -> Box<dyn Model> {
     let (m, backend) = tros::kernels_for(system, false);
-    assert_eq!(backend, tros::Backend::Compiled, "{} should be compiled", system.name);
+    assert_eq!(
+        backend,
+        tros::Backend::Compiled,
+        "{} should be compiled",
+        system.name
+    );
     m
 }
 
@@ -179,6 +184,9 @@ pub fn assert_close(what: &str, a: &[f64], b: &[f64], scale: f64, tol: f64) {
     assert_eq!(a.len(), b.len(), "{what}: lengths differ");
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
         let s = scale.max(x.abs()).max(y.abs());
-        assert!((x - y).abs() <= tol * s, "{what}[{i}]: {x} vs {y} (tol {tol} × {s})");
+        assert!(
+            (x - y).abs() <= tol * s,
+            "{what}[{i}]: {x} vs {y} (tol {tol} × {s})"
+        );
     }
 }
