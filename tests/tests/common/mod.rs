@@ -111,14 +111,14 @@ pub fn hand_point_forces(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
         let d: Vec<f64> = x[e.b].iter().zip(&x[e.a]).map(|(b, a)| b - a).collect();
         let len = d.iter().map(|c| c * c).sum::<f64>().sqrt();
         let n = hand_tension(e.law, e.ea, e.rest_length, len);
-        for k in 0..system.dimensions {
-            f[e.a][k] += n / len * d[k];
-            f[e.b][k] -= n / len * d[k];
+        for (k, dk) in d.iter().enumerate() {
+            f[e.a][k] += n / len * dk;
+            f[e.b][k] -= n / len * dk;
         }
     }
     for ext in &system.forces {
-        for k in 0..system.dimensions {
-            f[ext.point][k] += ext.force[k];
+        for (fk, pk) in f[ext.point].iter_mut().zip(&ext.force) {
+            *fk += pk;
         }
     }
     f
