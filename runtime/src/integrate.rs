@@ -671,18 +671,27 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         let res = rk_step(sys, t, &y, h_try, opts, &mut w, &mut stats);
         let err = match res {
             StepError::Finite(e) => e,
+            // A trial step too long for a stiff system can overflow: reject
+            // it like any other; only a NaN that persists down to the
+            // smallest step is a divergence.
             StepError::NonFinite(i) => {
-                let st = fix_minmax(stats, clipped_min, clipped_max);
-                return finish(
-                    t,
-                    y,
-                    st,
-                    Termination::Diverged {
+                stats.rejected_steps += 1;
+                h = h_try * opts.fac_min;
+                last_rejected = true;
+                if h < opts.min_step {
+                    let st = fix_minmax(stats, clipped_min, clipped_max);
+                    return finish(
                         t,
-                        component: Some(i),
-                        divergence: Divergence::NonFinite,
-                    },
-                );
+                        y,
+                        st,
+                        Termination::Diverged {
+                            t,
+                            component: Some(i),
+                            divergence: Divergence::NonFinite,
+                        },
+                    );
+                }
+                continue;
             }
         };
 
