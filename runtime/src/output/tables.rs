@@ -20,7 +20,8 @@ pub(crate) fn push_f64(buf: &mut String, x: f64) {
     }
 }
 
-/// Format one f64 (see [`push_f64`]).
+/// Format one f64 as the CSV tables do: shortest round-trip digits, plain
+/// decimals for ordinary magnitudes, exponent form for tiny or huge ones.
 pub fn format_f64(x: f64) -> String {
     let mut s = String::new();
     push_f64(&mut s, x);
