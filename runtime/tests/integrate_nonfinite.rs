@@ -1,7 +1,8 @@
 //! A trial step that overflows is rejected and retried shorter; only a NaN
-//! that persists down to the smallest step is a divergence.
+//! that persists down to the smallest step is a divergence (that case is
+//! `integrate_rkf45::nan_reports_divergence_with_component`).
 
-use tros_runtime::integrate::{integrate, Divergence, FnSystem, NoObserver, Options, Termination};
+use tros_runtime::integrate::{integrate, FnSystem, NoObserver, Options, Termination};
 
 /// `x'' = −x` whose right-hand side is NaN outside |x| ≤ 1.5 (the true
 /// amplitude is 1): a much too long first step makes stages leave that
@@ -40,37 +41,4 @@ fn overflowing_trial_steps_are_rejected_not_fatal() {
         "x(10) = {}",
         sol.y[0]
     );
-}
-
-/// A right-hand side that is NaN for every t > 1 diverges at t ≈ 1 with
-/// a component named.
-#[test]
-fn persistent_nan_is_a_divergence_at_its_time() {
-    let mut sys = FnSystem::new(2, |t, y: &[f64], dy: &mut [f64]| {
-        dy[0] = y[1];
-        dy[1] = if t > 1.0 { f64::NAN } else { -y[0] };
-    });
-    let opts = Options::with_tolerances(1e-10, 1e-10);
-    let sol = integrate(
-        &mut sys,
-        0.0,
-        &[1.0, 0.0],
-        10.0,
-        &[10.0],
-        &opts,
-        &mut NoObserver,
-    )
-    .unwrap();
-    match sol.termination {
-        Termination::Diverged {
-            t,
-            component,
-            divergence,
-        } => {
-            assert!((t - 1.0).abs() < 1e-6, "diverged at {t}");
-            assert!(component.is_some(), "the bad component is named");
-            assert_eq!(divergence, Divergence::NonFinite);
-        }
-        other => panic!("expected a divergence, got {other:?}"),
-    }
 }
