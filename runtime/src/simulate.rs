@@ -345,8 +345,8 @@ impl Observer for Recorder<'_> {
 }
 
 /// Integrator settings from the spec's `[solver]`: tolerances and step
-/// limits; the rest (controller constants, max-norm, 4th-order propagation,
-/// event location) are [`Options::default`].
+/// limits; the 5th-order solution propagated (local extrapolation); the rest
+/// (controller constants, max-norm, event location) are [`Options::default`].
 pub fn integrator_options(system: &System) -> Options {
     let s = &system.solver;
     Options {
