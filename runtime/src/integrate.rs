@@ -417,47 +417,70 @@ fn rk_step<S: OdeSystem>(
         w.k1_valid = true;
     }
     let [k1, k2, k3, k4, k5, k6] = &mut w.k;
-    let yt = &mut w.ytmp;
-    for i in 0..n {
-        yt[i] = y[i] + h * A21 * k1[i];
+    // Stage sums as zipped iterators over equal-length slices: no bounds
+    // checks, so the loops vectorise (this is most of a step's own work).
+    let yt = &mut w.ytmp[..n];
+    for (o, (yi, a)) in yt.iter_mut().zip(y.iter().zip(k1.iter())) {
+        *o = yi + h * A21 * a;
     }
     sys.rhs(t + C2 * h, yt, k2);
-    for i in 0..n {
-        yt[i] = y[i] + h * (A31 * k1[i] + A32 * k2[i]);
+    for (o, (yi, (a, b))) in yt.iter_mut().zip(y.iter().zip(k1.iter().zip(k2.iter()))) {
+        *o = yi + h * (A31 * a + A32 * b);
     }
     sys.rhs(t + C3 * h, yt, k3);
-    for i in 0..n {
-        yt[i] = y[i] + h * (A41 * k1[i] + A42 * k2[i] + A43 * k3[i]);
+    for (o, (yi, (a, (b, c)))) in yt
+        .iter_mut()
+        .zip(y.iter().zip(k1.iter().zip(k2.iter().zip(k3.iter()))))
+    {
+        *o = yi + h * (A41 * a + A42 * b + A43 * c);
     }
     sys.rhs(t + C4 * h, yt, k4);
-    for i in 0..n {
-        yt[i] = y[i] + h * (A51 * k1[i] + A52 * k2[i] + A53 * k3[i] + A54 * k4[i]);
+    for (o, (yi, (a, (b, (c, d))))) in yt.iter_mut().zip(
+        y.iter()
+            .zip(k1.iter().zip(k2.iter().zip(k3.iter().zip(k4.iter())))),
+    ) {
+        *o = yi + h * (A51 * a + A52 * b + A53 * c + A54 * d);
     }
     sys.rhs(t + C5 * h, yt, k5);
-    for i in 0..n {
-        yt[i] = y[i] + h * (A61 * k1[i] + A62 * k2[i] + A63 * k3[i] + A64 * k4[i] + A65 * k5[i]);
+    for (o, (yi, (a, (b, (c, (d, e)))))) in yt.iter_mut().zip(
+        y.iter().zip(
+            k1.iter()
+                .zip(k2.iter().zip(k3.iter().zip(k4.iter().zip(k5.iter())))),
+        ),
+    ) {
+        *o = yi + h * (A61 * a + A62 * b + A63 * c + A64 * d + A65 * e);
     }
     sys.rhs(t + C6 * h, yt, k6);
     stats.rhs_evaluations += 5;
 
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
+    // New state and error estimate first (vectorised), then the scaled norm.
+    let (ynew, err) = (&mut w.ynew[..n], &mut w.err[..n]);
+    let (k1, k3, k4, k5, k6) = (&k1[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
     for i in 0..n {
         let d4 = B4[0] * k1[i] + B4[2] * k3[i] + B4[3] * k4[i] + B4[4] * k5[i];
         let d5 = B5[0] * k1[i] + B5[2] * k3[i] + B5[3] * k4[i] + B5[4] * k5[i] + B5[5] * k6[i];
         let y4 = y[i] + h * d4;
         let y5 = y[i] + h * d5;
-        let e = y5 - y4;
-        let ynew = if opts.local_extrapolation { y5 } else { y4 };
-        w.ynew[i] = ynew;
-        w.err[i] = e;
-        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew.abs());
-        let r = e.abs() / sc;
-        if !r.is_finite() || !ynew.is_finite() {
-            return StepError::NonFinite(i);
-        }
+        err[i] = y5 - y4;
+        ynew[i] = if opts.local_extrapolation { y5 } else { y4 };
+    }
+    let mut max = 0.0f64;
+    let mut sum = 0.0f64;
+    for i in 0..n {
+        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs());
+        let r = err[i].abs() / sc;
         max = max.max(r);
         sum += r * r;
+    }
+    // A NaN anywhere makes `sum` NaN (`max` would skip it).
+    if !sum.is_finite() {
+        let i = (0..n)
+            .find(|&i| {
+                !(err[i].abs() / (opts.atol + opts.rtol * y[i].abs())).is_finite()
+                    || !ynew[i].is_finite()
+            })
+            .unwrap_or(0);
+        return StepError::NonFinite(i);
     }
     match opts.norm {
         ErrorNorm::Max => StepError::Finite(max),
