@@ -320,12 +320,7 @@ impl Recorder<'_> {
         }
         if let Some(bar) = &self.bar {
             if self.steps.is_multiple_of(16) {
-                let frac = if self.t_end > 0.0 {
-                    (t / self.t_end).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                bar.set_position((frac * 1000.0) as u64);
+                bar.set_position(self.progress_permille(t));
                 bar.set_message(format!("t = {t:.4}/{} s", self.t_end));
             }
         }
