@@ -1003,7 +1003,13 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         ),
         Some(item) => {
             if let Some(t) = ctx.table(item, "solver".into(), SOLVER_KEYS) {
-                let method = ctx.choice(&t, "method", &["rkf45"]).map(|_| Method::Rkf45);
+                let method = ctx
+                    .choice(&t, "method", &["rkf45", "dopri5", "dop853"])
+                    .map(|m| match m {
+                        Some("dopri5") => Method::Dopri5,
+                        Some("dop853") => Method::Dop853,
+                        _ => Method::Rkf45,
+                    });
                 t_end = ctx.number(&t, "t_end", true, Bound::Positive);
                 let atol = default(
                     &t,

@@ -176,7 +176,7 @@ enum StateWord {
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Solver {
-    /// Default "rkf45".
+    /// "rkf45" (default), "dopri5" or "dop853".
     method: Option<MethodWord>,
     /// End time (s), > 0.
     t_end: f64,
@@ -200,6 +200,8 @@ struct Solver {
 #[serde(rename_all = "kebab-case")]
 enum MethodWord {
     Rkf45,
+    Dopri5,
+    Dop853,
 }
 
 #[derive(JsonSchema)]

@@ -210,9 +210,18 @@ pub enum Initial {
     Static { held: Vec<usize> },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Time-integration method (`solver.method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Method {
+    /// Runge–Kutta–Fehlberg 4(5), `"rkf45"` (the default).
+    #[default]
     Rkf45,
+    /// Dormand–Prince 5(4) with FSAL and a 4th-order continuous extension,
+    /// `"dopri5"`.
+    Dopri5,
+    /// Hairer's DOP853: order 8 with the 5th/3rd-order error estimator and a
+    /// 7th-order continuous extension, `"dop853"`.
+    Dop853,
 }
 
 #[derive(Debug, Clone, PartialEq)]

@@ -562,7 +562,7 @@ t_end = 1.0
         errors: &[
             "unknown-words.toml:19:7: tether.rope.law: unknown law \"elastic\"; expected one of: \"bilateral\", \"tension-only\"",
             "unknown-words.toml:21:9: initial.state: unknown state \"relaxed\"; expected one of: \"as-given\", \"static\"",
-            "unknown-words.toml:23:10: solver.method: unknown method \"euler\"; expected one of: \"rkf45\"",
+            "unknown-words.toml:23:10: solver.method: unknown method \"euler\"; expected one of: \"rkf45\", \"dopri5\", \"dop853\"",
         ],
     },
     Case {

@@ -317,3 +317,26 @@ fn min_step_default_uses_one_second_floor() {
     let s = parse(&text, "rig.toml").unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(s.solver.min_step, 1e-14);
 }
+
+#[test]
+fn solver_method_names() {
+    let text = std::fs::read_to_string(models_dir().join("falling-5kg.toml")).unwrap();
+    assert!(text.contains("method = \"rkf45\""));
+    for (word, method) in [
+        ("rkf45", Method::Rkf45),
+        ("dopri5", Method::Dopri5),
+        ("dop853", Method::Dop853),
+    ] {
+        let edited = text.replace("method = \"rkf45\"", &format!("method = \"{word}\""));
+        match parse(&edited, "falling-5kg.toml") {
+            Ok(s) => assert_eq!(s.solver.method, method),
+            Err(e) => panic!("{word}: {e}"),
+        }
+    }
+    // Left out, it is RKF45.
+    let without = text.replace("method = \"rkf45\"", "");
+    assert_eq!(
+        parse(&without, "falling-5kg.toml").unwrap().solver.method,
+        Method::Rkf45
+    );
+}

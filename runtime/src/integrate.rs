@@ -1,41 +1,67 @@
-//! Runge–Kutta–Fehlberg 4(5) with automatic step-size control, exact output
-//! times and location of kinks (event functions changing sign).
+//! Explicit Runge–Kutta pairs with automatic step-size control — RKF45
+//! (the default), Dormand–Prince 5(4) and DOP853 — exact output times or
+//! dense output, and location of kinks (event functions changing sign).
 //!
 //! This module owns the time integration of a first-order system
 //! `y' = f(t, y)`; it knows nothing of tethers. [`crate::simulate`] wraps a
 //! [`crate::Model`] as an [`OdeSystem`] and feeds the accepted steps to the
 //! energy audit through an [`Observer`].
 //!
-//! # Method
-//! Fehlberg's six-stage pair. The 4th-order solution is propagated (classic
-//! RKF45, as the paper uses it); the 5th-order one only serves to estimate the
-//! local error `e = y5 − y4`. With [`Options::local_extrapolation`] the
-//! 5th-order solution is propagated instead (same cost, same estimate).
+//! # Methods
+//! Selected by [`Options::method`]; all share the controller, error norm,
+//! output-time and event machinery below.
+//!
+//! * [`Method::Rkf45`]: Fehlberg's six-stage pair. The 4th-order solution is
+//!   propagated (classic RKF45, as the paper uses it); the 5th-order one only
+//!   serves to estimate the local error `e = y5 − y4`. With
+//!   [`Options::local_extrapolation`] the 5th-order solution is propagated
+//!   instead (same cost, same estimate). 6 evaluations per step, no
+//!   continuous extension of its own (dense output uses cubic Hermite
+//!   interpolation between the step ends, 3rd order).
+//! * [`Method::Dopri5`]: Dormand–Prince 5(4), seven stages with FSAL (the
+//!   last stage is `f` at the new point and becomes the next step's first),
+//!   so 6 evaluations per step. The 5th-order solution is propagated, the
+//!   embedded 4th-order one gives `e`; 4th-order continuous extension
+//!   (Hairer's `CONTD5`).
+//! * [`Method::Dop853`]: Hairer's DOP853, order 8 in 12 stages plus `f` at the
+//!   new point (FSAL). The error norm combines the 5th- and 3rd-order
+//!   estimates as `err = ‖e5‖² / sqrt(‖e5‖² + 0.01·‖e3‖²)`; 7th-order
+//!   continuous extension with 3 more evaluations per step (only when dense
+//!   output is on).
+//!
+//! `local_extrapolation` only affects RKF45.
 //!
 //! # Error control
 //! Per component, `sc_i = atol + rtol·max(|y_i(n)|, |y_i(n+1)|)`. The error
 //! norm is `max_i |e_i| / sc_i` ([`ErrorNorm::Max`], the default: every
 //! component meets its tolerance) or `sqrt(mean_i (e_i/sc_i)²)`
 //! ([`ErrorNorm::Rms`]). A step is accepted when the norm is ≤ 1. The next
-//! step is `h·min(fac_max, max(fac_min, safety·err^(−1/5)))`; right after a
-//! rejection the factor is capped at 1 (no growth).
+//! step is `h·min(fac_max, max(fac_min, safety·err^(−1/q)))` with `q = 5` for
+//! RKF45 and Dormand–Prince and `q = 8` for DOP853; right after a rejection
+//! the factor is capped at 1 (no growth).
 //!
 //! # Output times and events
-//! A step that would pass the next output time is shortened to land on it
-//! exactly (the time is set to the output time, not to `t + h`); the step the
-//! controller had proposed is kept for the step after, so output density does
-//! not slow the integration down.
+//! By default a step that would pass the next output time is shortened to
+//! land on it exactly (the time is set to the output time, not to `t + h`);
+//! the step the controller had proposed is kept for the step after, so
+//! output density does not slow the integration down. With
+//! [`Options::dense_output`] only `t_end` is landed on: the other output
+//! times are interpolated with the method's continuous extension
+//! ([`Interpolant`], also handed to [`Observer::dense`] after every step).
 //!
 //! After each accepted step the event functions `g_k(t, y)` are compared with
 //! their signs at the start of the step. If some changed sign, the earliest
 //! crossing `t*` is located by the Illinois variant of regula falsi on *real*
-//! RKF45 steps from `t_n` (so the located state is the integrator's own
-//! solution, not an interpolant), and the accepted step is replaced by the
-//! step from `t_n` onto the bracket end just past the root. The kink then lies
-//! on a step boundary and the next step starts on the new side; the signs are
-//! recorded there, so the integration can never loop at a root.
+//! steps of the method from `t_n` (so the located state is the integrator's
+//! own solution, not an interpolant), and the accepted step is replaced by
+//! the step from `t_n` onto the bracket end just past the root. The kink then
+//! lies on a step boundary and the next step starts on the new side; the
+//! signs are recorded there, so the integration can never loop at a root.
 
 use std::fmt;
+
+/// The Runge–Kutta pair (the spec's `solver.method`).
+pub use tros_spec::Method;
 
 /// A first-order system `y' = f(t, y)` with optional event functions.
 pub trait OdeSystem {
@@ -119,6 +145,92 @@ pub trait Observer {
     fn output(&mut self, _t: f64, _y: &[f64]) {}
     /// When event `k` was located and stepped onto (called before `step`).
     fn event(&mut self, _t: f64, _y: &[f64], _k: usize) {}
+    /// With [`Options::dense_output`], after every accepted step (before
+    /// `output` and `step`): the step's continuous extension.
+    fn dense(&mut self, _interp: &Interpolant) {}
+}
+
+/// The continuous extension of one accepted step `t_start → t_end`:
+/// `y(t_start + s·h) = y0 + s·(F0 + (1−s)·(F1 + s·(F2 + (1−s)·(F3 + …))))`,
+/// with 3 rows `F` (cubic Hermite, RKF45), 4 (Dormand–Prince, 4th order) or
+/// 7 (DOP853, 7th order).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Interpolant {
+    t0: f64,
+    h: f64,
+    y0: Vec<f64>,
+    /// Row-major, `rows × n`.
+    f: Vec<f64>,
+    rows: usize,
+}
+
+impl Interpolant {
+    fn new(n: usize, rows: usize) -> Self {
+        Interpolant {
+            t0: 0.0,
+            h: 0.0,
+            y0: vec![0.0; n],
+            f: vec![0.0; rows * n],
+            rows,
+        }
+    }
+    /// Start of the step.
+    pub fn t_start(&self) -> f64 {
+        self.t0
+    }
+    /// End of the step.
+    pub fn t_end(&self) -> f64 {
+        self.t0 + self.h
+    }
+    /// Writes the interpolated state at `t` into `out` (meant for `t` within
+    /// the step; outside it is an extrapolation).
+    pub fn eval(&self, t: f64, out: &mut [f64]) {
+        let n = self.y0.len();
+        let s = if self.h != 0.0 {
+            (t - self.t0) / self.h
+        } else {
+            0.0
+        };
+        let s1 = 1.0 - s;
+        let row = |j: usize| &self.f[j * n..(j + 1) * n];
+        out[..n].copy_from_slice(row(self.rows - 1));
+        for j in (0..self.rows - 1).rev() {
+            let fac = if j % 2 == 0 { s1 } else { s };
+            for (o, fj) in out.iter_mut().zip(row(j)) {
+                *o = fj + fac * *o;
+            }
+        }
+        for (o, y) in out.iter_mut().zip(&self.y0) {
+            *o = y + s * *o;
+        }
+    }
+    /// The first three rows: cubic Hermite from the step ends' states and
+    /// derivatives `f0`, `f1`.
+    fn set_hermite(&mut self, t0: f64, h: f64, y0: &[f64], y1: &[f64], f0: &[f64], f1: &[f64]) {
+        let n = y0.len();
+        self.t0 = t0;
+        self.h = h;
+        self.y0.copy_from_slice(y0);
+        let (r0, rest) = self.f.split_at_mut(n);
+        let (r1, rest) = rest.split_at_mut(n);
+        let r2 = &mut rest[..n];
+        for i in 0..n {
+            let d = y1[i] - y0[i];
+            r0[i] = d;
+            r1[i] = h * f0[i] - d;
+            r2[i] = 2.0 * d - h * (f0[i] + f1[i]);
+        }
+    }
+    /// Row `j` as `h·Σ d·k` over the stages.
+    fn set_row(&mut self, j: usize, k1: &[f64], ks: &[Vec<f64>], d: &[f64]) {
+        let n = self.y0.len();
+        let h = self.h;
+        let r = &mut self.f[j * n..(j + 1) * n];
+        combine(r, k1, ks, d);
+        for v in r.iter_mut() {
+            *v *= h;
+        }
+    }
 }
 
 /// An observer that does nothing.
@@ -156,6 +268,13 @@ pub struct Options {
     /// false, events are ignored (the error controller alone copes with the
     /// kinks).
     pub locate_events: bool,
+    /// The Runge–Kutta pair ([`Method::Rkf45`] by default).
+    pub method: Method,
+    /// Interpolate the requested output times with the method's continuous
+    /// extension instead of shortening steps to land on them (`t_end` is
+    /// still landed on). RKF45 has none of its own: it uses cubic Hermite
+    /// interpolation (3rd order) between the step ends. Default false.
+    pub dense_output: bool,
 }
 
 impl Default for Options {
@@ -173,6 +292,8 @@ impl Default for Options {
             norm: ErrorNorm::Max,
             local_extrapolation: false,
             locate_events: true,
+            method: Method::Rkf45,
+            dense_output: false,
         }
     }
 }
@@ -370,25 +491,550 @@ const B5: [f64; 6] = [
 
 /// Work arrays of one integration (allocated once).
 struct Work {
+    /// RKF45's stages; `k[0]` is the first stage `f(t, y)` of every method.
     k: [Vec<f64>; 6],
+    /// Stages 2, 3, … of Dormand–Prince and DOP853 (empty for RKF45).
+    ks: Vec<Vec<f64>>,
     ytmp: Vec<f64>,
     /// Candidate state at the end of the trial step.
     ynew: Vec<f64>,
-    /// Local error estimate `y5 − y4`.
+    /// Local error estimate (`y5 − y4`; DOP853: its 5th-order estimate).
     err: Vec<f64>,
+    /// DOP853's 3rd-order error estimate.
+    err3: Vec<f64>,
     /// Whether `k[0]` holds `f(t, y)` of the current step start.
     k1_valid: bool,
 }
 
 impl Work {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, method: Method) -> Self {
+        let extra = match method {
+            Method::Rkf45 => 0,
+            Method::Dopri5 => 6,
+            Method::Dop853 => 15,
+        };
         Work {
             k: std::array::from_fn(|_| vec![0.0; n]),
+            ks: (0..extra).map(|_| vec![0.0; n]).collect(),
             ytmp: vec![0.0; n],
             ynew: vec![0.0; n],
             err: vec![0.0; n],
+            err3: vec![0.0; if method == Method::Dop853 { n } else { 0 }],
             k1_valid: false,
         }
+    }
+}
+
+/// Order used by the step-size controller and the starting step: the
+/// exponent is `1/q`.
+fn controller_order(method: Method) -> f64 {
+    match method {
+        Method::Rkf45 | Method::Dopri5 => 5.0,
+        Method::Dop853 => 8.0,
+    }
+}
+
+// Dormand–Prince 5(4) (HNW I, Table II.5.2). Row i holds a_{i+2, 1..=i+1}.
+const DP5_C: [f64; 7] = [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0];
+const DP5_A: [&[f64]; 6] = [
+    &[1.0 / 5.0],
+    &[3.0 / 40.0, 9.0 / 40.0],
+    &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+    &[
+        19372.0 / 6561.0,
+        -25360.0 / 2187.0,
+        64448.0 / 6561.0,
+        -212.0 / 729.0,
+    ],
+    &[
+        9017.0 / 3168.0,
+        -355.0 / 33.0,
+        46732.0 / 5247.0,
+        49.0 / 176.0,
+        -5103.0 / 18656.0,
+    ],
+    // 5th-order weights b (stage 7 is f at the new point: FSAL).
+    &[
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+    ],
+];
+/// `b5 − b4` over the seven stages.
+const DP5_E: [f64; 7] = [
+    71.0 / 57600.0,
+    0.0,
+    -71.0 / 16695.0,
+    71.0 / 1920.0,
+    -17253.0 / 339200.0,
+    22.0 / 525.0,
+    -1.0 / 40.0,
+];
+/// Coefficients of the 4th-order continuous extension (Hairer's `CONTD5`).
+const DP5_D: [f64; 7] = [
+    -12715105075.0 / 11282082432.0,
+    0.0,
+    87487479700.0 / 32700410799.0,
+    -10690763975.0 / 1880347072.0,
+    701980252875.0 / 199316789632.0,
+    -1453857185.0 / 822651844.0,
+    69997945.0 / 29380423.0,
+];
+
+// DOP853 (Hairer, Nørsett & Wanner; the coefficients of `dop853.f`).
+// Stages 1–12 make the step, stage 13 is f at the new point (FSAL), stages
+// 14–16 only serve the dense output. Row i holds a_{i+2, 1..=i+1}.
+#[allow(clippy::excessive_precision)] // the published digits
+const DOP853_C: [f64; 16] = [
+    0.0,
+    0.526001519587677318785587544488e-01,
+    0.789002279381515978178381316732e-01,
+    0.118350341907227396726757197510,
+    0.281649658092772603273242802490,
+    0.333333333333333333333333333333,
+    0.25,
+    0.307692307692307692307692307692,
+    0.651282051282051282051282051282,
+    0.6,
+    0.857142857142857142857142857142,
+    1.0,
+    1.0,
+    0.1,
+    0.2,
+    0.777777777777777777777777777778,
+];
+#[allow(clippy::excessive_precision)] // the published digits
+const DOP853_A: [&[f64]; 15] = [
+    &[5.26001519587677318785587544488e-2],
+    &[
+        1.97250569845378994544595329183e-2,
+        5.91751709536136983633785987549e-2,
+    ],
+    &[
+        2.95875854768068491816892993775e-2,
+        0.0,
+        8.87627564304205475450678981324e-2,
+    ],
+    &[
+        2.41365134159266685502369798665e-1,
+        0.0,
+        -8.84549479328286085344864962717e-1,
+        9.24834003261792003115737966543e-1,
+    ],
+    &[
+        3.7037037037037037037037037037e-2,
+        0.0,
+        0.0,
+        1.70828608729473871279604482173e-1,
+        1.25467687566822425016691814123e-1,
+    ],
+    &[
+        3.7109375e-2,
+        0.0,
+        0.0,
+        1.70252211019544039314978060272e-1,
+        6.02165389804559606850219397283e-2,
+        -1.7578125e-2,
+    ],
+    &[
+        3.70920001185047927108779319836e-2,
+        0.0,
+        0.0,
+        1.70383925712239993810214054705e-1,
+        1.07262030446373284651809199168e-1,
+        -1.53194377486244017527936158236e-2,
+        8.27378916381402288758473766002e-3,
+    ],
+    &[
+        6.24110958716075717114429577812e-1,
+        0.0,
+        0.0,
+        -3.36089262944694129406857109825,
+        -8.68219346841726006818189891453e-1,
+        2.75920996994467083049415600797e1,
+        2.01540675504778934086186788979e1,
+        -4.34898841810699588477366255144e1,
+    ],
+    &[
+        4.77662536438264365890433908527e-1,
+        0.0,
+        0.0,
+        -2.48811461997166764192642586468,
+        -5.90290826836842996371446475743e-1,
+        2.12300514481811942347288949897e1,
+        1.52792336328824235832596922938e1,
+        -3.32882109689848629194453265587e1,
+        -2.03312017085086261358222928593e-2,
+    ],
+    &[
+        -9.3714243008598732571704021658e-1,
+        0.0,
+        0.0,
+        5.18637242884406370830023853209,
+        1.09143734899672957818500254654,
+        -8.14978701074692612513997267357,
+        -1.85200656599969598641566180701e1,
+        2.27394870993505042818970056734e1,
+        2.49360555267965238987089396762,
+        -3.0467644718982195003823669022,
+    ],
+    &[
+        2.27331014751653820792359768449,
+        0.0,
+        0.0,
+        -1.05344954667372501984066689879e1,
+        -2.00087205822486249909675718444,
+        -1.79589318631187989172765950534e1,
+        2.79488845294199600508499808837e1,
+        -2.85899827713502369474065508674,
+        -8.87285693353062954433549289258,
+        1.23605671757943030647266201528e1,
+        6.43392746015763530355970484046e-1,
+    ],
+    // 8th-order weights b (stage 13 is f at the new point).
+    &[
+        5.42937341165687622380535766363e-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        4.45031289275240888144113950566,
+        1.89151789931450038304281599044,
+        -5.8012039600105847814672114227,
+        3.1116436695781989440891606237e-1,
+        -1.52160949662516078556178806805e-1,
+        2.01365400804030348374776537501e-1,
+        4.47106157277725905176885569043e-2,
+    ],
+    &[
+        5.61675022830479523392909219681e-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        2.53500210216624811088794765333e-1,
+        -2.46239037470802489917441475441e-1,
+        -1.24191423263816360469010140626e-1,
+        1.5329179827876569731206322685e-1,
+        8.20105229563468988491666602057e-3,
+        7.56789766054569976138603589584e-3,
+        -8.298e-3,
+    ],
+    &[
+        3.18346481635021405060768473261e-2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        2.83009096723667755288322961402e-2,
+        5.35419883074385676223797384372e-2,
+        -5.49237485713909884646569340306e-2,
+        0.0,
+        0.0,
+        -1.08347328697249322858509316994e-4,
+        3.82571090835658412954920192323e-4,
+        -3.40465008687404560802977114492e-4,
+        1.41312443674632500278074618366e-1,
+    ],
+    &[
+        -4.28896301583791923408573538692e-1,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -4.69762141536116384314449447206,
+        7.68342119606259904184240953878,
+        4.06898981839711007970213554331,
+        3.56727187455281109270669543021e-1,
+        0.0,
+        0.0,
+        0.0,
+        -1.39902416515901462129418009734e-3,
+        2.9475147891527723389556272149,
+        -9.15095847217987001081870187138,
+    ],
+];
+/// 5th-order error weights over stages 1–12.
+#[allow(clippy::excessive_precision)] // the published digits
+const DOP853_E5: [f64; 12] = [
+    0.1312004499419488073250102996e-1,
+    0.0,
+    0.0,
+    0.0,
+    0.0,
+    -0.1225156446376204440720569753e1,
+    -0.4957589496572501915214079952,
+    0.1664377182454986536961530415e1,
+    -0.3503288487499736816886487290,
+    0.3341791187130174790297318841,
+    0.8192320648511571246570742613e-1,
+    -0.2235530786388629525884427845e-1,
+];
+/// 3rd-order error weights are `b − bhh` with these `bhh` (stages 1, 9, 12).
+#[allow(clippy::excessive_precision)] // the published digits
+const DOP853_BHH: [f64; 3] = [
+    0.244094488188976377952755905512,
+    0.733846688281611857341361741547,
+    0.220588235294117647058823529412e-1,
+];
+/// Rows 4–7 of the 7th-order continuous extension over stages 1–16.
+#[allow(clippy::excessive_precision)] // the published digits
+const DOP853_D: [[f64; 16]; 4] = [
+    [
+        -0.84289382761090128651353491142e1,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.56671495351937776962531783590,
+        -0.30689499459498916912797304727e1,
+        0.23846676565120698287728149680e1,
+        0.21170345824450282767155149946e1,
+        -0.87139158377797299206789907490,
+        0.22404374302607882758541771650e1,
+        0.63157877876946881815570249290,
+        -0.88990336451333310820698117400e-1,
+        0.18148505520854727256656404962e2,
+        -0.91946323924783554000451984436e1,
+        -0.44360363875948939664310572000e1,
+    ],
+    [
+        0.10427508642579134603413151009e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        0.24228349177525818288430175319e3,
+        0.16520045171727028198505394887e3,
+        -0.37454675472269020279518312152e3,
+        -0.22113666853125306036270938578e2,
+        0.77334326684722638389603898808e1,
+        -0.30674084731089398182061213626e2,
+        -0.93321305264302278729567221706e1,
+        0.15697238121770843886131091075e2,
+        -0.31139403219565177677282850411e2,
+        -0.93529243588444783865713862664e1,
+        0.35816841486394083752465898540e2,
+    ],
+    [
+        0.19985053242002433820987653617e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -0.38703730874935176555105901742e3,
+        -0.18917813819516756882830838328e3,
+        0.52780815920542364900561016686e3,
+        -0.11573902539959630126141871134e2,
+        0.68812326946963000169666922661e1,
+        -0.10006050966910838403183860980e1,
+        0.77771377980534432092869265740,
+        -0.27782057523535084065932004339e1,
+        -0.60196695231264120758267380846e2,
+        0.84320405506677161018159903784e2,
+        0.11992291136182789328035130030e2,
+    ],
+    [
+        -0.25693933462703749003312586129e2,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        -0.15418974869023643374053993627e3,
+        -0.23152937917604549567536039109e3,
+        0.35763911791061412378285349910e3,
+        0.93405324183624310003907691704e2,
+        -0.37458323136451633156875139351e2,
+        0.10409964950896230045147246184e3,
+        0.29840293426660503123344363579e2,
+        -0.43533456590011143754432175058e2,
+        0.96324553959188282948394950600e2,
+        -0.39177261675615439165231486172e2,
+        -0.14972683625798562581422125276e3,
+    ],
+];
+
+/// `out = Σ_j a_j·k_j` over the first stage `k1` and the stages `ks`
+/// (`a[0]` weights `k1`, `a[j]` weights `ks[j − 1]`).
+fn combine(out: &mut [f64], k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
+    let n = out.len();
+    for (o, k) in out.iter_mut().zip(&k1[..n]) {
+        *o = a[0] * k;
+    }
+    for (aj, kj) in a[1..].iter().zip(ks) {
+        if *aj != 0.0 {
+            for (o, k) in out.iter_mut().zip(&kj[..n]) {
+                *o += aj * k;
+            }
+        }
+    }
+}
+
+/// Evaluates the explicit stages `2..=a.len() + 1` of a tableau into `ks`:
+/// stage `s` at `t + c[s−1]·h`, from `y + h·Σ a·k`.
+#[allow(clippy::too_many_arguments)]
+fn run_stages<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    h: f64,
+    c: &[f64],
+    a: &[&[f64]],
+    first: usize,
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) {
+    let n = y.len();
+    for (i, row) in a.iter().enumerate().skip(first) {
+        let (done, rest) = w.ks.split_at_mut(i);
+        let yt = &mut w.ytmp[..n];
+        combine(yt, &w.k[0], done, row);
+        for (o, yi) in yt.iter_mut().zip(y) {
+            *o = yi + h * *o;
+        }
+        sys.rhs(t + c[i + 1] * h, yt, &mut rest[0]);
+        stats.rhs_evaluations += 1;
+    }
+}
+
+/// One trial step of the selected method: fills `w.ynew` and `w.err` and
+/// returns the error norm.
+fn rk_step<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    h: f64,
+    opts: &Options,
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) -> StepError {
+    match opts.method {
+        Method::Rkf45 => rkf45_step(sys, t, y, h, opts, w, stats),
+        Method::Dopri5 => dopri5_step(sys, t, y, h, opts, w, stats),
+        Method::Dop853 => dop853_step(sys, t, y, h, opts, w, stats),
+    }
+}
+
+fn ensure_k1<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) {
+    if !w.k1_valid {
+        sys.rhs(t, y, &mut w.k[0]);
+        stats.rhs_evaluations += 1;
+        w.k1_valid = true;
+    }
+}
+
+/// One Dormand–Prince step; stage 7 (`w.ks[5]`) is `f(t + h, ynew)`.
+fn dopri5_step<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    h: f64,
+    opts: &Options,
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) -> StepError {
+    let n = y.len();
+    ensure_k1(sys, t, y, w, stats);
+    // Stages 2–7; the last one is taken at ynew = y + h·Σ b·k.
+    run_stages(sys, t, y, h, &DP5_C, &DP5_A[..5], 0, w, stats);
+    {
+        let ynew = &mut w.ynew[..n];
+        combine(ynew, &w.k[0], &w.ks, DP5_A[5]);
+        for (o, yi) in ynew.iter_mut().zip(y) {
+            *o = yi + h * *o;
+        }
+        sys.rhs(t + h, ynew, &mut w.ks[5]);
+        stats.rhs_evaluations += 1;
+    }
+    let err = &mut w.err[..n];
+    combine(err, &w.k[0], &w.ks, &DP5_E);
+    for e in err.iter_mut() {
+        *e *= h;
+    }
+    scaled_error(y, &w.ynew[..n], &w.err[..n], opts)
+}
+
+/// One DOP853 step (stages 1–12; `f(t + h, ynew)` is left to the caller).
+fn dop853_step<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    h: f64,
+    opts: &Options,
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) -> StepError {
+    let n = y.len();
+    ensure_k1(sys, t, y, w, stats);
+    run_stages(sys, t, y, h, &DOP853_C, &DOP853_A[..11], 0, w, stats);
+    let b = DOP853_A[11];
+    let ynew = &mut w.ynew[..n];
+    combine(ynew, &w.k[0], &w.ks, b);
+    for (o, yi) in ynew.iter_mut().zip(y) {
+        *o = yi + h * *o;
+    }
+    let err5 = &mut w.err[..n];
+    combine(err5, &w.k[0], &w.ks, &DOP853_E5);
+    let err3 = &mut w.err3[..n];
+    // b − bhh: the 3rd-order estimate.
+    let mut e3 = [0.0; 12];
+    e3.copy_from_slice(b);
+    e3[0] -= DOP853_BHH[0];
+    e3[8] -= DOP853_BHH[1];
+    e3[11] -= DOP853_BHH[2];
+    combine(err3, &w.k[0], &w.ks, &e3);
+    for (a, b) in err5.iter_mut().zip(err3.iter_mut()) {
+        *a *= h;
+        *b *= h;
+    }
+    // Hairer's combination: err = e5² / sqrt(e5² + 0.01·e3²) in the norm.
+    let ynew = &w.ynew[..n];
+    let n5 = scaled_error(y, ynew, &w.err[..n], opts);
+    let n3 = scaled_error(y, ynew, &w.err3[..n], opts);
+    match (n5, n3) {
+        (StepError::Finite(e5), StepError::Finite(e3)) => {
+            let den = e5 * e5 + 0.01 * e3 * e3;
+            StepError::Finite(if den > 0.0 { e5 * e5 / den.sqrt() } else { 0.0 })
+        }
+        (StepError::NonFinite(i), _) | (_, StepError::NonFinite(i)) => StepError::NonFinite(i),
+    }
+}
+
+/// Scaled norm of the error estimate `err` of a step `y → ynew`
+/// (`sc_i = atol + rtol·max(|y_i|, |ynew_i|)`).
+fn scaled_error(y: &[f64], ynew: &[f64], err: &[f64], opts: &Options) -> StepError {
+    let n = y.len();
+    let mut max = 0.0f64;
+    let mut sum = 0.0f64;
+    for i in 0..n {
+        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs());
+        let r = err[i].abs() / sc;
+        max = max.max(r);
+        sum += r * r;
+    }
+    // A NaN anywhere makes `sum` NaN (`max` would skip it).
+    if !sum.is_finite() {
+        let i = (0..n)
+            .find(|&i| {
+                !(err[i].abs() / (opts.atol + opts.rtol * y[i].abs())).is_finite()
+                    || !ynew[i].is_finite()
+            })
+            .unwrap_or(0);
+        return StepError::NonFinite(i);
+    }
+    match opts.norm {
+        ErrorNorm::Max => StepError::Finite(max),
+        ErrorNorm::Rms => StepError::Finite(if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }),
     }
 }
 
@@ -401,7 +1047,7 @@ enum StepError {
 
 /// One RKF45 step of size `h` from `(t, y)`: fills `w.ynew` and `w.err` and
 /// returns the error norm.
-fn rk_step<S: OdeSystem>(
+fn rkf45_step<S: OdeSystem>(
     sys: &mut S,
     t: f64,
     y: &[f64],
@@ -464,28 +1110,7 @@ fn rk_step<S: OdeSystem>(
         err[i] = y5 - y4;
         ynew[i] = if opts.local_extrapolation { y5 } else { y4 };
     }
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
-    for i in 0..n {
-        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs());
-        let r = err[i].abs() / sc;
-        max = max.max(r);
-        sum += r * r;
-    }
-    // A NaN anywhere makes `sum` NaN (`max` would skip it).
-    if !sum.is_finite() {
-        let i = (0..n)
-            .find(|&i| {
-                !(err[i].abs() / (opts.atol + opts.rtol * y[i].abs())).is_finite()
-                    || !ynew[i].is_finite()
-            })
-            .unwrap_or(0);
-        return StepError::NonFinite(i);
-    }
-    match opts.norm {
-        ErrorNorm::Max => StepError::Finite(max),
-        ErrorNorm::Rms => StepError::Finite(if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }),
-    }
+    scaled_error(y, ynew, err, opts)
 }
 
 /// Scaled norm used by the starting-step heuristic.
@@ -509,7 +1134,7 @@ fn scaled_norm(v: &[f64], y: &[f64], opts: &Options) -> f64 {
     }
 }
 
-/// Hairer's starting step (HNW I, II.4), for a method of order 4.
+/// Hairer's starting step (HNW I, II.4), for the method's controller order.
 /// Leaves `w.k[0] = f(t0, y0)` valid.
 fn initial_step<S: OdeSystem>(
     sys: &mut S,
@@ -543,7 +1168,7 @@ fn initial_step<S: OdeSystem>(
     let h1 = if dm <= 1e-15 || dm.is_nan() {
         (h0 * 1e-3).max(1e-6)
     } else {
-        (0.01 / dm).powf(1.0 / 5.0)
+        (0.01 / dm).powf(1.0 / controller_order(opts.method))
     };
     let h = (100.0 * h0).min(h1);
     if h.is_finite() && h > 0.0 {
@@ -605,16 +1230,37 @@ pub fn integrate<S: OdeSystem, O: Observer>(
     outs.sort_by(f64::total_cmp);
     outs.dedup();
     for &t in &outs {
-        if t > t0 {
+        // With dense output only t_end is landed on; the other output times
+        // are interpolated.
+        if t > t0 && (!opts.dense_output || t == t_end) {
             targets.push((t, true));
         }
     }
+    // Dense output: requested times strictly inside (t0, t_end).
+    let dense_outs: Vec<f64> = if opts.dense_output {
+        outs.iter()
+            .copied()
+            .filter(|&t| t > t0 && t < t_end)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut dense_idx = 0usize;
+    let mut interp = Interpolant::new(
+        n,
+        match opts.method {
+            Method::Rkf45 => 3,
+            Method::Dopri5 => 4,
+            Method::Dop853 => 7,
+        },
+    );
+    let mut y_dense = vec![0.0; n];
     if targets.last().is_none_or(|&(t, _)| t < t_end) && t_end > t0 {
         targets.push((t_end, false));
     }
 
     let mut stats = IntegratorStats::default();
-    let mut w = Work::new(n);
+    let mut w = Work::new(n, opts.method);
     let mut t = t0;
     let mut y = y0.to_vec();
 
@@ -721,7 +1367,11 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         let fac = if err == 0.0 {
             opts.fac_max
         } else {
-            (opts.safety * err.powf(-0.2)).clamp(opts.fac_min, opts.fac_max)
+            let expo = match opts.method {
+                Method::Rkf45 | Method::Dopri5 => -0.2,
+                Method::Dop853 => -0.125,
+            };
+            (opts.safety * err.powf(expo)).clamp(opts.fac_min, opts.fac_max)
         };
 
         if err > 1.0 {
@@ -821,9 +1471,47 @@ pub fn integrate<S: OdeSystem, O: Observer>(
             g_old.copy_from_slice(&g_new);
         }
 
-        // Commit the step.
+        // Commit the step. FSAL: f at the new point becomes the next step's
+        // first stage (Dormand–Prince has it already, DOP853 evaluates it
+        // here as Hairer's code does; RKF45 evaluates it at the next step
+        // start, or here for its Hermite dense output).
+        match opts.method {
+            Method::Rkf45 => {
+                if opts.dense_output {
+                    sys.rhs(t_new, &w.ynew, &mut w.k[1]);
+                    stats.rhs_evaluations += 1;
+                    interp.set_hermite(t, h_taken, &y, &w.ynew, &w.k[0], &w.k[1]);
+                    w.k.swap(0, 1);
+                    w.k1_valid = true;
+                } else {
+                    w.k1_valid = false;
+                }
+            }
+            Method::Dopri5 => {
+                if opts.dense_output {
+                    interp.set_hermite(t, h_taken, &y, &w.ynew, &w.k[0], &w.ks[5]);
+                    interp.set_row(3, &w.k[0], &w.ks, &DP5_D);
+                }
+                std::mem::swap(&mut w.k[0], &mut w.ks[5]);
+                w.k1_valid = true;
+            }
+            Method::Dop853 => {
+                sys.rhs(t_new, &w.ynew, &mut w.ks[11]);
+                stats.rhs_evaluations += 1;
+                if opts.dense_output {
+                    run_stages(
+                        sys, t, &y, h_taken, &DOP853_C, &DOP853_A, 12, &mut w, &mut stats,
+                    );
+                    interp.set_hermite(t, h_taken, &y, &w.ynew, &w.k[0], &w.ks[11]);
+                    for (j, d) in DOP853_D.iter().enumerate() {
+                        interp.set_row(3 + j, &w.k[0], &w.ks, d);
+                    }
+                }
+                std::mem::swap(&mut w.k[0], &mut w.ks[11]);
+                w.k1_valid = true;
+            }
+        }
         y.copy_from_slice(&w.ynew);
-        w.k1_valid = false;
         t = t_new;
         stats.accepted_steps += 1;
         if shortened {
@@ -838,6 +1526,19 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         if let Some(k) = event_hit {
             stats.events_located += 1;
             obs.event(t, &y, k);
+        }
+        if opts.dense_output {
+            obs.dense(&interp);
+            while dense_idx < dense_outs.len() && dense_outs[dense_idx] <= t {
+                let to = dense_outs[dense_idx];
+                if to == t {
+                    obs.output(t, &y);
+                } else {
+                    interp.eval(to, &mut y_dense);
+                    obs.output(to, &y_dense);
+                }
+                dense_idx += 1;
+            }
         }
         let reached = landing && t == t_target;
         if reached && is_output {
@@ -898,10 +1599,10 @@ fn worst_component(err: &[f64], y: &[f64], ynew: &[f64], opts: &Options) -> Opti
 }
 
 /// Locates the earliest sign change of the event functions within the
-/// accepted step `(t, y) → t + h` by Illinois regula falsi on real RKF45 steps
-/// from `t`. Returns the step length `tau` onto the end of the final bracket
-/// past the root and the event index; `w.ynew` then holds the state at
-/// `t + tau`. `Err(component)` if a trial step became non-finite.
+/// accepted step `(t, y) → t + h` by Illinois regula falsi on real steps of
+/// the method from `t`. Returns the step length `tau` onto the end of the
+/// final bracket past the root and the event index; `w.ynew` then holds the
+/// state at `t + tau`. `Err(component)` if a trial step became non-finite.
 #[allow(clippy::too_many_arguments)]
 fn locate_event<S: OdeSystem>(
     sys: &mut S,
@@ -917,7 +1618,8 @@ fn locate_event<S: OdeSystem>(
     g_trial: &mut [f64],
 ) -> Result<(f64, usize), usize> {
     // The k1 stage of the step start is still valid (same t, y), so every
-    // trial costs five evaluations.
+    // trial costs the method's stages but the first (RKF45: 5 evaluations,
+    // Dormand–Prince: 6, DOP853: 11).
     let n_ev = g_start.len();
     // Earliest crossing by linear interpolation picks the event to chase.
     let pick = |ga: &[f64], gb: &[f64], lo: f64, hi: f64| -> Option<(usize, f64)> {

@@ -1,7 +1,7 @@
 //! The run driver: initial state (as given, or static equilibrium), time
-//! integration of `y = [q, v]`, `y' = [v, a(q, v)]` with RKF45, output
-//! samples, the energy audit on every accepted step, divergence reporting in
-//! the model's own words (point names), and the progress bar.
+//! integration of `y = [q, v]`, `y' = [v, a(q, v)]` with the spec's method,
+//! output samples, the energy audit on every accepted step, divergence
+//! reporting in the model's own words (point names), and the progress bar.
 //!
 //! Setup failures (a model that does not match its system, statics that do
 //! not converge, bad solver settings) are [`RunError`]s. A run that starts
@@ -339,8 +339,10 @@ impl Observer for Recorder<'_> {
     }
 }
 
-/// Integrator settings from the spec's `[solver]`: tolerances and step
-/// limits; the 5th-order solution propagated (local extrapolation); the rest
+/// Integrator settings from the spec's `[solver]`: method, tolerances and
+/// step limits; for RKF45 the 5th-order solution propagated (local
+/// extrapolation; Dormand–Prince and DOP853 always propagate their higher
+/// order); the rest
 /// (controller constants, max-norm, event location) are [`Options::default`].
 pub fn integrator_options(system: &System) -> Options {
     let s = &system.solver;
@@ -355,6 +357,7 @@ pub fn integrator_options(system: &System) -> Options {
         // SLATEC's DEFEHL do: at the paper's tolerances it halves the energy
         // drift of falling-120kg (5.3e-8 → 2.0e-8 J) for the same steps.
         local_extrapolation: true,
+        method: s.method,
         ..Options::default()
     }
 }
