@@ -31,23 +31,77 @@ fn say_backend(backend: &Backend) {
     }
 }
 
+/// Command-line overrides of a spec's `[solver]` settings. The kernels do not
+/// depend on them, so a bundled spec run with other settings still uses its
+/// compiled kernels.
+#[derive(Debug, Clone, Default)]
+pub struct SolverOverrides {
+    pub method: Option<tros_spec::Method>,
+    pub atol: Option<f64>,
+    pub rtol: Option<f64>,
+    pub t_end: Option<f64>,
+}
+
+impl SolverOverrides {
+    /// Apply to a loaded system, with the spec's own rules for each value.
+    pub fn apply(&self, system: &mut System) -> Result<()> {
+        let s = &mut system.solver;
+        if let Some(m) = self.method {
+            s.method = m;
+        }
+        let positive = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(v)
+            } else {
+                Err(miette!("--{name}: expected a number > 0, found {v}"))
+            }
+        };
+        if let Some(a) = self.atol {
+            s.atol = positive("atol", a)?;
+        }
+        if let Some(r) = self.rtol {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(miette!("--rtol: expected a number >= 0, found {r}"));
+            }
+            s.rtol = r;
+        }
+        if let Some(t) = self.t_end {
+            let t = positive("t-end", t)?;
+            s.t_end = t;
+            s.max_step = s.max_step.min(t);
+            s.min_step = s.min_step.min(s.max_step);
+            system.output.shape_times.retain(|&x| x <= t);
+            system.output.interval = system.output.interval.min(t);
+        }
+        Ok(())
+    }
+}
+
+/// What `tros run` was asked to do besides the spec.
+#[derive(Debug, Clone, Default)]
+pub struct RunArgs {
+    /// Output folder (default `out/<model name>`).
+    pub out: Option<PathBuf>,
+    pub plots: bool,
+    pub interpret: bool,
+    pub quiet: bool,
+    pub solver: SolverOverrides,
+}
+
 /// `tros run`: simulate and write results atomically into the output folder.
-pub fn run(
-    spec: &Path,
-    out: Option<&Path>,
-    plots: bool,
-    interpret: bool,
-    quiet: bool,
-) -> Result<()> {
-    let system = load(spec)?;
+pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
+    let (plots, interpret, quiet) = (args.plots, args.interpret, args.quiet);
+    let mut system = load(spec)?;
+    args.solver.apply(&mut system)?;
     let (model, backend) = kernels_for(&system, interpret);
     if !quiet {
         say_backend(&backend);
     }
     let record = simulate::run(&system, model.as_ref(), &RunOptions { progress: !quiet })
         .map_err(|e| miette!("{}: {e}", spec.display()))?;
-    let dir = out
-        .map(Path::to_path_buf)
+    let dir = args
+        .out
+        .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&system.name));
     let written = write_run(
         &record,

@@ -33,6 +33,8 @@ enum Command {
         /// No progress bar, no summary on stdout except the output folder.
         #[arg(long, short)]
         quiet: bool,
+        #[command(flatten)]
+        solver: SolverArgs,
     },
     /// Solve the static equilibrium (the spec's held nodes held) and print it.
     Static {
@@ -56,6 +58,30 @@ enum Command {
     Schema,
 }
 
+/// Overrides of the spec's `[solver]`; the kernels stay the compiled ones.
+#[derive(clap::Args)]
+struct SolverArgs {
+    /// Integration method (overrides solver.method).
+    #[arg(long, value_enum)]
+    method: Option<MethodArg>,
+    /// Absolute tolerance (overrides solver.atol).
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Relative tolerance (overrides solver.rtol).
+    #[arg(long)]
+    rtol: Option<f64>,
+    /// End time in s (overrides solver.t_end).
+    #[arg(long)]
+    t_end: Option<f64>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum MethodArg {
+    Rkf45,
+    Dopri5,
+    Dop853,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -65,7 +91,26 @@ fn main() -> ExitCode {
             no_plots,
             interpret,
             quiet,
-        } => tros::commands::run(&spec, out.as_deref(), !no_plots, interpret, quiet),
+            solver,
+        } => tros::commands::run(
+            &spec,
+            &tros::commands::RunArgs {
+                out,
+                plots: !no_plots,
+                interpret,
+                quiet,
+                solver: tros::commands::SolverOverrides {
+                    method: solver.method.map(|m| match m {
+                        MethodArg::Rkf45 => tros_spec::Method::Rkf45,
+                        MethodArg::Dopri5 => tros_spec::Method::Dopri5,
+                        MethodArg::Dop853 => tros_spec::Method::Dop853,
+                    }),
+                    atol: solver.atol,
+                    rtol: solver.rtol,
+                    t_end: solver.t_end,
+                },
+            },
+        ),
         Command::Static { spec, interpret } => tros::commands::statics(&spec, interpret),
         Command::Check { specs } => tros::commands::check(&specs),
         Command::List => tros::commands::list(),

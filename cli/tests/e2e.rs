@@ -157,3 +157,49 @@ fn static_solves_the_towing_sag() {
     let s = String::from_utf8_lossy(&o.stdout);
     assert!(s.contains("Newton"), "{s}");
 }
+
+#[test]
+fn solver_overrides_keep_the_compiled_kernels() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o = tros()
+        .args([
+            "run",
+            bundled("falling-5kg").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "--method",
+            "dop853",
+            "--t-end",
+            "0.2",
+            "--atol",
+            "1e-10",
+            "--no-plots",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        !stderr.contains("interpreting"),
+        "overrides must not force the interpreter: {stderr}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["t_last"].as_f64(), Some(0.2), "{summary}");
+
+    let o = tros()
+        .args([
+            "run",
+            bundled("falling-5kg").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--atol=-1"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--atol"));
+}
