@@ -802,42 +802,17 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         let density = ctx.number(&t, "density", false, Bound::Positive);
         let mpl = ctx.number(&t, "mass_per_length", false, Bound::NonNegative);
         let has = |k: &str| t.get(k).is_some();
-        let mut ea = None;
-        match (has("young_modulus"), has("axial_stiffness")) {
-            (true, true) => {
-                let span = t.key_span("axial_stiffness").unwrap_or(head.clone());
-                ctx.error(
-                    span,
-                    &t.field("axial_stiffness"),
-                    "expected either young_modulus (with area) or axial_stiffness, not both",
-                );
-            }
-            (false, false) => ctx.error(
-                head.clone(),
-                &t.field("axial_stiffness"),
-                "missing; expected young_modulus (with area) or axial_stiffness (EF, N)",
-            ),
-            (false, true) => ea = stiffness,
-            (true, false) => {}
-        }
-        let mut mass_per_length = None;
-        match (has("density"), has("mass_per_length")) {
-            (true, true) => {
-                let span = t.key_span("mass_per_length").unwrap_or(head.clone());
-                ctx.error(
-                    span,
-                    &t.field("mass_per_length"),
-                    "expected either density (with area) or mass_per_length, not both",
-                );
-            }
-            (false, false) => ctx.error(
-                head.clone(),
-                &t.field("mass_per_length"),
-                "missing; expected density (with area) or mass_per_length (kg/m)",
-            ),
-            (false, true) => mass_per_length = mpl,
-            (true, false) => {}
-        }
+        let mut ea = one_way(
+            ctx,
+            &t,
+            &head,
+            "young_modulus",
+            "axial_stiffness",
+            stiffness,
+            "EF, N",
+        );
+        let mut mass_per_length =
+            one_way(ctx, &t, &head, "density", "mass_per_length", mpl, "kg/m");
         let needs_area = (has("young_modulus") && !has("axial_stiffness"))
             || (has("density") && !has("mass_per_length"));
         let area = if needs_area || has("area") {
@@ -1201,6 +1176,41 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         );
     }
     expanded
+}
+
+/// A tether quantity given exactly one way: `with_area` (a material value
+/// times `area`) or `direct`. Reports both or neither; returns `direct_value`
+/// when `direct` is the one given (the caller multiplies the other by area).
+fn one_way(
+    ctx: &mut Ctx,
+    t: &Tbl,
+    head: &Range<usize>,
+    with_area: &str,
+    direct: &str,
+    direct_value: Option<f64>,
+    unit: &str,
+) -> Option<f64> {
+    match (t.get(with_area).is_some(), t.get(direct).is_some()) {
+        (true, true) => {
+            let span = t.key_span(direct).unwrap_or(head.clone());
+            ctx.error(
+                span,
+                &t.field(direct),
+                format!("expected either {with_area} (with area) or {direct}, not both"),
+            );
+            None
+        }
+        (false, false) => {
+            ctx.error(
+                head.clone(),
+                &t.field(direct),
+                format!("missing; expected {with_area} (with area) or {direct} ({unit})"),
+            );
+            None
+        }
+        (false, true) => direct_value,
+        (true, false) => None,
+    }
 }
 
 fn tbl(item: &Item, path: String) -> Tbl<'_> {
