@@ -228,6 +228,14 @@ fn invert(m: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(inv)
 }
 
+/// The gravity field as the lowering sees it.
+enum Field {
+    /// `g` per component: potential `−m g·x`.
+    Uniform(Vec<f64>),
+    /// Potential `−μ m/|x|`.
+    Central { mu: f64 },
+}
+
 /// Lower a validated system into kernels per kind.
 ///
 /// Panics only on systems the spec validator rejects (non-finite constants,
@@ -235,9 +243,10 @@ fn invert(m: &[f64], n: usize) -> Option<Vec<f64>> {
 pub fn compile(system: &System) -> ModelIr {
     let dim = system.dimensions;
     let mut g = Graph::new();
-    let gravity: Vec<f64> = match &system.gravity {
-        Gravity::None => vec![0.0; dim],
-        Gravity::Uniform(v) => v.clone(),
+    let gravity = match &system.gravity {
+        Gravity::None => Field::Uniform(vec![0.0; dim]),
+        Gravity::Uniform(v) => Field::Uniform(v.clone()),
+        Gravity::Central { mu } => Field::Central { mu: *mu },
     };
 
     // External force per point (several add up).
@@ -373,7 +382,7 @@ fn point_kernel(
     position: &[f64],
     mass: f64,
     external_force: Option<Vec<f64>>,
-    gravity: &[f64],
+    gravity: &Field,
     dim: usize,
 ) -> PointKernel {
     let n = kind.n_dof(dim);
@@ -402,8 +411,19 @@ fn point_kernel(
         let sq = g.dot(&xdot, &xdot);
         let hm = g.constant(0.5 * mass);
         let t = g.mul(hm, sq);
-        let gm: Vec<ExprId> = gravity.iter().map(|&gi| g.constant(-mass * gi)).collect();
-        let vg = g.dot(&gm, &x);
+        let vg = match gravity {
+            Field::Uniform(gv) => {
+                let gm: Vec<ExprId> = gv.iter().map(|&gi| g.constant(-mass * gi)).collect();
+                g.dot(&gm, &x)
+            }
+            // −μ m/|x|: the exact central field of a point mass at the origin.
+            Field::Central { mu } => {
+                let r2 = g.dot(&x, &x);
+                let r = g.sqrt(r2);
+                let k = g.constant(-mu * mass);
+                g.div(k, r)
+            }
+        };
         let ve = match &external_force {
             Some(p) => {
                 let mp: Vec<ExprId> = p.iter().map(|&pi| g.constant(-pi)).collect();

@@ -42,6 +42,9 @@ fn hand_point_forces(sys: &System, q: &[f64]) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) 
     let g = match &sys.gravity {
         tros_spec::Gravity::Uniform(g) => g.clone(),
         tros_spec::Gravity::None => vec![0.0; dim],
+        // This oracle covers the uniform field; the workspace tests check
+        // the central one (tests/tests/kernels.rs).
+        tros_spec::Gravity::Central { .. } => panic!("uniform gravity only"),
     };
     let mut f: Vec<Vec<f64>> = sys
         .points

@@ -17,6 +17,7 @@ const TOP_KEYS: &[&str] = &[
 ];
 const MODEL_KEYS: &[&str] = &["name", "dimensions"];
 const GRAVITY_KEYS: &[&str] = &["uniform", "central"];
+const CENTRAL_KEYS: &[&str] = &["mu", "field"];
 const ANCHOR_KEYS: &[&str] = &["name", "position"];
 const NODE_KEYS: &[&str] = &["name", "mass", "position", "velocity", "constraint"];
 const CONSTRAINT_KEYS: &[&str] = &["line", "plane"];
@@ -619,14 +620,28 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     if let Some(item) = root.get("gravity") {
         gravity = None;
         if let Some(t) = ctx.table(item, "gravity".into(), GRAVITY_KEYS) {
-            if let Some(span) = t.key_span("central") {
-                ctx.error(
-                    span,
-                    "gravity.central",
-                    "central gravity is not supported yet; expected uniform = [gx, gy(, gz)]",
-                );
-                if t.get("uniform").is_some() {
-                    ctx.vector(&t, "uniform", false, dim);
+            if let Some(item) = t.get("central") {
+                if let Some(span) = t.key_span("uniform") {
+                    ctx.error(
+                        span,
+                        "gravity.uniform",
+                        "expected either uniform or central gravity, not both",
+                    );
+                } else if let Some(c) = ctx.table(item, "gravity.central".into(), CENTRAL_KEYS) {
+                    let mu = ctx.number(&c, "mu", false, Bound::Positive);
+                    let field = ctx.choice(&c, "field", &["exact", "linearised"]);
+                    if let Some(Some("linearised")) = field {
+                        let span = c.get("field").map_or(c.span.clone(), |i| i.span.clone());
+                        ctx.error(
+                            span,
+                            "gravity.central.field",
+                            "the linearised field (eq. 21) is taken about a rigid body, which is not supported yet; expected \"exact\"",
+                        );
+                    } else if field.is_some() && (c.get("mu").is_none() || mu.is_some()) {
+                        gravity = Some(Gravity::Central {
+                            mu: mu.unwrap_or(GAMMA * EARTH_MASS),
+                        });
+                    }
                 }
             } else if t.get("uniform").is_some() {
                 gravity = ctx.vector(&t, "uniform", true, dim).map(Gravity::Uniform);

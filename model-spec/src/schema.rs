@@ -47,9 +47,28 @@ struct Model {
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Gravity {
-    /// Uniform field g (m/s²).
+    /// Uniform field g (m/s²). Either this or `central`.
     #[schemars(length(min = 2, max = 3))]
-    uniform: Vec<f64>,
+    uniform: Option<Vec<f64>>,
+    /// The exact central field of a point mass at the origin.
+    central: Option<Central>,
+}
+
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct Central {
+    /// μ = γM (m³/s²); default the paper's 6.67e-11 × 5.9763e24.
+    #[schemars(range(min = 0.0))]
+    mu: Option<f64>,
+    /// "exact" (−μ x/|x|³ at every mass); "linearised" is reserved for the
+    /// gravity-gradient form about a rigid body (not supported yet).
+    field: Option<CentralField>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum CentralField {
+    Exact,
 }
 
 #[derive(JsonSchema)]

@@ -34,12 +34,24 @@ pub struct System {
     pub n_dof: usize,
 }
 
+/// The paper's gravitational constant γ (m³/(kg s²), eq. 21).
+pub const GAMMA: f64 = 6.67e-11;
+/// The paper's Earth mass M (kg, eq. 21).
+pub const EARTH_MASS: f64 = 5.9763e24;
+/// The paper's Earth radius (m, eq. 21).
+pub const EARTH_RADIUS: f64 = 6.3711e6;
+
 /// Gravity field. Vectors have `dimensions` components.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Gravity {
     None,
     /// Uniform field `g` (m/s²), potential `−m g·x`.
     Uniform(Vec<f64>),
+    /// The exact central field of a point mass at the origin: acceleration
+    /// `−μ x/|x|³`, potential `−μ m/|x|`; `μ = γM` (m³/s²).
+    Central {
+        mu: f64,
+    },
 }
 
 /// A point of the model: an anchor or a point mass.

@@ -664,7 +664,7 @@ t_end = +inf
 name = "m"
 dimensions = 3
 [gravity]
-central = { mu = 3.986e14, center = [0.0, 0.0, 0.0] }
+central = { mu = -3.986e14, center = [0.0, 0.0, 0.0], field = "linearised" }
 [[node]]
 name = "sat"
 mass = 1.0
@@ -673,7 +673,28 @@ position = [7e6, 0.0, 0.0]
 t_end = 1.0
 "#,
         errors: &[
-            "central-gravity.toml:5:1: gravity.central: central gravity is not supported yet; expected uniform = [gx, gy(, gz)]",
+            "central-gravity.toml:5:18: gravity.central.mu: expected a number > 0, found -3.986e14",
+            "central-gravity.toml:5:29: gravity.central.center: unknown key; expected one of: mu, field",
+            "central-gravity.toml:5:63: gravity.central.field: the linearised field (eq. 21) is taken about a rigid body, which is not supported yet; expected \"exact\"",
+        ],
+    },
+    Case {
+        file: "central-and-uniform.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[gravity]
+uniform = [0.0, 0.0, -9.8]
+central = {}
+[[node]]
+name = "sat"
+mass = 1.0
+position = [7e6, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "central-and-uniform.toml:5:1: gravity.uniform: expected either uniform or central gravity, not both",
         ],
     },
     Case {

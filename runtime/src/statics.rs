@@ -81,13 +81,15 @@ impl StaticOptions {
 /// `max(1e-9·load_scale, 16·ε·X·k_max)`, or 1e-8 N for a system with
 /// neither loads nor elements (see the module docs).
 pub fn default_tol_force(system: &System) -> f64 {
-    let g = match &system.gravity {
-        Gravity::None => 0.0,
-        Gravity::Uniform(g) => norm(g),
-    };
     let mut load: f64 = 0.0;
     for p in &system.points {
         if !matches!(p.kind, PointKind::Fixed) {
+            let g = match &system.gravity {
+                Gravity::None => 0.0,
+                Gravity::Uniform(g) => norm(g),
+                // The field strength where the point starts.
+                Gravity::Central { mu } => mu / norm(&p.position).powi(2),
+            };
             load = load.max(p.mass * g);
         }
     }
@@ -701,7 +703,10 @@ pub fn sag_guess(system: &System, q: &mut [f64]) {
     let dim = system.dimensions;
     let g = match &system.gravity {
         Gravity::Uniform(g) => g.clone(),
-        Gravity::None => vec![0.0; dim],
+        // A tether in orbit hangs by the gravity gradient of a moving frame,
+        // which a straight-chord parabola does not model: start from it
+        // without gravity.
+        Gravity::None | Gravity::Central { .. } => vec![0.0; dim],
     };
     for tether in &system.tethers {
         let (Some(pa), Some(pb)) = (system.points.get(tether.from), system.points.get(tether.to))

@@ -181,3 +181,56 @@ fn generated_jacobians_match_central_differences() {
         }
     }
 }
+
+/// Central gravity: a tether between two masses in orbit, interpreted
+/// kernels against the hand formulas (`−μ m x/|x|³` at every mass).
+#[test]
+fn central_gravity_matches_hand_formulas() {
+    let system = parse(
+        r#"
+[model]
+name = "orbit-pair"
+dimensions = 3
+[gravity]
+central = {}
+[[node]]
+name = "craft"
+mass = 500.0
+position = [6771100.0, 0.0, 0.0]
+velocity = [0.0, 7672.0, 0.0]
+[[node]]
+name = "payload"
+mass = 20.0
+position = [6772100.0, 0.0, 0.0]
+velocity = [0.0, 7673.0, 0.0]
+[[tether]]
+name = "line"
+from = "craft"
+to = "payload"
+elements = 4
+rest_length = 1000.0
+axial_stiffness = 2.0e5
+mass_per_length = 0.01
+[solver]
+t_end = 1.0
+"#,
+    );
+    let model = interpreted(&system);
+    let mut rng = Rng::new(5);
+    for _ in 0..STATES {
+        let (q, v) = random_state(&system, &mut rng, 10.0, 1.0);
+        let hand = hand_generalized_forces(&system, &q);
+        let mut f = vec![0.0; system.n_dof];
+        model.forces(&q, &mut f);
+        assert_close("central forces", &f, &hand, scale(&hand), 1e-12);
+        let e = model.energy(&q, &v);
+        let eh = hand_energy(&system, &q, &v);
+        assert_close(
+            "central energy",
+            &[e.kinetic, e.elastic, e.gravity, e.external],
+            &eh,
+            scale(&eh),
+            1e-12,
+        );
+    }
+}

@@ -81,10 +81,24 @@ pub fn positions(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
     system.points.iter().map(|p| p.position_at(q)).collect()
 }
 
-fn gravity(system: &System) -> Vec<f64> {
+/// Gravitational acceleration at `x`: uniform, or `−μ x/|x|³`.
+fn gravity_at(system: &System, x: &[f64]) -> Vec<f64> {
     match &system.gravity {
         Gravity::Uniform(g) => g.clone(),
-        _ => vec![0.0; system.dimensions],
+        Gravity::Central { mu } => {
+            let r = x.iter().map(|c| c * c).sum::<f64>().sqrt();
+            x.iter().map(|c| -mu * c / (r * r * r)).collect()
+        }
+        Gravity::None => vec![0.0; system.dimensions],
+    }
+}
+
+/// Gravity potential of mass `m` at `x`: `−m g·x`, or `−μ m/|x|`.
+fn gravity_potential(system: &System, m: f64, x: &[f64]) -> f64 {
+    match &system.gravity {
+        Gravity::Uniform(g) => -m * g.iter().zip(x).map(|(a, b)| a * b).sum::<f64>(),
+        Gravity::Central { mu } => -mu * m / x.iter().map(|c| c * c).sum::<f64>().sqrt(),
+        Gravity::None => 0.0,
     }
 }
 
@@ -101,11 +115,16 @@ pub fn hand_tension(law: Law, ea: f64, rest: f64, length: f64) -> f64 {
 /// external forces), `dimensions` per point.
 pub fn hand_point_forces(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
     let x = positions(system, q);
-    let g = gravity(system);
     let mut f: Vec<Vec<f64>> = system
         .points
         .iter()
-        .map(|p| g.iter().map(|gi| p.mass * gi).collect())
+        .zip(&x)
+        .map(|(p, xp)| {
+            gravity_at(system, xp)
+                .iter()
+                .map(|gi| p.mass * gi)
+                .collect()
+        })
         .collect();
     for e in &system.elements {
         let d: Vec<f64> = x[e.b].iter().zip(&x[e.a]).map(|(b, a)| b - a).collect();
@@ -148,7 +167,6 @@ pub fn hand_generalized_forces(system: &System, q: &[f64]) -> Vec<f64> {
 /// Energies by eq. 28/30: (kinetic, elastic, gravity, external potential).
 pub fn hand_energy(system: &System, q: &[f64], v: &[f64]) -> [f64; 4] {
     let x = positions(system, q);
-    let g = gravity(system);
     let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
     let mut kinetic = 0.0;
     let mut grav = 0.0;
@@ -162,7 +180,7 @@ pub fn hand_energy(system: &System, q: &[f64], v: &[f64]) -> [f64; 4] {
         };
         kinetic += 0.5 * p.mass * speed2;
         if !matches!(p.kind, PointKind::Fixed) {
-            grav -= p.mass * dot(&g, xp);
+            grav += gravity_potential(system, p.mass, xp);
         }
     }
     let mut elastic = 0.0;
