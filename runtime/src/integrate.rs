@@ -874,6 +874,14 @@ fn combine(out: &mut [f64], k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
     }
 }
 
+/// `out = y + h·(a₀ k₁ + Σ a_j k_j)`: a stage input or the new state.
+fn advance(out: &mut [f64], y: &[f64], h: f64, k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
+    combine(out, k1, ks, a);
+    for (o, yi) in out.iter_mut().zip(y) {
+        *o = yi + h * *o;
+    }
+}
+
 /// Evaluates the explicit stages `2..=a.len() + 1` of a tableau into `ks`:
 /// stage `s` at `t + c[s−1]·h`, from `y + h·Σ a·k`.
 #[allow(clippy::too_many_arguments)]
@@ -892,10 +900,7 @@ fn run_stages<S: OdeSystem>(
     for (i, row) in a.iter().enumerate().skip(first) {
         let (done, rest) = w.ks.split_at_mut(i);
         let yt = &mut w.ytmp[..n];
-        combine(yt, &w.k[0], done, row);
-        for (o, yi) in yt.iter_mut().zip(y) {
-            *o = yi + h * *o;
-        }
+        advance(yt, y, h, &w.k[0], done, row);
         sys.rhs(t + c[i + 1] * h, yt, &mut rest[0]);
         stats.rhs_evaluations += 1;
     }
@@ -949,10 +954,7 @@ fn dopri5_step<S: OdeSystem>(
     run_stages(sys, t, y, h, &DP5_C, &DP5_A[..5], 0, w, stats);
     {
         let ynew = &mut w.ynew[..n];
-        combine(ynew, &w.k[0], &w.ks, DP5_A[5]);
-        for (o, yi) in ynew.iter_mut().zip(y) {
-            *o = yi + h * *o;
-        }
+        advance(ynew, y, h, &w.k[0], &w.ks, DP5_A[5]);
         sys.rhs(t + h, ynew, &mut w.ks[5]);
         stats.rhs_evaluations += 1;
     }
@@ -979,10 +981,7 @@ fn dop853_step<S: OdeSystem>(
     run_stages(sys, t, y, h, &DOP853_C, &DOP853_A[..11], 0, w, stats);
     let b = DOP853_A[11];
     let ynew = &mut w.ynew[..n];
-    combine(ynew, &w.k[0], &w.ks, b);
-    for (o, yi) in ynew.iter_mut().zip(y) {
-        *o = yi + h * *o;
-    }
+    advance(ynew, y, h, &w.k[0], &w.ks, b);
     let err5 = &mut w.err[..n];
     combine(err5, &w.k[0], &w.ks, &DOP853_E5);
     let err3 = &mut w.err3[..n];
