@@ -10,6 +10,7 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
@@ -145,6 +146,42 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     }
     let pad = 0.04 * (hi - lo);
     (lo - pad, hi + pad)
+}
+/// The chart type of every panel: f64 against f64.
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A panel in the house style: margins, label areas, light grid, tick labels
+/// and axis titles, optionally a caption.
+fn axes<'a, DB: DrawingBackend>(
+    panel: &'a DrawingArea<DB, Shift>,
+    caption: Option<&str>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+    x_desc: &str,
+    y_desc: &str,
+) -> Result<Chart<'a, DB>, String> {
+    let mut builder = ChartBuilder::on(panel);
+    builder
+        .margin(MARGIN)
+        .x_label_area_size(X_LABELS)
+        .y_label_area_size(Y_LABELS);
+    if let Some(c) = caption {
+        builder.caption(c, font(LEGEND));
+    }
+    let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).msg()?;
+    let (tx, ty) = (ticker(x0, x1), ticker(y0, y1));
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_label_formatter(&tx)
+        .y_label_formatter(&ty)
+        .label_style(font(TICKS))
+        .axis_desc_style(font(AXIS_TITLE))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .msg()?;
+    Ok(chart)
 }
 
 /// Tick label formatter for an axis spanning `lo..hi`: as many digits as
@@ -423,24 +460,8 @@ impl Figure for Coordinates<'_> {
                     .iter()
                     .flat_map(|s| points.iter().map(move |&p| comp(r, &s.positions, p, c))),
             );
-            let mut chart = ChartBuilder::on(panel)
-                .margin(MARGIN)
-                .x_label_area_size(X_LABELS)
-                .y_label_area_size(Y_LABELS)
-                .build_cartesian_2d(t0..t1, lo..hi)
-                .msg()?;
-            let (tx, ty) = (ticker(t0, t1), ticker(lo, hi));
-            chart
-                .configure_mesh()
-                .x_desc("t (s)")
-                .y_desc(format!("{} (m)", AXIS_NAMES[c]))
-                .x_label_formatter(&tx)
-                .y_label_formatter(&ty)
-                .label_style(font(TICKS))
-                .axis_desc_style(font(AXIS_TITLE))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .msg()?;
+            let y_desc = format!("{} (m)", AXIS_NAMES[c]);
+            let mut chart = axes(panel, None, (t0, t1), (lo, hi), "t (s)", &y_desc)?;
             let n = points.len();
             for (i, &p) in points.iter().enumerate() {
                 // name every point when few, else the two ends of the ramp
@@ -539,24 +560,8 @@ impl Figure for Shapes<'_> {
             (x0, x1) = (cx - 0.5 * per_px * w, cx + 0.5 * per_px * w);
             (y0, y1) = (cy - 0.5 * per_px * h, cy + 0.5 * per_px * h);
 
-            let mut chart = ChartBuilder::on(panel)
-                .margin(MARGIN)
-                .x_label_area_size(X_LABELS)
-                .y_label_area_size(Y_LABELS)
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .msg()?;
-            let (tx, ty) = (ticker(x0, x1), ticker(y0, y1));
-            chart
-                .configure_mesh()
-                .x_desc("x (m)")
-                .y_desc(format!("{} (m)", AXIS_NAMES[v]))
-                .x_label_formatter(&tx)
-                .y_label_formatter(&ty)
-                .label_style(font(TICKS))
-                .axis_desc_style(font(AXIS_TITLE))
-                .light_line_style(RGBColor(235, 235, 235))
-                .draw()
-                .msg()?;
+            let y_desc = format!("{} (m)", AXIS_NAMES[v]);
+            let mut chart = axes(panel, None, (x0, x1), (y0, y1), "x (m)", &y_desc)?;
             let n = shown.len();
             for (i, s) in shown.iter().enumerate() {
                 let color = ramp(fraction(i, n));
@@ -629,7 +634,6 @@ impl Figure for EnergyPlot<'_> {
         let body = root.titled(&title, font(TITLE)).msg()?;
         let (top, bottom) = body.split_vertically(body.dim_in_pixel().1 / 2);
         let (t0, t1) = range(r.samples.iter().map(|s| s.t));
-        let tx = ticker(t0, t1);
 
         // drift
         let drift: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t, s.total() - e0)).collect();
@@ -640,25 +644,14 @@ impl Figure for EnergyPlot<'_> {
             r.audit.max_abs_drift,
             short_time(r.audit.max_drift_time)
         );
-        let mut chart = ChartBuilder::on(&top)
-            .margin(MARGIN)
-            .caption(caption, font(LEGEND))
-            .x_label_area_size(X_LABELS)
-            .y_label_area_size(Y_LABELS)
-            .build_cartesian_2d(t0..t1, lo..hi)
-            .msg()?;
-        let ty = ticker(lo, hi);
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("E − E(0) (J)")
-            .x_label_formatter(&tx)
-            .y_label_formatter(&ty)
-            .label_style(font(TICKS))
-            .axis_desc_style(font(AXIS_TITLE))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .msg()?;
+        let mut chart = axes(
+            &top,
+            Some(&caption),
+            (t0, t1),
+            (lo, hi),
+            "t (s)",
+            "E − E(0) (J)",
+        )?;
         curve(&mut chart, drift.into_iter(), BLACK.stroke_width(2), None)?;
 
         // parts
@@ -675,24 +668,7 @@ impl Figure for EnergyPlot<'_> {
                 .iter()
                 .flat_map(|s| parts.iter().map(move |(_, f, _)| f(s))),
         );
-        let mut chart = ChartBuilder::on(&bottom)
-            .margin(MARGIN)
-            .x_label_area_size(X_LABELS)
-            .y_label_area_size(Y_LABELS)
-            .build_cartesian_2d(t0..t1, lo..hi)
-            .msg()?;
-        let ty = ticker(lo, hi);
-        chart
-            .configure_mesh()
-            .x_desc("t (s)")
-            .y_desc("energy (J)")
-            .x_label_formatter(&tx)
-            .y_label_formatter(&ty)
-            .label_style(font(TICKS))
-            .axis_desc_style(font(AXIS_TITLE))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .msg()?;
+        let mut chart = axes(&bottom, None, (t0, t1), (lo, hi), "t (s)", "energy (J)")?;
         let corner = legend_corner(
             r.samples
                 .iter()
