@@ -137,6 +137,7 @@ fn kind_key(kind: &PointKind, position: &[f64]) -> Vec<u64> {
         PointKind::Free => vec![1],
         PointKind::Line { origin, direction } => [vec![2], bits(origin), bits(direction)].concat(),
         PointKind::Plane { origin, e1, e2 } => [vec![3], bits(origin), bits(e1), bits(e2)].concat(),
+        PointKind::Attached { body, offset } => [vec![4, *body as u64], bits(offset)].concat(),
     }
 }
 
@@ -151,6 +152,7 @@ fn position_expr(
     (0..dim)
         .map(|i| match kind {
             PointKind::Fixed => g.constant(fixed_at[i]),
+            PointKind::Attached { .. } => unreachable!("attachments are lowered with their body"),
             PointKind::Free => q[i],
             PointKind::Line { origin, direction } => {
                 let o = g.constant(origin[i]);
@@ -246,7 +248,7 @@ pub fn compile(system: &System) -> ModelIr {
     let gravity = match &system.gravity {
         Gravity::None => Field::Uniform(vec![0.0; dim]),
         Gravity::Uniform(v) => Field::Uniform(v.clone()),
-        Gravity::Central { mu } => Field::Central { mu: *mu },
+        Gravity::Central { mu, .. } => Field::Central { mu: *mu },
     };
 
     // External force per point (several add up).

@@ -244,6 +244,7 @@ fn kind_name(k: &PointKind) -> &'static str {
         PointKind::Fixed => "fixed",
         PointKind::Free => "free",
         PointKind::Line { .. } => "on a line",
+        PointKind::Attached { .. } => "attached to a body",
         PointKind::Plane { .. } => "in a plane",
     }
 }

@@ -360,7 +360,7 @@ fn every_point_kind_in_3d() {
         // Generalized force of every point = (∂x/∂q)ᵀ · physical force.
         for (pi, p) in sys.points.iter().enumerate() {
             let basis: Vec<Vec<f64>> = match &p.kind {
-                tros_spec::PointKind::Fixed => vec![],
+                tros_spec::PointKind::Fixed | tros_spec::PointKind::Attached { .. } => vec![],
                 tros_spec::PointKind::Free => (0..3)
                     .map(|i| (0..3).map(|j| f64::from(u8::from(i == j))).collect())
                     .collect(),

@@ -640,6 +640,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                     } else if field.is_some() && (c.get("mu").is_none() || mu.is_some()) {
                         gravity = Some(Gravity::Central {
                             mu: mu.unwrap_or(GAMMA * EARTH_MASS),
+                            linearised: false,
                         });
                     }
                 }
@@ -1536,6 +1537,9 @@ fn expand(p: Parts) -> Option<System> {
         initial: p.initial,
         solver: p.solver,
         output: p.output,
+        bodies: Vec::new(),
+        formulation: Formulation::default(),
         n_dof,
+        n_coords: n_dof,
     })
 }

@@ -30,8 +30,84 @@ pub struct System {
     pub initial: Initial,
     pub solver: Solver,
     pub output: Output,
-    /// Total number of generalized coordinates.
+    /// Rigid bodies (at most one for now). Their unknowns come after every
+    /// point's in `q` and `v`: see [`Body::coord_offset`], [`Body::dof_offset`].
+    pub bodies: Vec<Body>,
+    /// How the unknowns of a system with a body are chosen (ignored without).
+    pub formulation: Formulation,
+    /// Total number of generalized velocities (the length of `v`): every
+    /// point's dofs, then 6 per body.
     pub n_dof: usize,
+    /// Total number of generalized coordinates (the length of `q`): `n_dof`
+    /// plus one per quaternion-attitude body (4 parameters for 3 rotations).
+    pub n_coords: usize,
+}
+
+/// The unknowns of a system with a rigid body (`[model] formulation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Formulation {
+    /// The paper's (eqs. 1–3, 17–22): node coordinates `r_i` relative to the
+    /// body's reference point in body axes, rates `ṙ_i` relative to the body;
+    /// the body's `R₀`, attitude, `v₀ = Λ Ṙ₀` (body axes) and `ω` (body axes).
+    #[default]
+    BodyFrame,
+    /// Every node in inertial coordinates; the body's `R₀`, attitude, `Ṙ₀`
+    /// (inertial axes) and `ω` (body axes): Newton–Euler for the body.
+    Inertial,
+}
+
+/// How a body's attitude is parametrised in `q`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Attitude {
+    /// The paper's angles `θ = (θ₁, θ₂, θ₃)` with `Λ = Rx(θ₁)·Rz(θ₃)·Ry(θ₂)`
+    /// and `ω = A(θ) θ̇` (eqs. 22–24); singular at `cos θ₃ = 0`.
+    EulerAngles,
+    /// A quaternion `(q₀, q₁, q₂, q₃)` (scalar first) of the rotation from
+    /// body to inertial axes, `Λᵀ = R(q)/|q|²`; `q̇ = ½ q ⊗ (0, ω)`. No
+    /// singularity.
+    Quaternion,
+}
+
+impl Attitude {
+    /// Number of attitude coordinates.
+    pub fn n_coords(self) -> usize {
+        match self {
+            Attitude::EulerAngles => 3,
+            Attitude::Quaternion => 4,
+        }
+    }
+}
+
+/// A rigid body (spacecraft). Body axes are fixed in it with the origin at
+/// its reference point `O`. Mass properties include the tether masses lumped
+/// at its attachment points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    pub name: String,
+    /// Total mass `m_B` (kg).
+    pub mass: f64,
+    /// Centre of mass relative to `O`, body axes (m).
+    pub centre_of_mass: [f64; 3],
+    /// Inertia tensor about the centre of mass, body axes, row-major (kg m²).
+    pub inertia: [f64; 9],
+    /// Named points fixed in the body (body axes, relative to `O`).
+    pub attachments: Vec<(String, [f64; 3])>,
+    pub attitude: Attitude,
+    /// Initial inertial position of `O` (m).
+    pub position: [f64; 3],
+    /// Initial inertial velocity of `O` (m/s).
+    pub velocity: [f64; 3],
+    /// Initial attitude coordinates (`attitude.n_coords()` of them).
+    pub attitude_coords: Vec<f64>,
+    /// Initial angular velocity, body axes (rad/s).
+    pub angular_velocity: [f64; 3],
+    /// Index of the body's first coordinate in `q`: `R₀` (3), then the
+    /// attitude (3 or 4).
+    pub coord_offset: usize,
+    /// Index of the body's first velocity in `v`: its translational velocity
+    /// (3; body axes in the body-frame formulation, inertial in the inertial
+    /// one), then `ω` (3, body axes).
+    pub dof_offset: usize,
 }
 
 /// The paper's gravitational constant γ (m³/(kg s²), eq. 21).
@@ -51,6 +127,9 @@ pub enum Gravity {
     /// `−μ x/|x|³`, potential `−μ m/|x|`; `μ = γM` (m³/s²).
     Central {
         mu: f64,
+        /// Linearised about the body's reference point `R₀` (the
+        /// gravity-gradient form of eq. 21) instead of exact; only with a body.
+        linearised: bool,
     },
 }
 
@@ -92,6 +171,10 @@ pub enum PointOrigin {
 pub enum PointKind {
     /// Fixed in space (an anchor, or a node with a `fixed` constraint): no dof.
     Fixed,
+    /// Fixed in body `body` at `offset` (body axes, relative to its `O`): a
+    /// body's attachment point, no dof of its own. `Point::position` is its
+    /// initial inertial position; its mass is lumped into the body.
+    Attached { body: usize, offset: [f64; 3] },
     /// Free: `x = q[off..off+dim]`.
     Free,
     /// Slides on a line: `x = origin + s·direction`, `|direction| = 1`, dof `s`.
@@ -112,7 +195,7 @@ impl PointKind {
     /// Number of generalized coordinates of a point of this kind.
     pub fn n_dof(&self, dimensions: Dim) -> usize {
         match self {
-            PointKind::Fixed => 0,
+            PointKind::Fixed | PointKind::Attached { .. } => 0,
             PointKind::Free => dimensions,
             PointKind::Line { .. } => 1,
             PointKind::Plane { .. } => 2,
@@ -125,7 +208,7 @@ impl Point {
     pub fn position_at(&self, q: &[f64]) -> Vec<f64> {
         let o = self.dof_offset;
         match &self.kind {
-            PointKind::Fixed => self.position.clone(),
+            PointKind::Fixed | PointKind::Attached { .. } => self.position.clone(),
             PointKind::Free => q[o..o + self.position.len()].to_vec(),
             PointKind::Line { origin, direction } => origin
                 .iter()
@@ -145,7 +228,7 @@ impl Point {
     pub fn coordinates_of(&self, x: &[f64]) -> Vec<f64> {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
         match &self.kind {
-            PointKind::Fixed => vec![],
+            PointKind::Fixed | PointKind::Attached { .. } => vec![],
             PointKind::Free => x.to_vec(),
             PointKind::Line { origin, direction } => {
                 let r: Vec<f64> = x.iter().zip(origin).map(|(a, b)| a - b).collect();
@@ -288,7 +371,7 @@ impl System {
                     e1.iter().zip(&p.velocity).map(|(a, b)| a * b).sum(),
                     e2.iter().zip(&p.velocity).map(|(a, b)| a * b).sum(),
                 ],
-                PointKind::Fixed => vec![],
+                PointKind::Fixed | PointKind::Attached { .. } => vec![],
             };
             q[p.dof_offset..p.dof_offset + n].copy_from_slice(&qc);
             v[p.dof_offset..p.dof_offset + n].copy_from_slice(&vc);

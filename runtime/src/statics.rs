@@ -88,7 +88,7 @@ pub fn default_tol_force(system: &System) -> f64 {
                 Gravity::None => 0.0,
                 Gravity::Uniform(g) => norm(g),
                 // The field strength where the point starts.
-                Gravity::Central { mu } => mu / norm(&p.position).powi(2),
+                Gravity::Central { mu, .. } => mu / norm(&p.position).powi(2),
             };
             load = load.max(p.mass * g);
         }

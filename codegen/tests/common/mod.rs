@@ -121,6 +121,7 @@ pub fn add_tether(
         law,
     });
     sys.n_dof = next_dof;
+    sys.n_coords = next_dof;
     next_dof
 }
 
@@ -143,6 +144,9 @@ fn empty(name: &str, dim: usize, gravity: Gravity) -> System {
             plots: false,
         },
         n_dof: 0,
+        n_coords: 0,
+        bodies: Vec::new(),
+        formulation: Default::default(),
     }
 }
 

@@ -164,6 +164,9 @@ impl SpringNet {
                 plots: false,
             },
             n_dof: self.n_dof,
+            n_coords: self.n_dof,
+            bodies: Vec::new(),
+            formulation: Default::default(),
         }
     }
 }

@@ -85,7 +85,7 @@ pub fn positions(system: &System, q: &[f64]) -> Vec<Vec<f64>> {
 fn gravity_at(system: &System, x: &[f64]) -> Vec<f64> {
     match &system.gravity {
         Gravity::Uniform(g) => g.clone(),
-        Gravity::Central { mu } => {
+        Gravity::Central { mu, .. } => {
             let r = x.iter().map(|c| c * c).sum::<f64>().sqrt();
             x.iter().map(|c| -mu * c / (r * r * r)).collect()
         }
@@ -97,7 +97,7 @@ fn gravity_at(system: &System, x: &[f64]) -> Vec<f64> {
 fn gravity_potential(system: &System, m: f64, x: &[f64]) -> f64 {
     match &system.gravity {
         Gravity::Uniform(g) => -m * g.iter().zip(x).map(|(a, b)| a * b).sum::<f64>(),
-        Gravity::Central { mu } => -mu * m / x.iter().map(|c| c * c).sum::<f64>().sqrt(),
+        Gravity::Central { mu, .. } => -mu * m / x.iter().map(|c| c * c).sum::<f64>().sqrt(),
         Gravity::None => 0.0,
     }
 }
@@ -152,7 +152,7 @@ pub fn hand_generalized_forces(system: &System, q: &[f64]) -> Vec<f64> {
     for (p, f) in system.points.iter().zip(&fp) {
         let o = p.dof_offset;
         match &p.kind {
-            PointKind::Fixed => {}
+            PointKind::Fixed | PointKind::Attached { .. } => {}
             PointKind::Free => out[o..o + system.dimensions].copy_from_slice(f),
             PointKind::Line { direction, .. } => out[o] = dot(direction, f),
             PointKind::Plane { e1, e2, .. } => {
@@ -173,7 +173,7 @@ pub fn hand_energy(system: &System, q: &[f64], v: &[f64]) -> [f64; 4] {
     for (p, xp) in system.points.iter().zip(&x) {
         let o = p.dof_offset;
         let speed2 = match &p.kind {
-            PointKind::Fixed => 0.0,
+            PointKind::Fixed | PointKind::Attached { .. } => 0.0,
             PointKind::Free => dot(&v[o..o + system.dimensions], &v[o..o + system.dimensions]),
             PointKind::Line { .. } => v[o] * v[o],
             PointKind::Plane { .. } => v[o] * v[o] + v[o + 1] * v[o + 1],
