@@ -7,6 +7,7 @@
 //!
 //! The language is described in `model-spec/README.md`.
 
+pub mod attitude;
 mod check;
 mod error;
 mod schema;
