@@ -12,14 +12,25 @@ use crate::tree::{Item, Key, Value};
 use std::collections::HashMap;
 use std::ops::Range;
 
+mod body;
+use body::BodySpec;
+
 const TOP_KEYS: &[&str] = &[
-    "model", "gravity", "anchor", "node", "tether", "force", "initial", "solver", "output",
+    "model", "gravity", "body", "anchor", "node", "tether", "force", "initial", "solver", "output",
 ];
-const MODEL_KEYS: &[&str] = &["name", "dimensions"];
+const MODEL_KEYS: &[&str] = &["name", "dimensions", "formulation"];
 const GRAVITY_KEYS: &[&str] = &["uniform", "central"];
 const CENTRAL_KEYS: &[&str] = &["mu", "field"];
 const ANCHOR_KEYS: &[&str] = &["name", "position"];
-const NODE_KEYS: &[&str] = &["name", "mass", "position", "velocity", "constraint"];
+const NODE_KEYS: &[&str] = &[
+    "name",
+    "mass",
+    "position",
+    "velocity",
+    "constraint",
+    "relative_to",
+    "axes",
+];
 const CONSTRAINT_KEYS: &[&str] = &["line", "plane"];
 const TETHER_KEYS: &[&str] = &[
     "name",
@@ -586,6 +597,16 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     let mut model_head = 0..0;
     let mut model_name = None;
     let mut dim = None;
+    let mut formulation = Some(Formulation::default());
+    // Whether the spec declares a body: several checks depend on it.
+    let has_body = match root.get("body") {
+        Some(Item {
+            value: Value::Array(items),
+            ..
+        }) => !items.is_empty(),
+        Some(_) => true,
+        None => false,
+    };
     match root.get("model") {
         None => ctx.error(
             0..0,
@@ -596,8 +617,21 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             model_head = ctx.head(&item.span);
             if let Some(t) = ctx.table(item, "model".into(), MODEL_KEYS) {
                 model_name = ctx.name(&t, "name");
+                formulation = match ctx.choice(&t, "formulation", &["body-frame", "inertial"]) {
+                    Some(None | Some("body-frame")) => Some(Formulation::BodyFrame),
+                    Some(Some(_)) => Some(Formulation::Inertial),
+                    None => None,
+                };
                 if let Some(item) = t.get("dimensions") {
                     match item.value {
+                        Value::Integer(2) if has_body => {
+                            // Vectors are not checked against a wrong dimension.
+                            ctx.error(
+                                item.span.clone(),
+                                "model.dimensions",
+                                "expected 3: a rigid body needs dimensions = 3",
+                            );
+                        }
                         Value::Integer(d @ (2 | 3)) => dim = Some(d as usize),
                         _ => {
                             let found = ctx.found(item);
@@ -630,17 +664,18 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 } else if let Some(c) = ctx.table(item, "gravity.central".into(), CENTRAL_KEYS) {
                     let mu = ctx.number(&c, "mu", false, Bound::Positive);
                     let field = ctx.choice(&c, "field", &["exact", "linearised"]);
-                    if let Some(Some("linearised")) = field {
+                    let linearised = field == Some(Some("linearised"));
+                    if linearised && !has_body {
                         let span = c.get("field").map_or(c.span.clone(), |i| i.span.clone());
                         ctx.error(
                             span,
                             "gravity.central.field",
-                            "the linearised field (eq. 21) is taken about a rigid body, which is not supported yet; expected \"exact\"",
+                            "the linearised field (eq. 21) is taken about a rigid body, and the model has none: expected a [[body]], or field = \"exact\"",
                         );
                     } else if field.is_some() && (c.get("mu").is_none() || mu.is_some()) {
                         gravity = Some(Gravity::Central {
                             mu: mu.unwrap_or(GAMMA * EARTH_MASS),
-                            linearised: false,
+                            linearised,
                         });
                     }
                 }
@@ -656,12 +691,33 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         }
     }
 
+    // [[body]] (at most one)
+    let mut bodies: Vec<BodySpec> = Vec::new();
+    for (i, item) in ctx.entries(&root, "body").into_iter().enumerate() {
+        if i == 1 {
+            let head = ctx.head(&item.span);
+            ctx.error(
+                head,
+                &format!("body[{i}]"),
+                "only one rigid body is supported",
+            );
+        }
+        if let Some(b) = body::read_body(ctx, item, i, &gravity) {
+            bodies.push(b);
+        }
+    }
+    let with_body = "not supported with a rigid body yet";
+
     // [[anchor]]
     let mut anchors = Vec::new();
     for (i, item) in ctx.entries(&root, "anchor").into_iter().enumerate() {
         let Some((name, path)) = entry_name(ctx, item, "anchor", i, ANCHOR_KEYS) else {
             continue;
         };
+        if has_body {
+            let head = ctx.head(&item.span);
+            ctx.error(head, &path, format!("anchors are {with_body}"));
+        }
         let t = tbl(item, path);
         let position = ctx.vector(&t, "position", true, dim);
         anchors.push(AnchorSpec { name, position });
@@ -678,13 +734,40 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             None => Some(0.0),
             Some(_) => ctx.number(&t, "mass", false, Bound::NonNegative),
         };
-        let position = ctx.vector(&t, "position", true, dim);
-        let velocity = match t.get("velocity") {
+        let mut position = ctx.vector(&t, "position", true, dim);
+        let mut velocity = match t.get("velocity") {
             None => dim.map(|d| vec![0.0; d]),
             Some(_) => ctx.vector(&t, "velocity", false, dim),
         };
+        let head = ctx.head(&item.span);
+        // Given relative to a body: converted to inertial here.
+        match body::node_frame(ctx, &t, &head, &bodies) {
+            None => position = None,
+            Some(None) => {}
+            Some(Some((motion, axes))) => {
+                let as3 = |v: &Option<Vec<f64>>| {
+                    v.as_ref()
+                        .filter(|v| v.len() == 3)
+                        .map(|v| [v[0], v[1], v[2]])
+                };
+                let converted = match (motion, as3(&position), as3(&velocity)) {
+                    (Some(m), Some(p), Some(u)) => m.to_inertial(axes, p, u),
+                    _ => None,
+                };
+                position = converted.map(|(x, _)| x.to_vec());
+                velocity = converted.map(|(_, v)| v.to_vec());
+            }
+        }
         let constraint = match t.get("constraint") {
             None => Some(Constraint::Free),
+            Some(c) if has_body => {
+                ctx.error(
+                    c.span.clone(),
+                    &t.field("constraint"),
+                    format!("node constraints are {with_body}"),
+                );
+                None
+            }
             Some(c) => constraint(ctx, c, &t.field("constraint"), dim),
         };
         if let (Some(Constraint::Fixed), Some(v), Some(item)) =
@@ -701,7 +784,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         nodes.push(NodeSpec {
             name,
             path,
-            head: ctx.head(&item.span),
+            head,
             mass,
             mass_span: t.get("mass").map(|m| m.span.clone()),
             position,
@@ -745,12 +828,30 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             );
         }
     }
+    // The body's name shares the namespace; its attachments are points
+    // `<body>.<attachment>`, numbered after the anchors and nodes.
+    let mut attachment_names: Vec<String> = Vec::new();
+    for (bi, b) in bodies.iter().enumerate() {
+        if check_unique(ctx, &b.name, "body") && bi == 0 {
+            let body_name = b.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
+            for (k, a) in b.attachments.iter().enumerate() {
+                let full = format!("{body_name}.{}", a.name);
+                points_by_name.insert(full.clone(), n_anchors + nodes.len() + k);
+                attachment_names.push(full);
+            }
+        }
+    }
+    let body_name: Option<String> = bodies
+        .first()
+        .and_then(|b| b.name.as_ref())
+        .map(|n| n.name.clone());
     let point_names: Vec<String> = anchors
         .iter()
         .map(|a| &a.name)
         .chain(nodes.iter().map(|n| &n.name))
         .flatten()
         .map(|n| n.name.clone())
+        .chain(attachment_names.iter().cloned())
         .collect();
     let node_names: Vec<String> = nodes
         .iter()
@@ -771,6 +872,48 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             let n = ctx.string(&t, key, true)?;
             match points_by_name.get(&n.name) {
                 Some(&i) => Some((i, n)),
+                None if body_name.as_deref() == Some(n.name.as_str()) => {
+                    ctx.error(
+                        n.span.clone(),
+                        &t.field(key),
+                        format!(
+                            "\"{}\" is a body: expected one of its attachments, \"{}.<attachment>\"; known attachments: {}",
+                            n.name,
+                            n.name,
+                            known(&attachment_names)
+                        ),
+                    );
+                    None
+                }
+                None if n
+                    .name
+                    .split_once('.')
+                    .is_some_and(|(b, _)| Some(b) == body_name.as_deref()) =>
+                {
+                    let b = body_name.as_deref().unwrap_or("");
+                    ctx.error(
+                        n.span.clone(),
+                        &t.field(key),
+                        format!(
+                            "body {b} has no attachment \"{}\"; known attachments: {}",
+                            &n.name[b.len() + 1..],
+                            known(&attachment_names)
+                        ),
+                    );
+                    None
+                }
+                None if !bodies.is_empty() => {
+                    ctx.error(
+                        n.span.clone(),
+                        &t.field(key),
+                        format!(
+                            "no anchor, node or body attachment is named \"{}\"; known: {}",
+                            n.name,
+                            known(&point_names)
+                        ),
+                    );
+                    None
+                }
                 None => {
                     ctx.error(
                         n.span.clone(),
@@ -949,6 +1092,14 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                         initial = Some(Initial::AsGiven);
                     }
                 }
+                Some(Some(_)) if has_body => {
+                    let span = t.get("state").map_or(0..0, |i| i.span.clone());
+                    ctx.error(
+                        span,
+                        "initial.state",
+                        format!("state = \"static\" is {with_body}; expected \"as-given\""),
+                    );
+                }
                 Some(Some(_)) => {
                     let mut held = Some(Vec::new());
                     if let Some(h) = t.get("held") {
@@ -1120,10 +1271,12 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
 
     // Masses after lumping, as far as they are known.
     let n_points = anchors.len() + nodes.len();
+    let n_attachments = bodies.first().map_or(0, |b| b.attachments.len());
     let mut lumped: Vec<Option<f64>> = anchors
         .iter()
         .map(|_| Some(0.0))
         .chain(nodes.iter().map(|n| n.mass))
+        .chain((0..n_attachments).map(|_| Some(0.0)))
         .collect();
     for t in &tethers {
         let element_mass = match (t.mass_per_length, t.rest_length, t.elements) {
@@ -1152,7 +1305,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     // Something must move.
     let fixed_nodes_known = nodes.iter().all(|n| n.constraint.is_some());
     let elements_known = tethers.iter().all(|t| t.elements.is_some());
-    if fixed_nodes_known && elements_known && model_name.is_some() {
+    if fixed_nodes_known && elements_known && model_name.is_some() && !has_body {
         let moving = nodes
             .iter()
             .filter(|n| !matches!(n.constraint, Some(Constraint::Fixed)))
@@ -1183,6 +1336,8 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         initial: initial?,
         solver: solver?,
         output: output?,
+        formulation: formulation?,
+        body: bodies.into_iter().next(),
     });
     if expanded.is_none() {
         ctx.error(
@@ -1400,6 +1555,8 @@ struct Parts {
     initial: Initial,
     solver: Solver,
     output: Output,
+    formulation: Formulation,
+    body: Option<BodySpec>,
 }
 
 /// Expands a valid spec: points, lumped masses, elements, dof layout.
@@ -1445,6 +1602,30 @@ fn expand(p: Parts) -> Option<System> {
             origin: PointOrigin::Node,
         });
     }
+    // The body's attachment points, at their initial inertial place and
+    // velocity X = R₀ + Λᵀ p, Ẋ = Ṙ₀ + Λᵀ (ω × p).
+    let attachments_start = points.len();
+    if let Some(b) = &p.body {
+        let motion = b.motion.as_ref()?;
+        let body_name = &b.name.as_ref()?.name;
+        for (k, a) in b.attachments.iter().enumerate() {
+            let offset = a.offset?;
+            let (x, v) = motion.to_inertial(body::Axes::Body, offset, [0.0; 3])?;
+            points.push(Point {
+                name: format!("{body_name}.{}", a.name),
+                mass: 0.0,
+                position: x.to_vec(),
+                velocity: v.to_vec(),
+                kind: PointKind::Attached { body: 0, offset },
+                dof_offset: 0,
+                origin: PointOrigin::Attachment {
+                    body: 0,
+                    attachment: k,
+                },
+            });
+        }
+    }
+    let attachments_end = points.len();
     let mut elements = Vec::new();
     let mut tethers = Vec::new();
     for (ti, t) in p.tethers.iter().enumerate() {
@@ -1514,6 +1695,69 @@ fn expand(p: Parts) -> Option<System> {
             n_dof += k;
         }
     }
+    // The body: its unknowns after every point's; the tether mass lumped at
+    // its attachments folded into its mass properties.
+    let mut bodies = Vec::new();
+    let mut n_coords = n_dof;
+    if let Some(b) = &p.body {
+        let motion = b.motion.as_ref()?;
+        let attitude = b.attitude?;
+        let (m_b, c_b, j_b) = (b.mass?, b.centre_of_mass?, b.inertia?);
+        let lumps: Vec<(f64, [f64; 3])> = points[attachments_start..attachments_end]
+            .iter()
+            .filter_map(|pt| match pt.kind {
+                PointKind::Attached { offset, .. } => Some((pt.mass, offset)),
+                _ => None,
+            })
+            .collect();
+        let mass = m_b + lumps.iter().map(|(m, _)| m).sum::<f64>();
+        let mut c = [0.0; 3];
+        for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
+            for i in 0..3 {
+                c[i] += m * x[i] / mass;
+            }
+        }
+        // Parallel axes: J_c' = J_c + m_B d(c_B − c) + Σ m_a d(p_a − c).
+        let mut inertia = j_b;
+        for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
+            let d = body::point_inertia(m, [x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
+            for i in 0..3 {
+                for k in 0..3 {
+                    inertia[i][k] += d[i][k];
+                }
+            }
+        }
+        bodies.push(Body {
+            name: b.name.as_ref()?.name.clone(),
+            mass,
+            centre_of_mass: c,
+            inertia: [
+                inertia[0][0],
+                inertia[0][1],
+                inertia[0][2],
+                inertia[1][0],
+                inertia[1][1],
+                inertia[1][2],
+                inertia[2][0],
+                inertia[2][1],
+                inertia[2][2],
+            ],
+            attachments: b
+                .attachments
+                .iter()
+                .map(|a| Some((a.name.clone(), a.offset?)))
+                .collect::<Option<Vec<_>>>()?,
+            attitude,
+            position: motion.position,
+            velocity: motion.velocity,
+            attitude_coords: b.attitude_coords.clone()?,
+            angular_velocity: motion.omega,
+            coord_offset: n_dof,
+            dof_offset: n_dof,
+        });
+        n_coords = n_dof + 6 + attitude.n_coords() - 3;
+        n_dof += 6;
+    }
     let forces = p
         .forces
         .iter()
@@ -1537,9 +1781,9 @@ fn expand(p: Parts) -> Option<System> {
         initial: p.initial,
         solver: p.solver,
         output: p.output,
-        bodies: Vec::new(),
-        formulation: Formulation::default(),
+        bodies,
+        formulation: p.formulation,
         n_dof,
-        n_coords: n_dof,
+        n_coords,
     })
 }

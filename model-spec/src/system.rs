@@ -19,8 +19,10 @@ pub struct System {
     /// 2 or 3.
     pub dimensions: Dim,
     pub gravity: Gravity,
-    /// All points. Order: as declared anchors and nodes, then for each tether
-    /// its interior nodes `<tether>[1] … <tether>[n-1]` from its `from` end.
+    /// All points. Order: as declared anchors and nodes, then the attachment
+    /// points of the body (`<body>.<attachment>`, in the order of its
+    /// `attachments` table), then for each tether its interior nodes
+    /// `<tether>[1] … <tether>[n-1]` from its `from` end.
     pub points: Vec<Point>,
     /// All elements, tether by tether, each tether's from its `from` end.
     pub elements: Vec<Element>,
@@ -66,6 +68,18 @@ pub enum Attitude {
     /// body to inertial axes, `Λᵀ = R(q)/|q|²`; `q̇ = ½ q ⊗ (0, ω)`. No
     /// singularity.
     Quaternion,
+}
+
+impl Body {
+    /// `Λ` of the initial attitude (inertial → body components): see
+    /// [`crate::attitude`].
+    pub fn attitude_matrix(&self) -> crate::attitude::Mat3 {
+        let c = &self.attitude_coords;
+        match self.attitude {
+            Attitude::EulerAngles => crate::attitude::euler_matrix([c[0], c[1], c[2]]),
+            Attitude::Quaternion => crate::attitude::quaternion_matrix([c[0], c[1], c[2], c[3]]),
+        }
+    }
 }
 
 impl Attitude {
@@ -139,7 +153,10 @@ pub struct Point {
     pub name: String,
     /// Lumped mass (kg): the node's own mass plus half of each adjacent
     /// element's tether mass. Anchors carry the lumped tether mass too but it
-    /// never moves.
+    /// never moves. For a body's attachment point ([`PointKind::Attached`])
+    /// it is the tether mass lumped there, which is **already included** in
+    /// the body's [`Body::mass`], [`Body::centre_of_mass`] and
+    /// [`Body::inertia`]: do not count it again.
     pub mass: f64,
     /// Initial position (`dimensions` components). For interior tether nodes,
     /// straight between the tether's ends.
@@ -163,6 +180,12 @@ pub enum PointOrigin {
     TetherInterior {
         tether: usize,
         k: usize,
+    },
+    /// Attachment `attachment` (index into [`Body::attachments`]) of body
+    /// `body` (index into [`System::bodies`]).
+    Attachment {
+        body: usize,
+        attachment: usize,
     },
 }
 
@@ -351,12 +374,53 @@ impl System {
         self.points.iter().position(|p| p.name == name)
     }
 
-    /// Initial generalized coordinates and velocities from the points' given
+    /// Initial generalized coordinates `q` (length [`System::n_coords`]) and
+    /// velocities `v` (length [`System::n_dof`]) from the points' given
     /// positions and velocities.
+    ///
+    /// With a body, `q = [node coordinates …, R₀ (3), attitude (3 or 4)]` and
+    /// `v = [node rates …, translational velocity (3), ω (3, body axes)]`.
+    /// In the [`Formulation::BodyFrame`] the translational velocity is
+    /// `v₀ = Λ Ṙ₀` (body axes) and a free node's coordinates are
+    /// `r = Λ (X − R₀)`, its rates `ṙ = Λ Ẋ − v₀ − ω × r` (relative to the
+    /// body axes, body components); in the [`Formulation::Inertial`] nodes
+    /// are inertial (as without a body) and the translational velocity is `Ṙ₀`.
     pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
-        let mut q = vec![0.0; self.n_dof];
+        let mut q = vec![0.0; self.n_coords];
         let mut v = vec![0.0; self.n_dof];
+        use crate::attitude::{apply, cross};
+        // The body frame, when nodes are expressed in it.
+        let frame = match (self.bodies.first(), self.formulation) {
+            (Some(b), Formulation::BodyFrame) => {
+                let lambda = b.attitude_matrix();
+                Some((b, lambda, apply(&lambda, b.velocity)))
+            }
+            _ => None,
+        };
+        for b in &self.bodies {
+            let c = b.coord_offset;
+            q[c..c + 3].copy_from_slice(&b.position);
+            q[c + 3..c + 3 + b.attitude_coords.len()].copy_from_slice(&b.attitude_coords);
+            let d = b.dof_offset;
+            let translational = match &frame {
+                Some((_, _, v0)) => *v0,
+                None => b.velocity,
+            };
+            v[d..d + 3].copy_from_slice(&translational);
+            v[d + 3..d + 6].copy_from_slice(&b.angular_velocity);
+        }
         for p in &self.points {
+            if let (Some((b, lambda, v0)), PointKind::Free, 3) = (&frame, &p.kind, p.position.len())
+            {
+                let x = [0, 1, 2].map(|i| p.position[i] - b.position[i]);
+                let r = apply(lambda, x);
+                let vx = apply(lambda, [p.velocity[0], p.velocity[1], p.velocity[2]]);
+                let w = cross(b.angular_velocity, r);
+                let rdot = [0, 1, 2].map(|i| vx[i] - v0[i] - w[i]);
+                q[p.dof_offset..p.dof_offset + 3].copy_from_slice(&r);
+                v[p.dof_offset..p.dof_offset + 3].copy_from_slice(&rdot);
+                continue;
+            }
             let n = p.kind.n_dof(self.dimensions);
             if n == 0 {
                 continue;

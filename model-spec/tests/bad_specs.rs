@@ -63,10 +63,10 @@ t_end = 1.0
 [plot]
 "#,
         errors: &[
-            "unknown-keys.toml:4:1: model.colour: unknown key; expected one of: name, dimensions",
+            "unknown-keys.toml:4:1: model.colour: unknown key; expected one of: name, dimensions, formulation",
             "unknown-keys.toml:12:35: node.ball.constraint.speed: unknown key; expected one of: line, plane",
             "unknown-keys.toml:21:1: tether.rope.length: unknown key; expected one of: name, from, to, elements, rest_length, young_modulus, area, axial_stiffness, density, mass_per_length, law",
-            "unknown-keys.toml:24:2: plot: unknown key; expected one of: model, gravity, anchor, node, tether, force, initial, solver, output",
+            "unknown-keys.toml:24:2: plot: unknown key; expected one of: model, gravity, body, anchor, node, tether, force, initial, solver, output",
         ],
     },
     Case {
@@ -675,7 +675,7 @@ t_end = 1.0
         errors: &[
             "central-gravity.toml:5:18: gravity.central.mu: expected a number > 0, found -3.986e14",
             "central-gravity.toml:5:29: gravity.central.center: unknown key; expected one of: mu, field",
-            "central-gravity.toml:5:63: gravity.central.field: the linearised field (eq. 21) is taken about a rigid body, which is not supported yet; expected \"exact\"",
+            "central-gravity.toml:5:63: gravity.central.field: the linearised field (eq. 21) is taken about a rigid body, and the model has none: expected a [[body]], or field = \"exact\"",
         ],
     },
     Case {
