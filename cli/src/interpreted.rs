@@ -2,8 +2,8 @@
 //! any spec runs without a rebuild, and tests use it as the reference
 //! semantics of the generated kernels.
 
-use tros_codegen::Interpreter;
-use tros_runtime::{ElementState, Energy, Model, Triplets};
+use tros_codegen::{BodyInterpreter, Interpreter};
+use tros_runtime::{BodyState, ElementState, Energy, Model, Momentum, Triplets};
 use tros_spec::System;
 
 /// A model evaluated by interpreting its symbolic kernels.
@@ -13,7 +13,23 @@ pub struct InterpretedModel {
     dimensions: usize,
     n_points: usize,
     n_elements: usize,
-    interp: Interpreter,
+    interp: Kernels,
+}
+
+/// The interpreter of a point system or of a system with a body.
+enum Kernels {
+    Points(Interpreter),
+    Body(Box<BodyInterpreter>),
+}
+
+/// `self.interp.<method>(args)` on whichever interpreter it is.
+macro_rules! both {
+    ($s:expr, $m:ident($($a:expr),*)) => {
+        match &$s.interp {
+            Kernels::Points(k) => k.$m($($a),*),
+            Kernels::Body(k) => k.$m($($a),*),
+        }
+    };
 }
 
 impl InterpretedModel {
@@ -24,7 +40,14 @@ impl InterpretedModel {
             dimensions: system.dimensions,
             n_points: system.points.len(),
             n_elements: system.elements.len(),
-            interp: Interpreter::new(system),
+            interp: {
+                let ir = tros_codegen::compile(system);
+                if ir.body.is_some() {
+                    Kernels::Body(Box::new(BodyInterpreter::from_ir(&ir)))
+                } else {
+                    Kernels::Points(Interpreter::from_ir(&ir))
+                }
+            },
         }
     }
 }
@@ -40,7 +63,7 @@ impl Model for InterpretedModel {
         self.dimensions
     }
     fn n_dof(&self) -> usize {
-        self.interp.n_dof()
+        both!(self, n_dof())
     }
     fn n_points(&self) -> usize {
         self.n_points
@@ -49,26 +72,26 @@ impl Model for InterpretedModel {
         self.n_elements
     }
     fn n_events(&self) -> usize {
-        self.interp.n_events()
+        both!(self, n_events())
     }
     fn forces(&self, q: &[f64], f: &mut [f64]) {
-        self.interp.forces(q, f)
+        both!(self, forces(q, f))
     }
     fn accelerations(&self, q: &[f64], v: &[f64], a: &mut [f64]) {
-        self.interp.accelerations(q, v, a)
+        both!(self, accelerations(q, v, a))
     }
     fn jacobian(&self, q: &[f64], jac: &mut Triplets) {
-        for (r, c, x) in self.interp.jacobian(q) {
+        for (r, c, x) in both!(self, jacobian(q)) {
             jac.push(r, c, x);
         }
     }
     fn mass_matrix(&self, q: &[f64], m: &mut Triplets) {
-        for (r, c, x) in self.interp.mass_matrix(q) {
+        for (r, c, x) in both!(self, mass_matrix(q)) {
             m.push(r, c, x);
         }
     }
     fn energy(&self, q: &[f64], v: &[f64]) -> Energy {
-        let [kinetic, elastic, gravity, external] = self.interp.energy(q, v);
+        let [kinetic, elastic, gravity, external] = both!(self, energy(q, v));
         Energy {
             kinetic,
             elastic,
@@ -77,7 +100,7 @@ impl Model for InterpretedModel {
         }
     }
     fn element_states(&self, q: &[f64], out: &mut [ElementState]) {
-        for (o, [tension, length, strain]) in out.iter_mut().zip(self.interp.element_states(q)) {
+        for (o, [tension, length, strain]) in out.iter_mut().zip(both!(self, element_states(q))) {
             *o = ElementState {
                 tension,
                 length,
@@ -86,15 +109,59 @@ impl Model for InterpretedModel {
         }
     }
     fn events(&self, q: &[f64], g: &mut [f64]) {
-        self.interp.events(q, g)
+        both!(self, events(q, g))
     }
     fn event_element(&self, k: usize) -> usize {
-        self.interp.event_element(k)
+        both!(self, event_element(k))
     }
     fn positions(&self, q: &[f64], out: &mut [f64]) {
-        self.interp.positions(q, out)
+        both!(self, positions(q, out))
     }
     fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
-        self.interp.velocities(q, v, out)
+        both!(self, velocities(q, v, out))
+    }
+    fn n_coords(&self) -> usize {
+        match &self.interp {
+            Kernels::Points(k) => k.n_dof(),
+            Kernels::Body(k) => k.n_coords(),
+        }
+    }
+    fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
+        match &self.interp {
+            Kernels::Points(_) => qdot.copy_from_slice(v),
+            Kernels::Body(k) => k.coordinate_rates(q, v, qdot),
+        }
+    }
+    fn momentum(&self, q: &[f64], v: &[f64]) -> Option<Momentum> {
+        match &self.interp {
+            Kernels::Points(_) => None,
+            Kernels::Body(k) => {
+                let h = k.momentum(q, v);
+                Some(Momentum {
+                    linear: [h[0], h[1], h[2]],
+                    angular: [h[3], h[4], h[5]],
+                })
+            }
+        }
+    }
+    fn singularity(&self, q: &[f64]) -> Option<String> {
+        match &self.interp {
+            Kernels::Points(_) => None,
+            Kernels::Body(k) => k.singularity(q),
+        }
+    }
+    fn body_state(&self, q: &[f64], v: &[f64]) -> Option<BodyState> {
+        match &self.interp {
+            Kernels::Points(_) => None,
+            Kernels::Body(k) => {
+                let s = k.body_state(q, v);
+                Some(BodyState {
+                    position: [s[0], s[1], s[2]],
+                    velocity: [s[3], s[4], s[5]],
+                    rotation: s[6..15].try_into().expect("9"),
+                    angular_velocity: [s[15], s[16], s[17]],
+                })
+            }
+        }
     }
 }

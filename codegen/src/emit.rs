@@ -17,7 +17,7 @@ use crate::ir::{ExprId, Graph, Op};
 use crate::lower::{ElementKernel, ModelIr, PointKernel};
 
 /// A float literal that round-trips exactly (sign handled by the caller).
-fn float_lit(v: f64, suffixed: bool) -> TokenStream {
+pub(crate) fn float_lit(v: f64, suffixed: bool) -> TokenStream {
     debug_assert!(v.is_finite() && v >= 0.0);
     let mut s = format!("{v:?}");
     if suffixed {
@@ -27,12 +27,12 @@ fn float_lit(v: f64, suffixed: bool) -> TokenStream {
     quote!(#lit)
 }
 
-fn usize_lit(v: usize) -> Literal {
+pub(crate) fn usize_lit(v: usize) -> Literal {
     Literal::usize_unsuffixed(v)
 }
 
 /// `base + k·stride` as an index expression (`k` the loop variable).
-fn index(base: TokenStream, offset: usize) -> TokenStream {
+pub(crate) fn index(base: TokenStream, offset: usize) -> TokenStream {
     if offset == 0 {
         base
     } else {
@@ -50,15 +50,19 @@ const P_UNARY: u8 = 3;
 const P_ATOM: u8 = 4;
 
 /// Emits one kernel body: symbol loads, shared temporaries, output exprs.
-struct Body<'g> {
+pub(crate) struct Body<'g> {
     g: &'g Graph,
     names: Vec<Option<Ident>>,
-    stmts: Vec<TokenStream>,
+    pub(crate) stmts: Vec<TokenStream>,
 }
 
 impl<'g> Body<'g> {
     /// Prepare `outputs`; `load(sym)` is the expression reading a symbol.
-    fn new(g: &'g Graph, outputs: &[ExprId], load: &dyn Fn(&str) -> TokenStream) -> Self {
+    pub(crate) fn new(
+        g: &'g Graph,
+        outputs: &[ExprId],
+        load: &dyn Fn(&str) -> TokenStream,
+    ) -> Self {
         let order = g.reachable(outputs);
         let mut uses = vec![0u32; g.len()];
         for &id in &order {
@@ -223,16 +227,16 @@ impl<'g> Body<'g> {
         }
     }
 
-    fn expr(&self, id: ExprId) -> TokenStream {
+    pub(crate) fn expr(&self, id: ExprId) -> TokenStream {
         self.render(id).0
     }
 }
 
 /// Which loop variables a body needs.
 #[derive(Clone, Copy)]
-struct Need {
-    element: bool,
-    event: bool,
+pub(crate) struct Need {
+    pub(crate) element: bool,
+    pub(crate) event: bool,
 }
 
 fn element_load(name: &str) -> TokenStream {
@@ -268,7 +272,7 @@ fn element_dof(k: &ElementKernel, i: usize) -> TokenStream {
 }
 
 /// Wrap `body` in the loop over an element kind's instances.
-fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> TokenStream {
+pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> TokenStream {
     let bindings =
         |a: TokenStream, b: TokenStream, e: TokenStream, ev: TokenStream, single: bool| {
             let step = |x: TokenStream, s: usize| if single { x } else { advance(x, s) };
@@ -422,14 +426,17 @@ fn for_points(
     code
 }
 
-type Store = Box<dyn Fn(TokenStream) -> TokenStream>;
+pub(crate) type Store = Box<dyn Fn(TokenStream) -> TokenStream>;
 
-fn store(f: impl Fn(TokenStream) -> TokenStream + 'static) -> Store {
+pub(crate) fn store(f: impl Fn(TokenStream) -> TokenStream + 'static) -> Store {
     Box::new(f)
 }
 
 /// The items `pub struct Kernels;` and its `Model` implementation.
 pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
+    if let Some(body) = &ir.body {
+        return crate::emit_body::emit_body_tokens(ir, body);
+    }
     let g = &ir.graph;
     let name = &ir.name;
     let hash = &ir.spec_hash;

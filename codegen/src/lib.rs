@@ -5,9 +5,12 @@
 //! Rust kernels implementing `tros_runtime::Model` ([`emit`]); with the
 //! `report` feature, a Markdown/LaTeX report of the derived equations.
 
+pub mod body;
 pub mod diff;
 pub mod emit;
+mod emit_body;
 pub mod interp;
+pub mod interp_body;
 pub mod ir;
 pub mod lower;
 #[cfg(feature = "report")]
@@ -15,6 +18,7 @@ pub mod report;
 pub mod tape;
 
 pub use interp::Interpreter;
+pub use interp_body::BodyInterpreter;
 pub use ir::{ExprId, Graph, Node, Op};
 pub use lower::{compile, ElementKernel, ElementRun, ModelIr, PointKernel, PointRun};
 #[cfg(feature = "report")]

@@ -26,6 +26,7 @@ use std::collections::HashMap;
 
 use tros_spec::{Gravity, Law, PointKind, System};
 
+pub use crate::body::{AttachmentIr, BodyIr, NodeKernel};
 use crate::ir::{ExprId, Graph};
 
 /// The lowered model: kernels per kind and where their instances sit.
@@ -42,7 +43,11 @@ pub struct ModelIr {
     pub event_elements: Vec<usize>,
     pub graph: Graph,
     pub elements: Vec<ElementKernel>,
+    /// Point kinds (empty for a system with a body: its nodes are in
+    /// [`BodyIr::nodes`]).
     pub points: Vec<PointKernel>,
+    /// The rigid body and its nodes, for a system with one.
+    pub body: Option<BodyIr>,
 }
 
 /// Consecutive instances of an element kind: instance `k < count` is element
@@ -77,6 +82,9 @@ pub struct ElementKernel {
     /// Number of dofs of each end (`0` for a fixed end).
     pub n_a: usize,
     pub n_b: usize,
+    /// For a system with a body: which end is which attachment (its local
+    /// coordinates are the attachment's frame position, not dofs).
+    pub attached: [Option<usize>; 2],
     /// Dof stride between consecutive instances of a run.
     pub stride: usize,
     /// Local coordinate symbols: `n_a` of end a then `n_b` of end b.
@@ -173,7 +181,7 @@ fn position_expr(
         .collect()
 }
 
-fn symbols(g: &mut Graph, prefix: &str, n: usize) -> Vec<ExprId> {
+pub(crate) fn symbols(g: &mut Graph, prefix: &str, n: usize) -> Vec<ExprId> {
     (0..n).map(|i| g.symbol(&format!("{prefix}{i}"))).collect()
 }
 
@@ -195,7 +203,7 @@ fn jacobian(g: &mut Graph, f: &[ExprId], q: &[ExprId], symmetric: bool) -> Vec<E
 }
 
 /// Inverse of a small dense matrix (Gauss–Jordan with partial pivoting).
-fn invert(m: &[f64], n: usize) -> Option<Vec<f64>> {
+pub(crate) fn invert(m: &[f64], n: usize) -> Option<Vec<f64>> {
     let mut a = m.to_vec();
     let mut inv: Vec<f64> = (0..n * n)
         .map(|k| if k / n == k % n { 1.0 } else { 0.0 })
@@ -258,6 +266,10 @@ pub fn compile(system: &System) -> ModelIr {
         for (x, y) in e.iter_mut().zip(&f.force) {
             *x += y;
         }
+    }
+
+    if !system.bodies.is_empty() {
+        return compile_with_body(system, g);
     }
 
     // ---- points
@@ -375,6 +387,94 @@ pub fn compile(system: &System) -> ModelIr {
         graph: g,
         elements,
         points,
+        body: None,
+    }
+}
+
+/// A system with a rigid body: the body and its node kinds
+/// ([`crate::body`]), and element kinds on frame coordinates.
+fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
+    let body = crate::body::lower_body(&mut g, system);
+    let attachment_of = |pi: usize| body.attachments.iter().position(|a| a.point == pi);
+    let free = |p: &tros_spec::Point| tros_spec::Point {
+        kind: PointKind::Free,
+        ..p.clone()
+    };
+    let mut elements: Vec<ElementKernel> = Vec::new();
+    let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
+    let mut event_elements = Vec::new();
+    for (ei, e) in system.elements.iter().enumerate() {
+        let (pa, pb) = (&system.points[e.a], &system.points[e.b]);
+        let attached = [attachment_of(e.a), attachment_of(e.b)];
+        let law_tag = match e.law {
+            Law::Bilateral => 0,
+            Law::TensionOnly => 1,
+        };
+        let tag = |a: Option<usize>| a.map_or(u64::MAX, |k| k as u64);
+        let key = vec![
+            law_tag,
+            e.ea.to_bits(),
+            e.rest_length.to_bits(),
+            tag(attached[0]),
+            tag(attached[1]),
+        ];
+        let next = elements.len();
+        let ki = *element_kinds.entry(key).or_insert(next);
+        if ki == next {
+            let mut k = element_kernel(&mut g, e.law, e.ea, e.rest_length, &free(pa), &free(pb), 3);
+            k.attached = attached;
+            elements.push(k);
+        }
+        let event = if e.law == Law::TensionOnly {
+            event_elements.push(ei);
+            event_elements.len() - 1
+        } else {
+            0
+        };
+        let k = &mut elements[ki];
+        let da = if attached[0].is_some() {
+            0
+        } else {
+            pa.dof_offset
+        };
+        let db = if attached[1].is_some() {
+            0
+        } else {
+            pb.dof_offset
+        };
+        let sa = if attached[0].is_some() { 0 } else { k.stride };
+        let sb = if attached[1].is_some() { 0 } else { k.stride };
+        match k.runs.last_mut() {
+            Some(r)
+                if r.element + r.count == ei
+                    && r.dof_a + r.count * sa == da
+                    && r.dof_b + r.count * sb == db
+                    && (sa > 0 || sb > 0) =>
+            {
+                r.count += 1
+            }
+            _ => k.runs.push(ElementRun {
+                element: ei,
+                dof_a: da,
+                dof_b: db,
+                event,
+                count: 1,
+            }),
+        }
+    }
+    ModelIr {
+        name: system.name.clone(),
+        source: system.source.clone(),
+        spec_hash: system.spec_hash.clone(),
+        dimensions: system.dimensions,
+        n_dof: system.n_dof,
+        n_points: system.points.len(),
+        n_elements: system.elements.len(),
+        event_elements,
+        graph: g,
+        elements,
+        points: Vec::new(),
+        body: Some(body),
     }
 }
 
@@ -540,6 +640,7 @@ fn element_kernel(
         kind_b: pb.kind.clone(),
         n_a,
         n_b,
+        attached: [None, None],
         stride: if n_a > 0 { n_a } else { n_b },
         coords,
         energy,

@@ -33,6 +33,26 @@ pub struct ElementState {
     pub strain: f64,
 }
 
+/// Total linear and angular momentum (inertial axes; angular about the
+/// inertial origin).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Momentum {
+    pub linear: [f64; 3],
+    pub angular: [f64; 3],
+}
+
+/// State of a rigid body in inertial terms.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BodyState {
+    /// Position and velocity of its reference point `O`.
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    /// `Λ`, row-major: body components `x_b = Λ X` of an inertial vector.
+    pub rotation: [f64; 9],
+    /// Angular velocity, body axes.
+    pub angular_velocity: [f64; 3],
+}
+
 /// Sparse matrix in triplet form, `(row, col, value)`; duplicates add up.
 #[derive(Debug, Clone, Default)]
 pub struct Triplets {
@@ -102,4 +122,32 @@ pub trait Model: Send + Sync {
     fn positions(&self, q: &[f64], out: &mut [f64]);
     /// Physical velocities of all points, flattened like `positions`.
     fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]);
+
+    /// Length of `q` (more than [`Model::n_dof`] when a quaternion carries
+    /// three rotations in four coordinates).
+    fn n_coords(&self) -> usize {
+        self.n_dof()
+    }
+    /// `q̇` from the velocities `v` (the kinematic equations; `q̇ = v` for
+    /// point models, `Ṙ₀ = Λᵀ v₀`, `θ̇ = A⁻¹ ω`, … for a body).
+    fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
+        let _ = q;
+        qdot.copy_from_slice(v);
+    }
+    /// Total momentum, where the model knows it (systems with a body).
+    fn momentum(&self, q: &[f64], v: &[f64]) -> Option<Momentum> {
+        let _ = (q, v);
+        None
+    }
+    /// Why the coordinates `q` cannot be continued (Euler angles at gimbal
+    /// lock), if they cannot.
+    fn singularity(&self, q: &[f64]) -> Option<String> {
+        let _ = q;
+        None
+    }
+    /// The rigid body's state, for a system with one.
+    fn body_state(&self, q: &[f64], v: &[f64]) -> Option<BodyState> {
+        let _ = (q, v);
+        None
+    }
 }

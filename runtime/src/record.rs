@@ -1,6 +1,6 @@
 //! What a run produces, before it is written anywhere.
 
-use crate::model::{ElementState, Energy};
+use crate::model::{BodyState, ElementState, Energy, Momentum};
 
 /// The state at one output time.
 #[derive(Debug, Clone, PartialEq)]
@@ -16,6 +16,10 @@ pub struct Sample {
     pub energy: Energy,
     /// Work done by the external forces since t = 0 (J).
     pub work: f64,
+    /// Total momentum, where the model knows it (systems with a body).
+    pub momentum: Option<Momentum>,
+    /// The rigid body's state, for a system with one.
+    pub body: Option<BodyState>,
 }
 
 impl Sample {

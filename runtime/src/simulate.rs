@@ -1,5 +1,6 @@
 //! The run driver: initial state (as given, or static equilibrium), time
-//! integration of `y = [q, v]`, `y' = [v, a(q, v)]` with the spec's method,
+//! integration of `y = [q, v]`, `y' = [q̇(q, v), a(q, v)]` with the spec's
+//! method (`q̇ = v` but for a body's kinematics),
 //! output samples, the energy audit on every accepted step, divergence
 //! reporting in the model's own words (point names), and the progress bar.
 //!
@@ -69,7 +70,7 @@ impl fmt::Display for RunError {
 
 impl std::error::Error for RunError {}
 
-/// Name of the point that owns generalized coordinate `dof`.
+/// Name of the point (or body) that owns generalized velocity `dof`.
 pub fn point_of_dof(system: &System, dof: usize) -> Option<&str> {
     system
         .points
@@ -79,14 +80,41 @@ pub fn point_of_dof(system: &System, dof: usize) -> Option<&str> {
             n > 0 && dof >= p.dof_offset && dof < p.dof_offset + n
         })
         .map(|p| p.name.as_str())
+        .or_else(|| {
+            system
+                .bodies
+                .iter()
+                .find(|b| dof >= b.dof_offset && dof < b.dof_offset + 6)
+                .map(|b| b.name.as_str())
+        })
+}
+
+/// Owner of component `i` of `y = [q, v]`.
+fn owner_of_component(system: &System, i: usize) -> Option<&str> {
+    if i < system.n_coords {
+        // A body's coordinates start at the same offset as its velocities.
+        system
+            .bodies
+            .iter()
+            .find(|b| i >= b.coord_offset && i < b.coord_offset + 3 + b.attitude.n_coords())
+            .map(|b| b.name.as_str())
+            .or_else(|| point_of_dof(system, i))
+    } else {
+        point_of_dof(system, i - system.n_coords)
+    }
 }
 
 fn check_model(system: &System, model: &dyn Model) -> Result<(), RunError> {
-    let checks: [(&'static str, usize, usize); 4] = [
+    let checks: [(&'static str, usize, usize); 5] = [
         (
-            "the number of generalized coordinates",
+            "the number of generalized velocities",
             model.n_dof(),
             system.n_dof,
+        ),
+        (
+            "the number of generalized coordinates",
+            model.n_coords(),
+            system.n_coords,
         ),
         (
             "the number of points",
@@ -203,33 +231,36 @@ pub fn output_times(system: &System) -> Vec<f64> {
     times
 }
 
-/// `y = [q, v]`, `y' = [v, a(q, v)]`; events from the model.
+/// `y = [q, v]` (`nq` + `nv`), `y' = [q̇(q, v), a(q, v)]`; events from the
+/// model.
 struct Dynamics<'a> {
     model: &'a dyn Model,
-    n: usize,
+    nq: usize,
+    nv: usize,
 }
 
 impl OdeSystem for Dynamics<'_> {
     fn len(&self) -> usize {
-        2 * self.n
+        self.nq + self.nv
     }
     fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
-        let (q, v) = y.split_at(self.n);
-        let (dq, dv) = dy.split_at_mut(self.n);
-        dq.copy_from_slice(v);
+        let (q, v) = y.split_at(self.nq);
+        let (dq, dv) = dy.split_at_mut(self.nq);
+        self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
     }
     fn n_events(&self) -> usize {
         self.model.n_events()
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        self.model.events(&y[..self.n], g);
+        self.model.events(&y[..self.nq], g);
     }
 }
 
 /// Samples, energy audit and progress.
 struct Recorder<'a> {
     model: &'a dyn Model,
+    /// Length of `q`.
     n: usize,
     external0: f64,
     samples: Vec<Sample>,
@@ -256,6 +287,8 @@ impl Recorder<'_> {
         self.model.element_states(q, &mut elements);
         let energy = self.model.energy(q, v);
         Sample {
+            momentum: self.model.momentum(q, v),
+            body: self.model.body_state(q, v),
             t,
             q: q.to_vec(),
             v: v.to_vec(),
@@ -329,6 +362,9 @@ impl Recorder<'_> {
 
 impl Observer for Recorder<'_> {
     fn step(&mut self, t: f64, y: &[f64]) -> Result<(), String> {
+        if let Some(why) = self.model.singularity(&y[..self.n]) {
+            return Err(why);
+        }
         self.audit_step(t, y)?;
         self.progress(t);
         Ok(())
@@ -378,7 +414,7 @@ pub fn run_with(
 ) -> Result<RunRecord, RunError> {
     let wall = Instant::now();
     let (q0, v0, statics) = initial_state(system, model)?;
-    let n = system.n_dof;
+    let n = system.n_coords;
     let s = &system.solver;
     iopts
         .validate()
@@ -392,7 +428,7 @@ pub fn run_with(
     let mut y0 = q0;
     y0.extend_from_slice(&v0);
     if let Some(i) = y0.iter().position(|x| !x.is_finite()) {
-        let point = point_of_dof(system, i % n.max(1)).unwrap_or("?");
+        let point = owner_of_component(system, i).unwrap_or("?");
         return Err(RunError::Setup(format!(
             "the initial state of point `{point}` is NaN or infinite"
         )));
@@ -426,7 +462,14 @@ pub fn run_with(
     }
 
     let times = output_times(system);
-    let mut dynamics = Dynamics { model, n };
+    if let Some(why) = model.singularity(&y0[..n]) {
+        return Err(RunError::Setup(why));
+    }
+    let mut dynamics = Dynamics {
+        model,
+        nq: n,
+        nv: system.n_dof,
+    };
     let sol = integrate::integrate(&mut dynamics, 0.0, &y0, s.t_end, &times, iopts, &mut rec)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     if let Some(bar) = rec.bar.take() {
@@ -445,10 +488,9 @@ pub fn run_with(
             component,
             divergence,
         } => {
-            let point = match component {
-                Some(i) if n > 0 => point_of_dof(system, i % n).map(str::to_string),
-                _ => None,
-            };
+            let point = component
+                .and_then(|i| owner_of_component(system, i))
+                .map(str::to_string);
             let reason = match (&divergence, &point) {
                 (Divergence::NonFinite, Some(p)) => format!(
                     "the state of point `{p}` became NaN or infinite (a force on it, or its \

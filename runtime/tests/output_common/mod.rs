@@ -84,6 +84,8 @@ pub fn sample(t: f64, dims: usize) -> Sample {
             external: 0.0,
         },
         work: 0.25 * t,
+        momentum: None,
+        body: None,
     }
 }
 

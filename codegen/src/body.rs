@@ -1,0 +1,872 @@
+//! Lowering of a system with a rigid body (issue 3, `docs/spatial-model.md`):
+//! the body's kernel and one kernel per *kind* of node, derived from the
+//! kinematics by Kane's method (the virtual-power form of the
+//! Boltzmann–Hamel equations), whatever the formulation.
+//!
+//! Each mass (a node, the body's centre of mass) is described by its velocity
+//! `V(q, u)` in the components of the formulation's frame, which turns at
+//! `Ω` (the body's `ω` in the body-frame formulation, zero in the inertial
+//! one); the rigid body adds its rotational inertia `J_c` with `ω`. From
+//! these alone the compiler derives
+//!
+//! - the partial velocities `P = ∂V/∂u` and the mass blocks `m Pᵀ P` (the
+//!   arrowhead: a node couples to the body's six velocities, never to another
+//!   node),
+//! - the velocity terms of the accelerations `c = (∂V/∂q) q̇ + Ω × V`
+//!   (Coriolis, centripetal, transport) and the body's gyroscopic `ω × J_c ω`,
+//! - generalized forces from potentials: `−∂U/∂r` for a node's own
+//!   coordinates, `−Kᵀ ∂U/∂q_b` for the body (`q̇_b = K u`),
+//! - the coordinate rates `q̇_b = K(q_b) u`: `Ṙ₀ = Λᵀ v₀` (body frame) or
+//!   `Ṙ₀ = V_c − Λᵀ(ω × c)` (inertial), and for the attitude the rates of
+//!   the rotation sequence (Euler angles) or `q̇ = ½ q ⊗ (0, ω)`.
+//!
+//! The O(n) solve: a node's own partial velocity `∂V_i/∂ṙ_i` is the identity,
+//! so its Schur complement contribution `m P_bᵀ (E − P_i (P_iᵀ P_i)⁻¹ P_iᵀ) P_b`
+//! vanishes and so does its part of the body's right-hand side; what is left
+//! is the body's own constant 6×6 matrix, inverted here, with the forces of
+//! the tether elements at its attachment points. Each evaluation is then:
+//! element forces → body accelerations `u̇` → each node's `r̈_i` from its own
+//! equation. The compiler checks the identity before relying on it.
+
+use tros_spec::{Attitude, Body, Formulation, Gravity, Point, PointKind, System};
+
+use crate::ir::{ExprId, Graph};
+use crate::lower::{invert, symbols, PointRun};
+
+/// The body's kernels and its nodes' kernels.
+#[derive(Debug, Clone)]
+pub struct BodyIr {
+    pub name: String,
+    pub attitude: Attitude,
+    pub formulation: Formulation,
+    /// Index of the body's first coordinate in `q` / velocity in `v`.
+    pub coord_offset: usize,
+    pub dof_offset: usize,
+    /// Symbols `bq*` of the body's coordinates (`R₀`, then the attitude).
+    pub coords: Vec<ExprId>,
+    /// Symbols `w*` of its velocities (translational, then `ω`).
+    pub rates: Vec<ExprId>,
+    /// `R₀` (3) then `Λ` row-major (9), in `bq*`: what node kernels read as
+    /// their context symbols `o*`, `l*`.
+    pub context: Vec<ExprId>,
+    /// `q̇_b`, in `bq*`, `w*`.
+    pub coordinate_rates: Vec<ExprId>,
+    /// The body's own (constant) 6×6 mass matrix and its inverse, row-major.
+    pub mass_matrix: Vec<f64>,
+    pub mass_inverse: Vec<f64>,
+    /// Symbols `fa*`: the element forces on each attachment (3 each, frame
+    /// components).
+    pub attachment_forces: Vec<ExprId>,
+    /// Generalized forces on the body's velocities (gravity and the
+    /// attachment forces), in `bq*`, `fa*`.
+    pub force: Vec<ExprId>,
+    /// `u̇ = M_B⁻¹ (force − h)`, in `bq*`, `w*`, `fa*`.
+    pub acceleration: Vec<ExprId>,
+    pub kinetic: ExprId,
+    pub gravity: ExprId,
+    /// Inertial position and velocity of `O` and of the centre of mass.
+    pub origin_velocity: Vec<ExprId>,
+    pub com_position: Vec<ExprId>,
+    pub com_velocity: Vec<ExprId>,
+    /// Linear (3) then angular (3, about the inertial origin) momentum of the
+    /// body alone.
+    pub momentum: Vec<ExprId>,
+    /// `cos θ₃` for Euler angles: the attitude rates are singular at zero.
+    pub gimbal: Option<ExprId>,
+    pub attachments: Vec<AttachmentIr>,
+    pub nodes: Vec<NodeKernel>,
+}
+
+/// A body's attachment point.
+#[derive(Debug, Clone)]
+pub struct AttachmentIr {
+    /// Its index in the system's points.
+    pub point: usize,
+    /// Position in the formulation's frame (what elements read), in context
+    /// symbols.
+    pub frame_position: Vec<ExprId>,
+    /// Inertial position and velocity, in `bq*`, `w*`.
+    pub position: Vec<ExprId>,
+    pub velocity: Vec<ExprId>,
+}
+
+/// Kernel of one node kind (mass, external force) of a body system. Symbols:
+/// context `o*`, `l*`, body velocities `w*`, own coordinates `q*`, rates
+/// `v*`, element forces `f*`, body accelerations `ab*`.
+#[derive(Debug, Clone)]
+pub struct NodeKernel {
+    pub mass: f64,
+    pub external_force: Option<Vec<f64>>,
+    pub coords: Vec<ExprId>,
+    pub rates: Vec<ExprId>,
+    pub force_inputs: Vec<ExprId>,
+    /// Inertial position and velocity.
+    pub position: Vec<ExprId>,
+    pub velocity: Vec<ExprId>,
+    pub kinetic: ExprId,
+    pub gravity: ExprId,
+    pub external: ExprId,
+    /// `−∂(gravity + external)/∂r`, frame components.
+    pub force: Vec<ExprId>,
+    /// `∂force/∂r`, row-major 3×3 (at a fixed body state).
+    pub jacobian: Vec<ExprId>,
+    /// `r̈ = M_ii⁻¹ (force + f − m c − M_ib u̇)`.
+    pub acceleration: Vec<ExprId>,
+    /// Mass blocks: own (3×3), coupling to the body `M_ib` (3×6) and its
+    /// share of the body block `M_bb` (6×6), row-major.
+    pub mass_block: Vec<ExprId>,
+    pub coupling: Vec<ExprId>,
+    pub body_block: Vec<ExprId>,
+    /// Linear then angular momentum (inertial, about the origin).
+    pub momentum: Vec<ExprId>,
+    pub runs: Vec<PointRun>,
+}
+
+type V3 = [ExprId; 3];
+type M3 = [ExprId; 9];
+
+fn v3(v: &[ExprId]) -> V3 {
+    [v[0], v[1], v[2]]
+}
+
+fn consts(g: &mut Graph, v: &[f64]) -> Vec<ExprId> {
+    v.iter().map(|&x| g.constant(x)).collect()
+}
+
+fn add3(g: &mut Graph, a: &V3, b: &V3) -> V3 {
+    [g.add(a[0], b[0]), g.add(a[1], b[1]), g.add(a[2], b[2])]
+}
+
+fn sub3(g: &mut Graph, a: &V3, b: &V3) -> V3 {
+    [g.sub(a[0], b[0]), g.sub(a[1], b[1]), g.sub(a[2], b[2])]
+}
+
+fn scale3(g: &mut Graph, k: ExprId, a: &V3) -> V3 {
+    [g.mul(k, a[0]), g.mul(k, a[1]), g.mul(k, a[2])]
+}
+
+fn cross(g: &mut Graph, a: &V3, b: &V3) -> V3 {
+    let c = |g: &mut Graph, i: usize, j: usize| {
+        let x = g.mul(a[i], b[j]);
+        let y = g.mul(a[j], b[i]);
+        g.sub(x, y)
+    };
+    [c(g, 1, 2), c(g, 2, 0), c(g, 0, 1)]
+}
+
+/// `M x`.
+fn mat_vec(g: &mut Graph, m: &M3, x: &V3) -> V3 {
+    let r = |g: &mut Graph, i: usize| g.dot(&m[3 * i..3 * i + 3], x);
+    [r(g, 0), r(g, 1), r(g, 2)]
+}
+
+/// `Mᵀ x`.
+fn mat_t_vec(g: &mut Graph, m: &M3, x: &V3) -> V3 {
+    let r = |g: &mut Graph, i: usize| {
+        let col = [m[i], m[3 + i], m[6 + i]];
+        g.dot(&col, x)
+    };
+    [r(g, 0), r(g, 1), r(g, 2)]
+}
+
+fn mat_mul(g: &mut Graph, a: &M3, b: &M3) -> M3 {
+    let mut m = [Graph::ZERO; 9];
+    for i in 0..3 {
+        for j in 0..3 {
+            let terms: Vec<ExprId> = (0..3).map(|k| g.mul(a[3 * i + k], b[3 * k + j])).collect();
+            m[3 * i + j] = g.sum(terms);
+        }
+    }
+    m
+}
+
+/// `∂f_i/∂x_j`, row-major `f.len() × x.len()`.
+fn partials(g: &mut Graph, f: &[ExprId], x: &[ExprId]) -> Vec<ExprId> {
+    let mut out = Vec::with_capacity(f.len() * x.len());
+    for &fi in f {
+        for &xj in x {
+            out.push(g.diff(fi, xj));
+        }
+    }
+    out
+}
+
+/// `Pᵀ y` for `P` row-major `rows × cols`.
+fn transpose_mul(g: &mut Graph, p: &[ExprId], cols: usize, y: &[ExprId]) -> Vec<ExprId> {
+    (0..cols)
+        .map(|c| {
+            let terms: Vec<ExprId> = y
+                .iter()
+                .enumerate()
+                .map(|(r, &yr)| g.mul(p[r * cols + c], yr))
+                .collect();
+            g.sum(terms)
+        })
+        .collect()
+}
+
+/// `k Aᵀ B` for `A` (`rows × ca`), `B` (`rows × cb`), row-major `ca × cb`.
+fn gram(g: &mut Graph, k: f64, a: &[ExprId], ca: usize, b: &[ExprId], cb: usize) -> Vec<ExprId> {
+    let rows = a.len() / ca;
+    let kk = g.constant(k);
+    let mut out = Vec::with_capacity(ca * cb);
+    for i in 0..ca {
+        for j in 0..cb {
+            let terms: Vec<ExprId> = (0..rows)
+                .map(|r| g.mul(a[r * ca + i], b[r * cb + j]))
+                .collect();
+            let s = g.sum(terms);
+            out.push(g.mul(kk, s));
+        }
+    }
+    out
+}
+
+/// Directional derivative `Σ_j ∂e/∂x_j ẋ_j`.
+fn rate(g: &mut Graph, e: ExprId, x: &[ExprId], xdot: &[ExprId]) -> ExprId {
+    let terms: Vec<ExprId> = x
+        .iter()
+        .zip(xdot)
+        .map(|(&xj, &dj)| {
+            let d = g.diff(e, xj);
+            g.mul(d, dj)
+        })
+        .collect();
+    g.sum(terms)
+}
+
+/// Passive elementary rotation about axis `k` (0 = x, 1 = y, 2 = z) by `a`:
+/// components in the rotated axes of a vector given in the original ones.
+fn elementary(g: &mut Graph, k: usize, a: ExprId) -> M3 {
+    let (c, s) = (g.cos(a), g.sin(a));
+    let ms = g.neg(s);
+    let (o, z) = (Graph::ONE, Graph::ZERO);
+    match k {
+        0 => [o, z, z, z, c, s, z, ms, c],
+        1 => [c, z, ms, z, o, z, s, z, c],
+        _ => [c, s, z, ms, c, z, z, z, o],
+    }
+}
+
+/// The paper's sequence `Λ = Rx(θ₁)·Rz(θ₃)·Ry(θ₂)` as (axis, angle index).
+const EULER_SEQUENCE: [(usize, usize); 3] = [(0, 0), (2, 2), (1, 1)];
+
+/// `Λ(q_b)` (inertial → body components) and `K_att` (attitude rates in
+/// `ω`, as expressions), plus the gimbal indicator.
+fn attitude_kinematics(
+    g: &mut Graph,
+    attitude: Attitude,
+    a: &[ExprId],
+    omega: &V3,
+) -> (M3, Vec<ExprId>, Option<ExprId>) {
+    match attitude {
+        Attitude::EulerAngles => {
+            // Λ is the product of the sequence; ω is the sum of the angle
+            // rates about their own axes, each carried through the rotations
+            // applied after it: ω = Σ_k (R₁⋯R_{k−1}) e_{axis_k} θ̇_k = A θ̇.
+            let mut lambda = [Graph::ZERO; 9];
+            for i in 0..3 {
+                lambda[4 * i] = Graph::ONE;
+            }
+            let mut columns = [[Graph::ZERO; 3]; 3];
+            for &(axis, angle) in &EULER_SEQUENCE {
+                let mut e = [Graph::ZERO; 3];
+                e[axis] = Graph::ONE;
+                columns[angle] = mat_vec(g, &lambda, &e);
+                let r = elementary(g, axis, a[angle]);
+                lambda = mat_mul(g, &lambda, &r);
+            }
+            let am: M3 = std::array::from_fn(|k| columns[k % 3][k / 3]);
+            // θ̇ = A⁻¹ ω by the adjugate.
+            let det = det3(g, &am);
+            let adj = adjugate3(g, &am);
+            let num = mat_vec(g, &adj, omega);
+            let rates: Vec<ExprId> = num.iter().map(|&n| g.div(n, det)).collect();
+            let gimbal = g.cos(a[2]);
+            (lambda, rates, Some(gimbal))
+        }
+        Attitude::Quaternion => {
+            // Λᵀ = R(q)/|q|²: a rotation for any q ≠ 0.
+            let (q0, q1, q2, q3) = (a[0], a[1], a[2], a[3]);
+            let n2 = g.dot(a, a);
+            let p = |g: &mut Graph, x: ExprId, y: ExprId| g.mul(x, y);
+            let two = g.constant(2.0);
+            let sq: Vec<ExprId> = a.iter().map(|&x| g.powi(x, 2)).collect();
+            let d0 = {
+                let s = g.add(sq[0], sq[1]);
+                let t = g.add(sq[2], sq[3]);
+                g.sub(s, t)
+            };
+            let d1 = {
+                let s = g.add(sq[0], sq[2]);
+                let t = g.add(sq[1], sq[3]);
+                g.sub(s, t)
+            };
+            let d2 = {
+                let s = g.add(sq[0], sq[3]);
+                let t = g.add(sq[1], sq[2]);
+                g.sub(s, t)
+            };
+            let off =
+                |g: &mut Graph, a1: ExprId, b1: ExprId, a2: ExprId, b2: ExprId, plus: bool| {
+                    let x = p(g, a1, b1);
+                    let y = p(g, a2, b2);
+                    let s = if plus { g.add(x, y) } else { g.sub(x, y) };
+                    g.mul(two, s)
+                };
+            // R row-major (body → inertial, active).
+            let r01 = off(g, q1, q2, q0, q3, false);
+            let r02 = off(g, q1, q3, q0, q2, true);
+            let r10 = off(g, q1, q2, q0, q3, true);
+            let r12 = off(g, q2, q3, q0, q1, false);
+            let r20 = off(g, q1, q3, q0, q2, false);
+            let r21 = off(g, q2, q3, q0, q1, true);
+            let r = [d0, r01, r02, r10, d1, r12, r20, r21, d2];
+            // Λ = Rᵀ/|q|².
+            let lambda: M3 = std::array::from_fn(|k| {
+                let (i, j) = (k / 3, k % 3);
+                g.div(r[3 * j + i], n2)
+            });
+            // q̇ = ½ q ⊗ (0, ω).
+            let half = g.constant(0.5);
+            let qv = [q1, q2, q3];
+            let dot = g.dot(&qv, omega);
+            let r0 = g.neg(dot);
+            let qxw = cross(g, &qv, omega);
+            let q0w = scale3(g, q0, omega);
+            let vec = add3(g, &q0w, &qxw);
+            let rates = [r0, vec[0], vec[1], vec[2]]
+                .iter()
+                .map(|&x| g.mul(half, x))
+                .collect();
+            (lambda, rates, None)
+        }
+    }
+}
+
+fn det3(g: &mut Graph, m: &M3) -> ExprId {
+    let c = cofactors(g, m);
+    let terms: Vec<ExprId> = (0..3).map(|j| g.mul(m[j], c[j])).collect();
+    g.sum(terms)
+}
+
+/// Cofactor matrix, row-major.
+fn cofactors(g: &mut Graph, m: &M3) -> M3 {
+    std::array::from_fn(|k| {
+        let (i, j) = (k / 3, k % 3);
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+        let x = g.mul(m[3 * i1 + j1], m[3 * i2 + j2]);
+        let y = g.mul(m[3 * i1 + j2], m[3 * i2 + j1]);
+        g.sub(x, y)
+    })
+}
+
+fn adjugate3(g: &mut Graph, m: &M3) -> M3 {
+    let c = cofactors(g, m);
+    std::array::from_fn(|k| c[3 * (k % 3) + k / 3])
+}
+
+/// The gravity potential of a mass `m` at inertial `x` (for the linearised
+/// field, about `r0`; `d = x − r0` given separately to keep its digits).
+fn point_gravity(g: &mut Graph, gravity: &Gravity, m: f64, x: &V3, r0: &V3, d: &V3) -> ExprId {
+    match gravity {
+        Gravity::None => Graph::ZERO,
+        Gravity::Uniform(gv) => {
+            let k: Vec<ExprId> = gv.iter().map(|&gi| g.constant(-m * gi)).collect();
+            g.dot(&k, x)
+        }
+        Gravity::Central {
+            mu,
+            linearised: false,
+        } => {
+            let r2 = g.dot(x, x);
+            let r = g.sqrt(r2);
+            let k = g.constant(-mu * m);
+            g.div(k, r)
+        }
+        Gravity::Central {
+            mu,
+            linearised: true,
+        } => {
+            // −(μ m/R)[1 − ν·d/R + (3(ν·d)² − d·d)/(2R²)], ν = R₀/R.
+            let r2 = g.dot(r0, r0);
+            let r = g.sqrt(r2);
+            let nd = g.dot(r0, d);
+            let nd = g.div(nd, r); // ν·d
+            let first = g.div(nd, r);
+            let nd2 = g.powi(nd, 2);
+            let three = g.constant(3.0);
+            let a = g.mul(three, nd2);
+            let dd = g.dot(d, d);
+            let b = g.sub(a, dd);
+            let two_r2 = {
+                let two = g.constant(2.0);
+                g.mul(two, r2)
+            };
+            let second = g.div(b, two_r2);
+            let s = g.sub(Graph::ONE, first);
+            let bracket = g.add(s, second);
+            let k = g.constant(-mu * m);
+            let kr = g.div(k, r);
+            g.mul(kr, bracket)
+        }
+    }
+}
+
+/// The body's gravity potential in `bq*`: its mass at the centre of mass
+/// with the second-order (MacCullagh) term of its inertia in the exact
+/// field; eq. 21 integrated over the body in the linearised one.
+fn body_gravity(
+    g: &mut Graph,
+    gravity: &Gravity,
+    body: &Body,
+    r0: &V3,
+    lambda: &M3,
+    xc: &V3,
+) -> ExprId {
+    let m = body.mass;
+    let jc = &body.inertia;
+    let trace = jc[0] + jc[4] + jc[8];
+    match gravity {
+        Gravity::None | Gravity::Uniform(_) => point_gravity(g, gravity, m, xc, r0, xc),
+        Gravity::Central {
+            mu,
+            linearised: false,
+        } => {
+            // U = −μ m/R − μ/(2R³) (tr J − 3 nᵀ J n), n = Λ X_c/R.
+            let r2 = g.dot(xc, xc);
+            let r = g.sqrt(r2);
+            let xb = mat_vec(g, lambda, xc);
+            let jcc = consts(g, jc);
+            let jx = mat_vec(g, &v9(&jcc), &xb);
+            let xjx = g.dot(&xb, &jx); // R² nᵀ J n
+            let tr = g.constant(trace);
+            let t1 = g.mul(tr, r2);
+            let three = g.constant(3.0);
+            let t2 = g.mul(three, xjx);
+            let num = g.sub(t1, t2); // R² (tr J − 3 nᵀ J n)
+            let r5 = g.powi(r, 5);
+            let k = g.constant(-0.5 * mu);
+            let quad = g.div(num, r5);
+            let quad = g.mul(k, quad);
+            let km = g.constant(-mu * m);
+            let mono = g.div(km, r);
+            g.add(mono, quad)
+        }
+        Gravity::Central {
+            mu,
+            linearised: true,
+        } => {
+            // −(μ/R)[m − ν_b·S_O/R + (3 ν_bᵀ Q_O ν_b − tr Q_O)/(2R²)],
+            // S_O = m c, Q_O = ∫ r rᵀ dm = ½ tr(J_c) E − J_c + m c cᵀ.
+            let c = body.centre_of_mass;
+            let mut qo = [0.0; 9];
+            for i in 0..3 {
+                for j in 0..3 {
+                    let e = if i == j { 0.5 * trace } else { 0.0 };
+                    qo[3 * i + j] = e - jc[3 * i + j] + m * c[i] * c[j];
+                }
+            }
+            let tr_q = qo[0] + qo[4] + qo[8];
+            let r2 = g.dot(r0, r0);
+            let r = g.sqrt(r2);
+            let rb = mat_vec(g, lambda, r0); // R ν_b
+            let so: Vec<ExprId> = consts(g, &[m * c[0], m * c[1], m * c[2]]);
+            let rs = g.dot(&rb, &so); // R ν_b·S_O
+            let first = g.div(rs, r2);
+            let qoc = consts(g, &qo);
+            let qr = mat_vec(g, &v9(&qoc), &rb);
+            let rqr = g.dot(&rb, &qr); // R² ν_bᵀ Q ν_b
+            let three = g.constant(3.0);
+            let a = g.mul(three, rqr);
+            let trq = g.constant(tr_q);
+            let t = g.mul(trq, r2);
+            let num = g.sub(a, t);
+            let two = g.constant(2.0);
+            let r4 = g.powi(r2, 2);
+            let den = g.mul(two, r4);
+            let second = g.div(num, den);
+            let mm = g.constant(m);
+            let s = g.sub(mm, first);
+            let bracket = g.add(s, second);
+            let k = g.constant(-mu);
+            let kr = g.div(k, r);
+            g.mul(kr, bracket)
+        }
+    }
+}
+
+fn v9(v: &[ExprId]) -> M3 {
+    std::array::from_fn(|k| v[k])
+}
+
+/// Lower a system with one rigid body: the body's kernels and node kinds.
+/// Element kernels are built by the caller with frame coordinates at both
+/// ends (attachments read from [`AttachmentIr::frame_position`]).
+pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
+    assert_eq!(system.bodies.len(), 1, "one rigid body per system");
+    let body = &system.bodies[0];
+    let frame = system.formulation;
+    let n_att = body.attitude.n_coords();
+    let bq = symbols(g, "bq", 3 + n_att);
+    let w = symbols(g, "w", 6);
+    let r0 = v3(&bq[..3]);
+    let vt = v3(&w[..3]);
+    let omega = v3(&w[3..]);
+    let (lambda, att_rates, gimbal) = attitude_kinematics(g, body.attitude, &bq[3..], &omega);
+    let c = body.centre_of_mass;
+    let cc: V3 = v3(&consts(g, &c));
+    let oxc = cross(g, &omega, &cc);
+
+    // Translational kinematics and the centre of mass's frame velocity.
+    let (r0_rate, vc, frame_omega) = match frame {
+        Formulation::BodyFrame => {
+            let rd = mat_t_vec(g, &lambda, &vt);
+            (rd, add3(g, &vt, &oxc), omega)
+        }
+        Formulation::Inertial => {
+            let rot = mat_t_vec(g, &lambda, &oxc);
+            (sub3(g, &vt, &rot), vt, [Graph::ZERO; 3])
+        }
+    };
+    let coordinate_rates: Vec<ExprId> = r0_rate.iter().copied().chain(att_rates).collect();
+    let k_b = partials(g, &coordinate_rates, &w);
+
+    // Kane for the body: centre of mass (m_B, V_c) and rotation (J_c, ω).
+    let p_c = partials(g, &vc, &w);
+    let p_w = partials(g, &omega, &w);
+    let vc_dot = {
+        let t: Vec<ExprId> = vc
+            .iter()
+            .map(|&e| rate(g, e, &bq, &coordinate_rates))
+            .collect();
+        let oxv = cross(g, &frame_omega, &vc);
+        add3(g, &v3(&t), &oxv)
+    };
+    let jc: M3 = v9(&consts(g, &body.inertia));
+    let jw = mat_vec(g, &jc, &omega);
+    let gyro = cross(g, &omega, &jw);
+    let mut m_b = gram(g, body.mass, &p_c, 6, &p_c, 6);
+    let jp = {
+        // Jc P_ω, then P_ωᵀ (Jc P_ω).
+        let mut out = vec![Graph::ZERO; 18];
+        for i in 0..3 {
+            for k in 0..6 {
+                let terms: Vec<ExprId> = (0..3)
+                    .map(|j| g.mul(jc[3 * i + j], p_w[6 * j + k]))
+                    .collect();
+                out[6 * i + k] = g.sum(terms);
+            }
+        }
+        gram(g, 1.0, &p_w, 6, &out, 6)
+    };
+    for (a, b) in m_b.iter_mut().zip(&jp) {
+        *a = g.add(*a, *b);
+    }
+    let mass_matrix: Vec<f64> = m_b
+        .iter()
+        .map(|&e| {
+            g.as_const(e)
+                .expect("the body's own mass matrix is constant in both formulations")
+        })
+        .collect();
+    let mass_inverse = invert(&mass_matrix, 6).expect("singular body mass matrix");
+    let h_trans = {
+        let mv: Vec<ExprId> = vc_dot.to_vec();
+        let h = transpose_mul(g, &p_c, 6, &mv);
+        let m = g.constant(body.mass);
+        h.iter().map(|&x| g.mul(m, x)).collect::<Vec<_>>()
+    };
+    let h_rot = transpose_mul(g, &p_w, 6, &gyro);
+
+    // Inertial positions and velocities.
+    let lt_c = mat_t_vec(g, &lambda, &cc);
+    let xc = add3(g, &r0, &lt_c);
+    let (xc_dot, origin_velocity) = match frame {
+        Formulation::BodyFrame => (mat_t_vec(g, &lambda, &vc), r0_rate),
+        Formulation::Inertial => (vc, r0_rate),
+    };
+
+    // Gravity on the body and its generalized force −Kᵀ ∂U/∂q_b.
+    let u_b = body_gravity(g, &system.gravity, body, &r0, &lambda, &xc);
+    let grad: Vec<ExprId> = bq.iter().map(|&s| g.diff(u_b, s)).collect();
+    let q_b: Vec<ExprId> = transpose_mul(g, &k_b, 6, &grad)
+        .into_iter()
+        .map(|x| g.neg(x))
+        .collect();
+
+    // Attachments: frame position, partial velocities, their force share.
+    let ctx_o = v3(&symbols(g, "o", 3));
+    let ctx_l = v9(&symbols(g, "l", 9));
+    let mut attachments = Vec::new();
+    let mut fa_all = Vec::new();
+    let mut force = q_b.clone();
+    for (pi, p) in system.points.iter().enumerate() {
+        let PointKind::Attached { offset, .. } = p.kind else {
+            continue;
+        };
+        let k = attachments.len();
+        let pc: V3 = v3(&consts(g, &offset));
+        let fa = v3(&symbols(g, &format!("fa{k}_"), 3));
+        let lt_p_ctx = mat_t_vec(g, &ctx_l, &pc);
+        let frame_position = match frame {
+            Formulation::BodyFrame => pc.to_vec(),
+            Formulation::Inertial => add3(g, &ctx_o, &lt_p_ctx).to_vec(),
+        };
+        let oxp = cross(g, &omega, &pc);
+        let (vp, velocity) = match frame {
+            Formulation::BodyFrame => {
+                let vp = add3(g, &vt, &oxp);
+                let vel = mat_t_vec(g, &lambda, &vp);
+                (vp, vel)
+            }
+            Formulation::Inertial => {
+                let rel = sub3(g, &oxp, &oxc);
+                let rot = mat_t_vec(g, &lambda, &rel);
+                let vp = add3(g, &vt, &rot);
+                (vp, vp)
+            }
+        };
+        let p_p = partials(g, &vp, &w);
+        let share = transpose_mul(g, &p_p, 6, &fa);
+        for (a, b) in force.iter_mut().zip(&share) {
+            *a = g.add(*a, *b);
+        }
+        let lt_p = mat_t_vec(g, &lambda, &pc);
+        attachments.push(AttachmentIr {
+            point: pi,
+            frame_position,
+            position: add3(g, &r0, &lt_p).to_vec(),
+            velocity: velocity.to_vec(),
+        });
+        fa_all.extend(fa);
+    }
+    let rhs: Vec<ExprId> = (0..6)
+        .map(|i| {
+            let h = g.add(h_trans[i], h_rot[i]);
+            g.sub(force[i], h)
+        })
+        .collect();
+    let acceleration: Vec<ExprId> = (0..6)
+        .map(|r| {
+            let terms: Vec<ExprId> = (0..6)
+                .map(|c| {
+                    let k = g.constant(mass_inverse[6 * r + c]);
+                    g.mul(k, rhs[c])
+                })
+                .collect();
+            g.sum(terms)
+        })
+        .collect();
+
+    // Energy and momentum of the body alone.
+    let kinetic = {
+        let vv = g.dot(&vc, &vc);
+        let hm = g.constant(0.5 * body.mass);
+        let t = g.mul(hm, vv);
+        let wjw = g.dot(&omega, &jw);
+        let half = g.constant(0.5);
+        let r = g.mul(half, wjw);
+        g.add(t, r)
+    };
+    let mb = g.constant(body.mass);
+    let lin = scale3(g, mb, &xc_dot);
+    let ang = {
+        let orb = cross(g, &xc, &lin);
+        let spin = mat_t_vec(g, &lambda, &jw);
+        add3(g, &orb, &spin)
+    };
+    let momentum = lin.iter().chain(&ang).copied().collect();
+    let context = r0.iter().chain(&lambda).copied().collect();
+
+    let nodes = node_kernels(g, system, frame, &ctx_o, &ctx_l);
+    BodyIr {
+        name: body.name.clone(),
+        attitude: body.attitude,
+        formulation: frame,
+        coord_offset: body.coord_offset,
+        dof_offset: body.dof_offset,
+        coords: bq,
+        rates: w,
+        context,
+        coordinate_rates,
+        mass_matrix,
+        mass_inverse,
+        attachment_forces: fa_all,
+        force,
+        acceleration,
+        kinetic,
+        gravity: u_b,
+        origin_velocity: origin_velocity.to_vec(),
+        com_position: xc.to_vec(),
+        com_velocity: xc_dot.to_vec(),
+        momentum,
+        gimbal,
+        attachments,
+        nodes,
+    }
+}
+
+fn node_kernels(
+    g: &mut Graph,
+    system: &System,
+    frame: Formulation,
+    ctx_o: &V3,
+    ctx_l: &M3,
+) -> Vec<NodeKernel> {
+    let mut external: Vec<Option<Vec<f64>>> = vec![None; system.points.len()];
+    for f in &system.forces {
+        let e = external[f.point].get_or_insert_with(|| vec![0.0; 3]);
+        for (x, y) in e.iter_mut().zip(&f.force) {
+            *x += y;
+        }
+    }
+    let mut kinds: Vec<(Vec<u64>, NodeKernel)> = Vec::new();
+    for (pi, p) in system.points.iter().enumerate() {
+        if !matches!(p.kind, PointKind::Free) {
+            continue;
+        }
+        let mut key = vec![p.mass.to_bits()];
+        if let Some(e) = &external[pi] {
+            key.extend(e.iter().map(|x| x.to_bits()));
+        }
+        let ki = match kinds.iter().position(|(k, _)| *k == key) {
+            Some(i) => i,
+            None => {
+                kinds.push((
+                    key,
+                    node_kernel(g, system, frame, p, external[pi].clone(), ctx_o, ctx_l),
+                ));
+                kinds.len() - 1
+            }
+        };
+        let k = &mut kinds[ki].1;
+        match k.runs.last_mut() {
+            Some(r) if r.point + r.count == pi && r.dof + 3 * r.count == p.dof_offset => {
+                r.count += 1
+            }
+            _ => k.runs.push(PointRun {
+                point: pi,
+                dof: p.dof_offset,
+                count: 1,
+            }),
+        }
+    }
+    kinds.into_iter().map(|(_, k)| k).collect()
+}
+
+fn node_kernel(
+    g: &mut Graph,
+    system: &System,
+    frame: Formulation,
+    p: &Point,
+    external_force: Option<Vec<f64>>,
+    ctx_o: &V3,
+    ctx_l: &M3,
+) -> NodeKernel {
+    let m = p.mass;
+    let q = symbols(g, "q", 3);
+    let v = symbols(g, "v", 3);
+    let fin = symbols(g, "f", 3);
+    let ab = symbols(g, "ab", 6);
+    let w = symbols(g, "w", 6);
+    let (r, rd) = (v3(&q), v3(&v));
+    let vt = v3(&w[..3]);
+    let omega = v3(&w[3..]);
+    // Position, frame velocity, frame rotation.
+    let (x, d, vel, frame_omega) = match frame {
+        Formulation::BodyFrame => {
+            let d = mat_t_vec(g, ctx_l, &r);
+            let x = add3(g, ctx_o, &d);
+            let oxr = cross(g, &omega, &r);
+            let s = add3(g, &vt, &oxr);
+            (x, d, add3(g, &s, &rd), omega)
+        }
+        Formulation::Inertial => {
+            let d = sub3(g, &r, ctx_o);
+            (r, d, rd, [Graph::ZERO; 3])
+        }
+    };
+    let inertial_velocity = match frame {
+        Formulation::BodyFrame => mat_t_vec(g, ctx_l, &vel),
+        Formulation::Inertial => vel,
+    };
+    let gravity = point_gravity(g, &system.gravity, m, &x, ctx_o, &d);
+    let ext = match &external_force {
+        Some(f) => {
+            let k: Vec<ExprId> = f.iter().map(|&fi| g.constant(-fi)).collect();
+            g.dot(&k, &x)
+        }
+        None => Graph::ZERO,
+    };
+    let potential = g.add(gravity, ext);
+    let force: Vec<ExprId> = q
+        .iter()
+        .map(|&s| {
+            let dv = g.diff(potential, s);
+            g.neg(dv)
+        })
+        .collect();
+    let jacobian = partials(g, &force, &q);
+
+    // Kane: partial velocities, mass blocks, velocity terms.
+    let p_i = partials(g, &vel, &v);
+    let p_b = partials(g, &vel, &w);
+    let identity = p_i
+        .iter()
+        .enumerate()
+        .all(|(k, &e)| g.as_const(e) == Some(if k / 3 == k % 3 { 1.0 } else { 0.0 }));
+    assert!(
+        identity,
+        "a node's own partial velocity must be the identity for the O(n) solve"
+    );
+    let mass_block = gram(g, m, &p_i, 3, &p_i, 3);
+    let coupling = gram(g, m, &p_i, 3, &p_b, 6);
+    let body_block = gram(g, m, &p_b, 6, &p_b, 6);
+    let c_i = {
+        let t: Vec<ExprId> = vel.iter().map(|&e| rate(g, e, &q, &v)).collect();
+        let oxv = cross(g, &frame_omega, &vel);
+        add3(g, &v3(&t), &oxv)
+    };
+    // r̈ = (1/m)(F + f) − c − P_b u̇   (M_ii = m E, M_ib = m P_b).
+    let inv_m = g.constant(1.0 / m);
+    let acceleration: Vec<ExprId> = (0..3)
+        .map(|i| {
+            let ff = g.add(force[i], fin[i]);
+            let a = g.mul(inv_m, ff);
+            let pb: Vec<ExprId> = (0..6).map(|k| g.mul(p_b[6 * i + k], ab[k])).collect();
+            let pbu = g.sum(pb);
+            let s = g.add(c_i[i], pbu);
+            g.sub(a, s)
+        })
+        .collect();
+    let kinetic = {
+        let vv = g.dot(&vel, &vel);
+        let hm = g.constant(0.5 * m);
+        g.mul(hm, vv)
+    };
+    let mm = g.constant(m);
+    let lin = scale3(g, mm, &inertial_velocity);
+    let ang = cross(g, &x, &lin);
+    NodeKernel {
+        mass: m,
+        external_force,
+        coords: q,
+        rates: v,
+        force_inputs: fin,
+        position: x.to_vec(),
+        velocity: inertial_velocity.to_vec(),
+        kinetic,
+        gravity,
+        external: ext,
+        force,
+        jacobian,
+        acceleration,
+        mass_block,
+        coupling,
+        body_block,
+        momentum: lin.iter().chain(&ang).copied().collect(),
+        runs: Vec::new(),
+    }
+}

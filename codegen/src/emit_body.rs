@@ -1,0 +1,686 @@
+//! Rust emission of a system with a rigid body ([`BodyIr`]): the same
+//! `Model` implementation as for point systems, evaluated in the order of the
+//! O(n) solve — the body's context (`R₀`, `Λ`) and attachment positions,
+//! element forces on node and attachment coordinates, the body's 6
+//! accelerations from its constant inverse mass matrix, then each node's own
+//! equation. Node and element kinds are loops, as everywhere.
+
+use proc_macro2::TokenStream;
+use quote::quote;
+
+use crate::emit::{element_loop, index, store, usize_lit, Body, Need, Store};
+use crate::ir::{ExprId, Graph};
+use crate::lower::{BodyIr, ElementKernel, ModelIr, NodeKernel};
+
+/// Below this `|cos θ₃|` the Euler-angle rates (`∝ 1/cos θ₃`) are treated as
+/// singular and a run stops.
+pub(crate) const GIMBAL_LIMIT: f64 = 1e-3;
+
+fn sym_index(name: &str, prefix: &str) -> Option<usize> {
+    name.strip_prefix(prefix)?.parse().ok()
+}
+
+/// Where a symbol of a body-system kernel lives at run time.
+fn load(name: &str, cb: usize, db: usize) -> TokenStream {
+    if let Some(rest) = name.strip_prefix("fa") {
+        let (k, i) = rest.split_once('_').expect("fa<k>_<i>");
+        let ix = usize_lit(3 * k.parse::<usize>().unwrap() + i.parse::<usize>().unwrap());
+        return quote!(fa[#ix]);
+    }
+    let at = |base: usize, i: usize| usize_lit(base + i);
+    if let Some(i) = sym_index(name, "bq") {
+        let ix = at(cb, i);
+        quote!(q[#ix])
+    } else if let Some(i) = sym_index(name, "w") {
+        let ix = at(db, i);
+        quote!(v[#ix])
+    } else if let Some(i) = sym_index(name, "ab") {
+        let ix = usize_lit(i);
+        quote!(ub[#ix])
+    } else if let Some(i) = sym_index(name, "o") {
+        let ix = usize_lit(i);
+        quote!(ctx[#ix])
+    } else if let Some(i) = sym_index(name, "l") {
+        let ix = usize_lit(3 + i);
+        quote!(ctx[#ix])
+    } else if let Some(i) = sym_index(name, "q") {
+        let ix = index(quote!(d), i);
+        quote!(q[#ix])
+    } else if let Some(i) = sym_index(name, "v") {
+        let ix = index(quote!(d), i);
+        quote!(v[#ix])
+    } else if let Some(i) = sym_index(name, "f") {
+        let ix = index(quote!(d), i);
+        quote!(acc[#ix])
+    } else {
+        unreachable!("unknown symbol {name} in a body kernel")
+    }
+}
+
+/// One straight-line block computing `outputs` and storing them.
+fn block(g: &Graph, outs: Vec<(ExprId, Store)>, cb: usize, db: usize) -> TokenStream {
+    if outs.is_empty() {
+        return TokenStream::new();
+    }
+    let ids: Vec<ExprId> = outs.iter().map(|o| o.0).collect();
+    let body = Body::new(g, &ids, &|n| load(n, cb, db));
+    let mut stmts = body.stmts.clone();
+    for (id, st) in &outs {
+        stmts.push(st(body.expr(*id)));
+    }
+    quote!(#(#stmts)*)
+}
+
+/// Element load: attached ends read the attachment positions `att`.
+fn element_symbol(k: &ElementKernel, name: &str) -> TokenStream {
+    let (end, i): (&str, usize) = (&name[..2], name[2..].parse().expect("symbol index"));
+    let which = usize::from(end == "qb");
+    match k.attached[which] {
+        Some(a) => {
+            let ix = usize_lit(3 * a + i);
+            quote!(att[#ix])
+        }
+        None => {
+            let base = if which == 0 { quote!(a) } else { quote!(b) };
+            let ix = index(base, i);
+            quote!(q[#ix])
+        }
+    }
+}
+
+/// Target of local coordinate `i` of an element: `(attached, index)`.
+fn element_target(k: &ElementKernel, i: usize) -> (bool, TokenStream) {
+    let (which, j) = if i < 3 { (0, i) } else { (1, i - 3) };
+    match k.attached[which] {
+        Some(a) => (true, {
+            let ix = usize_lit(3 * a + j);
+            quote!(#ix)
+        }),
+        None => (
+            false,
+            index(if which == 0 { quote!(a) } else { quote!(b) }, j),
+        ),
+    }
+}
+
+/// The loop over an element kind's instances, with attached ends bound to
+/// nothing (they are not dofs).
+fn elements_code(
+    ir: &ModelIr,
+    need: Need,
+    outputs: impl Fn(&ElementKernel) -> Vec<(ExprId, Store)>,
+) -> TokenStream {
+    let mut code = TokenStream::new();
+    for k in &ir.elements {
+        let outs = outputs(k);
+        if outs.is_empty() {
+            continue;
+        }
+        let ids: Vec<ExprId> = outs.iter().map(|o| o.0).collect();
+        let body = Body::new(&ir.graph, &ids, &|n| element_symbol(k, n));
+        let mut stmts = body.stmts.clone();
+        for (id, st) in &outs {
+            stmts.push(st(body.expr(*id)));
+        }
+        let mut shape = k.clone();
+        if k.attached[0].is_some() {
+            shape.n_a = 0;
+        }
+        if k.attached[1].is_some() {
+            shape.n_b = 0;
+        }
+        code.extend(element_loop(&shape, need, quote!(#(#stmts)*)));
+    }
+    code
+}
+
+/// The loop over a node kind's instances (`d` its dof, `p` its point).
+fn nodes_code(
+    ir: &ModelIr,
+    b: &BodyIr,
+    need_point: bool,
+    outputs: impl Fn(&NodeKernel) -> Vec<(ExprId, Store)>,
+) -> TokenStream {
+    let mut code = TokenStream::new();
+    for k in &b.nodes {
+        let outs = outputs(k);
+        if outs.is_empty() {
+            continue;
+        }
+        let inner = block(&ir.graph, outs, b.coord_offset, b.dof_offset);
+        let bind = |d: TokenStream, p: TokenStream, single: bool| {
+            let step = |x: TokenStream, s: usize| {
+                if single {
+                    x
+                } else if s == 1 {
+                    quote!(#x + k)
+                } else {
+                    let s = usize_lit(s);
+                    quote!(#x + k * #s)
+                }
+            };
+            let dd = step(d, 3);
+            let mut t = quote!(let d = #dd;);
+            if need_point {
+                let pp = step(p, 1);
+                t.extend(quote!(let p = #pp;));
+            }
+            t
+        };
+        if k.runs.len() == 1 {
+            let r = k.runs[0];
+            let (d, p) = (usize_lit(r.dof), usize_lit(r.point));
+            if r.count == 1 {
+                let bd = bind(quote!(#d), quote!(#p), true);
+                code.extend(quote!({ #bd #inner }));
+            } else {
+                let n = usize_lit(r.count);
+                let bd = bind(quote!(#d), quote!(#p), false);
+                code.extend(quote!(for k in 0..#n { #bd #inner }));
+            }
+        } else {
+            let rows = k.runs.iter().map(|r| {
+                let (d, p, n) = (usize_lit(r.dof), usize_lit(r.point), usize_lit(r.count));
+                quote!((#d, #p, #n))
+            });
+            let bd = bind(quote!(d0), quote!(p0), false);
+            code.extend(quote! {
+                for &(d0, p0, n) in [#(#rows),*].iter() {
+                    for k in 0..n { #bd #inner }
+                }
+            });
+        }
+    }
+    code
+}
+
+fn vec_store(
+    exprs: &[ExprId],
+    target: impl Fn(usize) -> TokenStream + Clone + 'static,
+    add: bool,
+) -> Vec<(ExprId, Store)> {
+    exprs
+        .iter()
+        .enumerate()
+        .filter(|(_, &e)| !add || e != Graph::ZERO)
+        .map(|(i, &e)| {
+            let t = target(i);
+            let st: Store = if add {
+                store(move |x| quote!(#t += #x;))
+            } else {
+                store(move |x| quote!(#t = #x;))
+            };
+            (e, st)
+        })
+        .collect()
+}
+
+/// The items `pub struct Kernels;` and its `Model` implementation for a
+/// system with a body.
+pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
+    let g = &ir.graph;
+    let (cb, db) = (b.coord_offset, b.dof_offset);
+    let name = &ir.name;
+    let hash = &ir.spec_hash;
+    let n_dof = usize_lit(ir.n_dof);
+    let n_node_dofs = usize_lit(db);
+    let n_coords_v = cb + b.coords.len();
+    let n_coords = usize_lit(n_coords_v);
+    let n_points = usize_lit(ir.n_points);
+    let n_elements = usize_lit(ir.n_elements);
+    let n_events = usize_lit(ir.event_elements.len());
+    let na3 = usize_lit(3 * b.attachments.len());
+    let no = Need {
+        element: false,
+        event: false,
+    };
+    let body_block = |outs: Vec<(ExprId, Store)>| block(g, outs, cb, db);
+
+    // Context and attachment positions.
+    let ctx_code = body_block(vec_store(
+        &b.context,
+        |i| {
+            let ix = usize_lit(i);
+            quote!(ctx[#ix])
+        },
+        false,
+    ));
+    let att_exprs: Vec<ExprId> = b
+        .attachments
+        .iter()
+        .flat_map(|a| a.frame_position.iter().copied())
+        .collect();
+    let att_code = body_block(vec_store(
+        &att_exprs,
+        |i| {
+            let ix = usize_lit(i);
+            quote!(att[#ix])
+        },
+        false,
+    ));
+
+    // Element forces on nodes (`f`) and attachments (`fa`).
+    let el_forces = elements_code(ir, no, |k| {
+        (0..k.n_local())
+            .filter(|&i| k.force[i] != Graph::ZERO)
+            .map(|i| {
+                let (att, ix) = element_target(k, i);
+                let st: Store = if att {
+                    store(move |e| quote!(fa[#ix] += #e;))
+                } else {
+                    store(move |e| quote!(f[#ix] += #e;))
+                };
+                (k.force[i], st)
+            })
+            .collect()
+    });
+
+    // forces(): nodes' own, the body's generalized forces.
+    let node_forces = nodes_code(ir, b, false, |k| {
+        vec_store(
+            &k.force,
+            |i| {
+                let ix = index(quote!(d), i);
+                quote!(f[#ix])
+            },
+            true,
+        )
+    });
+    let body_force = body_block(vec_store(
+        &b.force,
+        move |i| {
+            let ix = usize_lit(db + i);
+            quote!(f[#ix])
+        },
+        false,
+    ));
+    let body_acc = body_block(vec_store(
+        &b.acceleration,
+        |i| {
+            let ix = usize_lit(i);
+            quote!(ub[#ix])
+        },
+        false,
+    ));
+    let node_acc = nodes_code(ir, b, false, |k| {
+        vec_store(
+            &k.acceleration,
+            |i| {
+                let ix = index(quote!(d), i);
+                quote!(acc[#ix])
+            },
+            false,
+        )
+    });
+    let body_rates = body_block(vec_store(
+        &b.coordinate_rates,
+        move |i| {
+            let ix = usize_lit(cb + i);
+            quote!(qdot[#ix])
+        },
+        false,
+    ));
+
+    // Jacobian: the node block at a fixed body state.
+    let el_jac = elements_code(ir, no, |k| {
+        let n = k.n_local();
+        (0..n * n)
+            .filter(|&e| k.jacobian[e] != Graph::ZERO)
+            .filter_map(|e| {
+                let (r, c) = (e / n, e % n);
+                let (ra, ri) = element_target(k, r);
+                let (ca, ci) = element_target(k, c);
+                (!ra && !ca).then(|| {
+                    (
+                        k.jacobian[e],
+                        store(move |x| quote!(jac.push(#ri, #ci, #x);)),
+                    )
+                })
+            })
+            .collect()
+    });
+    let node_jac = nodes_code(ir, b, false, |k| {
+        (0..9)
+            .filter(|&e| k.jacobian[e] != Graph::ZERO)
+            .map(|e| {
+                let (ri, ci) = (index(quote!(d), e / 3), index(quote!(d), e % 3));
+                (
+                    k.jacobian[e],
+                    store(move |x| quote!(jac.push(#ri, #ci, #x);)),
+                )
+            })
+            .collect()
+    });
+
+    // Mass matrix: the arrowhead.
+    let node_mass = nodes_code(ir, b, false, move |k| {
+        let mut v: Vec<(ExprId, Store)> = Vec::new();
+        for e in 0..9 {
+            if k.mass_block[e] != Graph::ZERO {
+                let (ri, ci) = (index(quote!(d), e / 3), index(quote!(d), e % 3));
+                v.push((
+                    k.mass_block[e],
+                    store(move |x| quote!(m.push(#ri, #ci, #x);)),
+                ));
+            }
+        }
+        for e in 0..18 {
+            if k.coupling[e] != Graph::ZERO {
+                let ri = index(quote!(d), e / 6);
+                let ci = usize_lit(db + e % 6);
+                let (r2, c2) = (ri.clone(), ci.clone());
+                v.push((k.coupling[e], store(move |x| quote!(m.push(#ri, #ci, #x);))));
+                v.push((k.coupling[e], store(move |x| quote!(m.push(#c2, #r2, #x);))));
+            }
+        }
+        for e in 0..36 {
+            if k.body_block[e] != Graph::ZERO {
+                let (ri, ci) = (usize_lit(db + e / 6), usize_lit(db + e % 6));
+                v.push((
+                    k.body_block[e],
+                    store(move |x| quote!(m.push(#ri, #ci, #x);)),
+                ));
+            }
+        }
+        v
+    });
+    let body_mass = {
+        let rows = (0..36).filter(|&e| b.mass_matrix[e] != 0.0).map(|e| {
+            let (ri, ci) = (usize_lit(db + e / 6), usize_lit(db + e % 6));
+            let x = b.mass_matrix[e];
+            let lit: proc_macro2::Literal = format!("{x:?}_f64").parse().unwrap();
+            quote!(m.push(#ri, #ci, #lit);)
+        });
+        quote!(#(#rows)*)
+    };
+
+    // Energy.
+    let el_energy = elements_code(ir, no, |k| {
+        if k.energy != Graph::ZERO {
+            vec![(k.energy, store(|e| quote!(elastic += #e;)))]
+        } else {
+            vec![]
+        }
+    });
+    let node_energy = nodes_code(ir, b, false, |k| {
+        let mut v: Vec<(ExprId, Store)> = vec![(k.kinetic, store(|e| quote!(kinetic += #e;)))];
+        if k.gravity != Graph::ZERO {
+            v.push((k.gravity, store(|e| quote!(gravity += #e;))));
+        }
+        if k.external != Graph::ZERO {
+            v.push((k.external, store(|e| quote!(external += #e;))));
+        }
+        v
+    });
+    let body_energy = body_block(vec![
+        (b.kinetic, store(|e| quote!(kinetic += #e;))),
+        (b.gravity, store(|e| quote!(gravity += #e;))),
+    ]);
+
+    // Element states and events.
+    let el_states = elements_code(
+        ir,
+        Need {
+            element: true,
+            event: false,
+        },
+        |k| {
+            vec![
+                (k.tension, store(|e| quote!(out[e].tension = #e;))),
+                (k.length, store(|e| quote!(out[e].length = #e;))),
+                (k.strain, store(|e| quote!(out[e].strain = #e;))),
+            ]
+        },
+    );
+    let el_events = elements_code(
+        ir,
+        Need {
+            element: false,
+            event: true,
+        },
+        |k| match k.event {
+            Some(ev) => vec![(ev, store(|e| quote!(g[ev] = #e;)))],
+            None => vec![],
+        },
+    );
+    let event_arms = ir.event_elements.iter().enumerate().map(|(ev, &el)| {
+        let (ev, el) = (usize_lit(ev), usize_lit(el));
+        quote!(#ev => #el,)
+    });
+
+    // Positions, velocities, momentum.
+    let node_positions = nodes_code(ir, b, true, |k| {
+        vec_store(
+            &k.position,
+            |i| {
+                let ix = index(quote!(3 * p), i);
+                quote!(out[#ix])
+            },
+            false,
+        )
+    });
+    let node_velocities = nodes_code(ir, b, true, |k| {
+        vec_store(
+            &k.velocity,
+            |i| {
+                let ix = index(quote!(3 * p), i);
+                quote!(out[#ix])
+            },
+            false,
+        )
+    });
+    let att_positions = body_block(
+        b.attachments
+            .iter()
+            .flat_map(|a| {
+                let p = a.point;
+                vec_store(
+                    &a.position,
+                    move |i| {
+                        let ix = usize_lit(3 * p + i);
+                        quote!(out[#ix])
+                    },
+                    false,
+                )
+            })
+            .collect(),
+    );
+    let att_velocities = body_block(
+        b.attachments
+            .iter()
+            .flat_map(|a| {
+                let p = a.point;
+                vec_store(
+                    &a.velocity,
+                    move |i| {
+                        let ix = usize_lit(3 * p + i);
+                        quote!(out[#ix])
+                    },
+                    false,
+                )
+            })
+            .collect(),
+    );
+    let node_momentum = nodes_code(ir, b, false, |k| {
+        vec_store(
+            &k.momentum,
+            |i| {
+                let ix = usize_lit(i);
+                quote!(h[#ix])
+            },
+            true,
+        )
+    });
+    let body_momentum = body_block(vec_store(
+        &b.momentum,
+        |i| {
+            let ix = usize_lit(i);
+            quote!(h[#ix])
+        },
+        true,
+    ));
+    let body_state = {
+        let mut exprs: Vec<ExprId> = b.coords[..3].to_vec();
+        exprs.extend(&b.origin_velocity);
+        exprs.extend(&b.context[3..]);
+        exprs.extend(&b.rates[3..]);
+        body_block(vec_store(
+            &exprs,
+            |i| {
+                let ix = usize_lit(i);
+                quote!(s[#ix])
+            },
+            false,
+        ))
+    };
+    let singularity = match b.gimbal {
+        Some(c) => {
+            let check = body_block(vec![(c, store(|e| quote!(let cos_theta3 = #e;)))]);
+            let body_name = &b.name;
+            let th3 = usize_lit(cb + 5);
+            quote! {
+                #check
+                if cos_theta3.abs() < #GIMBAL_LIMIT {
+                    Some(format!(
+                        "gimbal lock of body '{}': cos θ3 = {:.2e} (θ3 = {:.4} rad); the Euler-angle rates are singular there — use attitude = \"quaternion\", which has no singularity",
+                        #body_name, cos_theta3, q[#th3]
+                    ))
+                } else {
+                    None
+                }
+            }
+        }
+        None => quote!(None),
+    };
+    let att_len = na3.clone();
+
+    quote! {
+        /// Kernels of the model, generated by tros-codegen.
+        pub struct Kernels;
+
+        #[allow(unused_variables, unused_mut, clippy::all, clippy::pedantic)]
+        impl Kernels {
+            /// `R₀` then `Λ` (row-major) of the body.
+            #[inline]
+            fn context(q: &[f64]) -> [f64; 12] {
+                let mut ctx = [0.0; 12];
+                #ctx_code
+                ctx
+            }
+            /// Attachment positions in the formulation's frame.
+            #[inline]
+            fn attachments(q: &[f64], ctx: &[f64; 12]) -> [f64; #att_len] {
+                let mut att = [0.0; #att_len];
+                #att_code
+                att
+            }
+            /// Element forces on node coordinates (into `f`) and attachments.
+            #[inline]
+            fn element_forces(q: &[f64], att: &[f64; #att_len], f: &mut [f64], fa: &mut [f64; #att_len]) {
+                #el_forces
+            }
+        }
+
+        #[allow(unused_variables, unused_mut, clippy::all, clippy::pedantic)]
+        impl ::tros_runtime::Model for Kernels {
+            fn name(&self) -> &str { #name }
+            fn spec_hash(&self) -> &str { #hash }
+            fn dimensions(&self) -> usize { 3 }
+            fn n_dof(&self) -> usize { #n_dof }
+            fn n_coords(&self) -> usize { #n_coords }
+            fn n_points(&self) -> usize { #n_points }
+            fn n_elements(&self) -> usize { #n_elements }
+            fn n_events(&self) -> usize { #n_events }
+            fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
+                qdot[..#n_node_dofs].copy_from_slice(&v[..#n_node_dofs]);
+                #body_rates
+            }
+            fn forces(&self, q: &[f64], f: &mut [f64]) {
+                f[..#n_dof].fill(0.0);
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                let mut fa = [0.0; #na3];
+                Self::element_forces(q, &att, f, &mut fa);
+                #node_forces
+                #body_force
+            }
+            fn accelerations(&self, q: &[f64], v: &[f64], acc: &mut [f64]) {
+                acc[..#n_dof].fill(0.0);
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                let mut fa = [0.0; #na3];
+                Self::element_forces(q, &att, acc, &mut fa);
+                let mut ub = [0.0; 6];
+                #body_acc
+                #node_acc
+                acc[#n_node_dofs..#n_dof].copy_from_slice(&ub);
+            }
+            fn jacobian(&self, q: &[f64], jac: &mut ::tros_runtime::Triplets) {
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                #el_jac
+                #node_jac
+            }
+            fn mass_matrix(&self, q: &[f64], m: &mut ::tros_runtime::Triplets) {
+                let ctx = Self::context(q);
+                #body_mass
+                #node_mass
+            }
+            fn energy(&self, q: &[f64], v: &[f64]) -> ::tros_runtime::Energy {
+                let (mut kinetic, mut elastic, mut gravity, mut external) = (0.0, 0.0, 0.0, 0.0);
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                #body_energy
+                #el_energy
+                #node_energy
+                ::tros_runtime::Energy { kinetic, elastic, gravity, external }
+            }
+            fn element_states(&self, q: &[f64], out: &mut [::tros_runtime::ElementState]) {
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                #el_states
+            }
+            fn events(&self, q: &[f64], g: &mut [f64]) {
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+                #el_events
+            }
+            fn event_element(&self, k: usize) -> usize {
+                match k {
+                    #(#event_arms)*
+                    _ => panic!("event {} out of range (the model has {} events)", k, #n_events),
+                }
+            }
+            fn positions(&self, q: &[f64], out: &mut [f64]) {
+                let ctx = Self::context(q);
+                #att_positions
+                #node_positions
+            }
+            fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+                let ctx = Self::context(q);
+                #att_velocities
+                #node_velocities
+            }
+            fn momentum(&self, q: &[f64], v: &[f64]) -> Option<::tros_runtime::Momentum> {
+                let ctx = Self::context(q);
+                let mut h = [0.0; 6];
+                #body_momentum
+                #node_momentum
+                Some(::tros_runtime::Momentum { linear: [h[0], h[1], h[2]], angular: [h[3], h[4], h[5]] })
+            }
+            fn singularity(&self, q: &[f64]) -> Option<String> {
+                #singularity
+            }
+            fn body_state(&self, q: &[f64], v: &[f64]) -> Option<::tros_runtime::BodyState> {
+                let mut s = [0.0; 18];
+                #body_state
+                Some(::tros_runtime::BodyState {
+                    position: [s[0], s[1], s[2]],
+                    velocity: [s[3], s[4], s[5]],
+                    rotation: [s[6], s[7], s[8], s[9], s[10], s[11], s[12], s[13], s[14]],
+                    angular_velocity: [s[15], s[16], s[17]],
+                })
+            }
+        }
+    }
+}
