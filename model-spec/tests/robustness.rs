@@ -1,5 +1,5 @@
 //! Parsing never panics: random truncations and byte edits of the bundled
-//! specs either parse or give located errors.
+//! specs and the drafts either parse or give located errors.
 
 use std::path::Path;
 
@@ -17,10 +17,12 @@ impl Rng {
     }
 }
 
+/// The bundled specs and the drafts (the rigid-body parser is fuzzed too).
 fn bundled() -> Vec<(String, String)> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
-    let mut out: Vec<(String, String)> = std::fs::read_dir(&dir)
-        .unwrap()
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut out: Vec<(String, String)> = ["models", "drafts"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .map(|p| {

@@ -556,7 +556,7 @@ fn realisable(ctx: &mut Ctx, jc: &Mat3, item: &Item, field: &str, shifted: bool)
     } else {
         ""
     };
-    if e[0] <= 0.0 {
+    if !(e[0] > 0.0 && e[2].is_finite()) {
         ctx.error(
             item.span.clone(),
             field,
