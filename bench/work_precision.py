@@ -75,9 +75,11 @@ def ensure_venv():
         print(f"creating {VENV} ...", flush=True)
         subprocess.run([sys.executable, "-m", "venv", str(VENV)], check=True)
         subprocess.run([str(VPY), "-m", "pip", "install", "-q", "--upgrade", "pip"], check=True)
-    # install (or check) the peers every time: quick when present
-    subprocess.run([str(VPY), "-m", "pip", "install", "-q", "numpy", "scipy", "matplotlib", "moordyn"],
-                   check=True)
+    have = subprocess.run([str(VPY), "-c", "import numpy, scipy, matplotlib, moordyn"],
+                          stderr=subprocess.DEVNULL).returncode == 0
+    if not have:
+        subprocess.run([str(VPY), "-m", "pip", "install", "-q", "numpy", "scipy", "matplotlib", "moordyn"],
+                       check=True)
     os.execv(str(VPY), [str(VPY), str(pathlib.Path(__file__).resolve())] + sys.argv[1:])
 
 
@@ -216,8 +218,13 @@ def row(problem, tool, method, rtol, atol, step, res, ref):
                 peak_rss_kb=f(res.get("rss"), "{:d}"))
 
 
-def write_csv(name, rows):
+def write_csv(name, rows, problems=None):
+    """Write rows; rows of problems not run this time are kept from the old file."""
     RESULTS.mkdir(parents=True, exist_ok=True)
+    if problems is not None and (RESULTS / name).exists():
+        with open(RESULTS / name) as f:
+            old = [r for r in csv.DictReader(f) if r["problem"] not in problems]
+        rows = old + rows
     with open(RESULTS / name, "w", newline="") as f:
         w = csv.DictWriter(f, COLUMNS)
         w.writeheader()
@@ -289,6 +296,103 @@ def plot_all():
         log(f"wrote {out}")
 
 
+# ---------------------------------------------------------------- summary
+def read_rows(name):
+    p = RESULTS / name
+    if not p.exists():
+        return []
+    with open(p) as f:
+        return list(csv.DictReader(f))
+
+
+def fnum(v):
+    return float(v) if v not in ("", None) else None
+
+
+def cheapest_within(rows, err):
+    """The fastest completed row whose error is <= err."""
+    ok = [r for r in rows if fnum(r["payload_error_m"]) is not None and fnum(r["payload_error_m"]) <= err]
+    return min(ok, key=lambda r: fnum(r["wall_s"])) if ok else None
+
+
+def machine():
+    info = {}
+    try:
+        for line in subprocess.run(["lscpu"], capture_output=True, text=True).stdout.splitlines():
+            if line.startswith("Model name"):
+                info["cpu"] = line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    info["cores"] = os.cpu_count()
+    info["date"] = subprocess.run(["date"], capture_output=True, text=True).stdout.strip()
+    import numpy, scipy, matplotlib  # noqa: E401
+    from importlib.metadata import version
+    info["python"] = sys.version.split()[0]
+    info["numpy"], info["scipy"], info["moordyn"] = numpy.__version__, scipy.__version__, version("moordyn")
+    info["tros_commit"] = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                                         capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(ROOT), "diff", "--quiet", "HEAD", "--", "cli", "codegen", "runtime",
+                            "model-spec", "generated", "Cargo.toml", "Cargo.lock"]).returncode != 0
+    info["tros_built_from"] = "the working tree, with uncommitted changes" if dirty else "HEAD"
+    info["rustc"] = subprocess.run(["rustc", "--version"], capture_output=True, text=True).stdout.strip()
+    return info
+
+
+def summarize():
+    tros, sp, md = read_rows("tros.csv"), read_rows("scipy.csv"), read_rows("moordyn.csv")
+    out = {"machine": machine()}
+
+    def at(rows, problem, method, rtol, atol):
+        for r in rows:
+            if (r["problem"], r["method"]) == (problem, method) and r["rtol"] and \
+                    abs(float(r["rtol"]) / rtol - 1) < 1e-9 and abs(float(r["atol"]) / atol - 1) < 1e-9:
+                return r
+        return None
+
+    for problem in ("falling-5kg", "towing"):
+        srk = at(sp, problem, "RK45", PAPER["rtol"], PAPER["atol"])
+        if not srk:
+            continue
+        g = out.setdefault(problem, {})
+        g["scipy_RK45_paper"] = srk
+        for m in ("rkf45", "dopri5", "dop853"):
+            t = at(tros, problem, m, PAPER["rtol"], PAPER["atol"])
+            if t:
+                g[f"tros_{m}_paper"] = dict(t, speedup_vs_scipy_RK45=fnum(srk["wall_s"]) / fnum(t["wall_s"]),
+                                           error_le_scipy=fnum(t["payload_error_m"]) <= fnum(srk["payload_error_m"]))
+        pr = [r for r in tros if r["problem"] == problem]
+        for ms in ("RK45", "DOP853"):
+            for r in [r for r in sp if (r["problem"], r["method"]) == (problem, ms)]:
+                c = cheapest_within(pr, fnum(r["payload_error_m"]) or 0.0)
+                g.setdefault(f"matched_{ms}", []).append(dict(
+                    rtol=r["rtol"], scipy_wall_s=fnum(r["wall_s"]), scipy_error_m=fnum(r["payload_error_m"]),
+                    tros=c and f"{c['method']} rtol {c['rtol']}", tros_wall_s=c and fnum(c["wall_s"]),
+                    tros_error_m=c and fnum(c["payload_error_m"]),
+                    speedup=c and fnum(r["wall_s"]) / fnum(c["wall_s"])))
+    problem = "falling-5kg-tension-only"
+    pr = [r for r in tros if r["problem"] == problem]
+    if md and pr:
+        g = out.setdefault(problem, {})
+        for r in md:
+            e = fnum(r["payload_error_m"])
+            c = cheapest_within(pr, e) if e is not None else None
+            cd = None
+            if fnum(r["energy_drift_J"]) is not None:
+                okd = [t for t in pr if fnum(t["energy_drift_J"]) <= fnum(r["energy_drift_J"])]
+                cd = min(okd, key=lambda t: fnum(t["wall_s"])) if okd else None
+            g.setdefault("matched_moordyn", []).append(dict(
+                scheme=r["method"], step=r["step"], moordyn_wall_s=fnum(r["wall_s"]), moordyn_error_m=e,
+                moordyn_drift_J=fnum(r["energy_drift_J"]),
+                tros_same_error=c and f"{c['method']} rtol {c['rtol']}", tros_wall_s=c and fnum(c["wall_s"]),
+                speedup=c and fnum(r["wall_s"]) / fnum(c["wall_s"]),
+                tros_same_drift=cd and f"{cd['method']} rtol {cd['rtol']}",
+                tros_wall_same_drift_s=cd and fnum(cd["wall_s"]),
+                speedup_same_drift=cd and fnum(r["wall_s"]) / fnum(cd["wall_s"])))
+    (RESULTS / "summary.json").write_text(json.dumps(out, indent=1))
+    log(f"wrote {RESULTS / 'summary.json'}")
+    return out
+
+
 # ---------------------------------------------------------------- main
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -302,6 +406,7 @@ def main():
     ensure_venv()
     if a.plot_only:
         plot_all()
+        summarize()
         return
     tools = a.tools.split(",")
     problems = a.problems.split(",")
@@ -364,7 +469,7 @@ def main():
                     rows.append(row(problem, "tros", method, rt, at, None, res, refs[problem]))
                     log(f"[{problem}] tros {method} rtol {rt:g}: {res.get('wall_s')} s, "
                         f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
-        write_csv("tros.csv", rows)
+        write_csv("tros.csv", rows, problems)
 
     if "scipy" in tools:
         rows = []
@@ -381,7 +486,7 @@ def main():
                     log(f"[{problem}] scipy {method} rtol {rt:g}: {res.get('wall_s')} s ({res.get('runs')} runs), "
                         f"{res.get('rhs_evals')} RHS, {res.get('steps')} steps, "
                         f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
-        write_csv("scipy.csv", rows)
+        write_csv("scipy.csv", rows, problems)
 
     if "moordyn" in tools and "falling-5kg-tension-only" in problems:
         problem = "falling-5kg-tension-only"
@@ -392,7 +497,7 @@ def main():
                 rows.append(row(problem, "moordyn", scheme, None, None, dt, res, refs[problem]))
                 log(f"[{problem}] moordyn {scheme} dt {dt:.4g}: {res.get('wall_s')} s, {res.get('status')}, "
                     f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
-        write_csv("moordyn.csv", rows)
+        write_csv("moordyn.csv", rows, [problem])
         # stability: the largest fixed step that runs the 12 s without blowing up
         srows = []
         grid = [2e-4, 5e-4, 1e-3, 1.2e-3, 1.4e-3, 1.5e-3, 1.55e-3, 1.6e-3, 1.65e-3, 1.7e-3, 1.8e-3, 2e-3, 2.5e-3]
@@ -408,6 +513,7 @@ def main():
             w.writeheader()
             w.writerows(srows)
     plot_all()
+    summarize()
 
 
 if __name__ == "__main__":
