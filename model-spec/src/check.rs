@@ -694,7 +694,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     // [[body]] (at most one)
     let mut bodies: Vec<BodySpec> = Vec::new();
     for (i, item) in ctx.entries(&root, "body").into_iter().enumerate() {
-        if i == 1 {
+        if i >= 1 {
             let head = ctx.head(&item.span);
             ctx.error(
                 head,
@@ -812,6 +812,20 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             true
         }
     };
+    // The body's name shares the namespace (checked first: bodies come first
+    // in a file); its attachments are points `<body>.<attachment>`, numbered
+    // after the anchors and nodes.
+    let mut attachment_names: Vec<String> = Vec::new();
+    for (bi, b) in bodies.iter().enumerate() {
+        if check_unique(ctx, &b.name, "body") && bi == 0 {
+            let body_name = b.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
+            for (k, a) in b.attachments.iter().enumerate() {
+                let full = format!("{body_name}.{}", a.name);
+                points_by_name.insert(full.clone(), n_anchors + nodes.len() + k);
+                attachment_names.push(full);
+            }
+        }
+    }
     for (i, a) in anchors.iter().enumerate() {
         if check_unique(ctx, &a.name, "anchor") {
             points_by_name.insert(
@@ -826,19 +840,6 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 n.name.as_ref().map(|n| n.name.clone()).unwrap_or_default(),
                 n_anchors + i,
             );
-        }
-    }
-    // The body's name shares the namespace; its attachments are points
-    // `<body>.<attachment>`, numbered after the anchors and nodes.
-    let mut attachment_names: Vec<String> = Vec::new();
-    for (bi, b) in bodies.iter().enumerate() {
-        if check_unique(ctx, &b.name, "body") && bi == 0 {
-            let body_name = b.name.as_ref().map(|n| n.name.clone()).unwrap_or_default();
-            for (k, a) in b.attachments.iter().enumerate() {
-                let full = format!("{body_name}.{}", a.name);
-                points_by_name.insert(full.clone(), n_anchors + nodes.len() + k);
-                attachment_names.push(full);
-            }
         }
     }
     let body_name: Option<String> = bodies

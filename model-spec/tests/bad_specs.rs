@@ -828,6 +828,365 @@ t_end = 1.0
         ],
     },
     Case {
+        file: "body-dimensions.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+formulation = "rotating"
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [1.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-dimensions.toml:3:14: model.dimensions: expected 3: a rigid body needs dimensions = 3",
+            "body-dimensions.toml:4:15: model.formulation: unknown formulation \"rotating\"; expected one of: \"body-frame\", \"inertial\"",
+        ],
+    },
+    Case {
+        file: "body-restrictions.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "moon"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+position = [5.0, 0.0, 0.0]
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0, 1.0]
+[[node]]
+name = "bead"
+mass = 1.0
+position = [1.0, 0.0, 0.0]
+constraint = { line = [1.0, 0.0, 0.0] }
+[[node]]
+name = "sat"
+mass = 1.0
+position = [2.0, 0.0, 0.0]
+[initial]
+state = "static"
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-restrictions.toml:9:1: body[1]: only one rigid body is supported",
+            "body-restrictions.toml:14:1: anchor.pin: anchors are not supported with a rigid body yet",
+            "body-restrictions.toml:21:14: node.bead.constraint: node constraints are not supported with a rigid body yet",
+            "body-restrictions.toml:23:8: node.sat.name: duplicate name: \"sat\" is already the name of the body on line 5",
+            "body-restrictions.toml:27:9: initial.state: state = \"static\" is not supported with a rigid body yet; expected \"as-given\"",
+        ],
+    },
+    Case {
+        file: "body-mass-properties.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "a"
+mass = -1.0
+inertia = [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+centre_of_mass = [0.0, 0.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "b"
+mass = 10.0
+principal_moments = [1.0, 2.0, -3.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "c"
+mass = 10.0
+principal_moments = [1.0, 1.0, 3.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "d"
+mass = 10.0
+inertia = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+centre_of_mass = [1.0, 0.0, 0.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "e"
+mass = 10.0
+inertia = [[1.0, 0.0], [0.0, 1.0]]
+principal_moments = [1.0, 1.0, 1.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "f"
+mass = 10.0
+inertia = [[1.0, 0.0, 0.0], [0.0, 1.0], [0.0, 0.0, 1.0]]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "g"
+position = [0.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-mass-properties.toml:6:8: body.a.mass: expected a number > 0, found -1.0",
+            "body-mass-properties.toml:7:11: body.a.inertia: expected a symmetric matrix, found inertia[0][1] = 0.5 and inertia[1][0] = 0",
+            "body-mass-properties.toml:8:18: body.a.centre_of_mass: expected an array of 3 numbers (m, body axes), found 2 numbers",
+            "body-mass-properties.toml:10:1: body[1]: only one rigid body is supported",
+            "body-mass-properties.toml:13:21: body.b.principal_moments: the inertia about the centre of mass is not positive definite: its principal moments are -3, 1, 2 kg m²",
+            "body-mass-properties.toml:15:1: body[2]: only one rigid body is supported",
+            "body-mass-properties.toml:18:21: body.c.principal_moments: the principal moments about the centre of mass, 1, 1, 3 kg m², are not physically realisable: expected each to be at most the sum of the other two",
+            "body-mass-properties.toml:20:1: body[3]: only one rigid body is supported",
+            "body-mass-properties.toml:23:11: body.d.inertia: the inertia about the centre of mass (the given inertia minus m(|c|² E − c cᵀ)) is not positive definite: its principal moments are -9, -9, 1 kg m²",
+            "body-mass-properties.toml:26:1: body[4]: only one rigid body is supported",
+            "body-mass-properties.toml:30:1: body.e.principal_moments: expected either inertia (about the reference point) or principal_moments (about the centre of mass), not both",
+            "body-mass-properties.toml:32:1: body[5]: only one rigid body is supported",
+            "body-mass-properties.toml:35:29: body.f.inertia[1]: expected an array of 3 numbers (a row, kg m²), found 2 numbers",
+            "body-mass-properties.toml:37:1: body[6]: only one rigid body is supported",
+            "body-mass-properties.toml:37:1: body.g.mass: missing; expected a number > 0",
+            "body-mass-properties.toml:37:1: body.g.inertia: missing; expected inertia = [[..], [..], [..]] (kg m², about the reference point, body axes) or principal_moments = [A, B, C] (kg m², about the centre of mass)",
+        ],
+    },
+    Case {
+        file: "body-attitude.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "a"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+attitude = "rodrigues"
+quaternion = [1.0, 0.0, 0.0, 0.1]
+position = [0.0, 0.0, 0.0]
+angular_velocity = "spin"
+[[body]]
+name = "b"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+euler_angles_deg = [0.0, 0.0, 0.0]
+quaternion = [1.0, 0.0, 0.0, 0.0]
+attitude_relative_to = "local"
+position = [0.0, 0.0, 0.0]
+angular_velocity = [0.0, 1.0]
+[[body]]
+name = "c"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+euler_angles_deg = [10.0, 20.0, 90.0]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "d"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+quaternion = [0.7071067811865476, 0.0, 0.0, 0.7071067811865476]
+position = [0.0, 0.0, 0.0]
+[[body]]
+name = "e"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+attitude = "quaternion"
+quaternion = [0.7071067811865476, 0.0, 0.0, 0.7071067811865476]
+position = [0.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-attitude.toml:8:12: body.a.attitude: unknown attitude \"rodrigues\"; expected one of: \"euler-angles\", \"quaternion\"",
+            "body-attitude.toml:9:14: body.a.quaternion: expected a unit quaternion (norm within 1e-6 of 1), found norm 1.004987562",
+            "body-attitude.toml:11:20: body.a.angular_velocity: expected an array of 3 numbers (rad/s, body axes) or \"orbital\", found \"spin\"",
+            "body-attitude.toml:12:1: body[1]: only one rigid body is supported",
+            "body-attitude.toml:17:1: body.b.quaternion: expected either euler_angles_deg or quaternion, not both",
+            "body-attitude.toml:18:24: body.b.attitude_relative_to: unknown attitude_relative_to \"local\"; expected one of: \"inertial\", \"orbital\"",
+            "body-attitude.toml:20:20: body.b.angular_velocity: expected an array of 3 numbers (rad/s, body axes), found 2 numbers",
+            "body-attitude.toml:21:1: body[2]: only one rigid body is supported",
+            "body-attitude.toml:25:20: body.c.euler_angles_deg: the initial attitude is at gimbal lock of the Euler angles (|cos θ3| = 6.123233996e-17 < 1e-6), where ω = A(θ) θ̇ cannot be solved for the angle rates: expected attitude = \"quaternion\"",
+            "body-attitude.toml:27:1: body[3]: only one rigid body is supported",
+            "body-attitude.toml:31:14: body.d.quaternion: the initial attitude is at gimbal lock of the Euler angles (|cos θ3| = 6.123233996e-17 < 1e-6), where ω = A(θ) θ̇ cannot be solved for the angle rates: expected attitude = \"quaternion\"",
+            "body-attitude.toml:33:1: body[4]: only one rigid body is supported",
+        ],
+    },
+    Case {
+        file: "body-motion.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[gravity]
+uniform = [0.0, 0.0, -9.8]
+[[body]]
+name = "a"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+orbit = { altitude = 400e3 }
+velocity = [1.0, 0.0, 0.0]
+[[body]]
+name = "b"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+[[body]]
+name = "c"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+velocity = [1.0, 0.0, 0.0]
+[[body]]
+name = "d"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+orbit = { altitude = 400e3, radius = 7e6, eccentricity = 1.5, period = 5400 }
+[[body]]
+name = "e"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+orbit = { inclination_deg = 10 }
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-motion.toml:10:9: body.a.orbit: an orbit needs central gravity: expected [gravity] central = { ... }, or position and velocity instead of orbit",
+            "body-motion.toml:11:1: body.a.velocity: expected either orbit or position and velocity, not both",
+            "body-motion.toml:12:1: body[1]: only one rigid body is supported",
+            "body-motion.toml:12:1: body.b.position: missing; expected position = [x, y, z] (m) with velocity (m/s), or orbit = { altitude = ... }",
+            "body-motion.toml:16:1: body[2]: only one rigid body is supported",
+            "body-motion.toml:16:1: body.c.position: missing; expected position = [x, y, z] (m) with velocity (m/s), or orbit = { altitude = ... }",
+            "body-motion.toml:21:1: body[3]: only one rigid body is supported",
+            "body-motion.toml:25:9: body.d.orbit: an orbit needs central gravity: expected [gravity] central = { ... }, or position and velocity instead of orbit",
+            "body-motion.toml:25:29: body.d.orbit.radius: expected either altitude or radius, not both",
+            "body-motion.toml:25:58: body.d.orbit.eccentricity: expected an eccentricity in [0, 1) (a closed orbit), found 1.5",
+            "body-motion.toml:25:63: body.d.orbit.period: unknown key; expected one of: altitude, radius, inclination_deg, eccentricity",
+            "body-motion.toml:26:1: body[4]: only one rigid body is supported",
+            "body-motion.toml:30:9: body.e.orbit.altitude: missing; expected altitude (m above the Earth radius 6371100 m) or radius (m)",
+            "body-motion.toml:30:9: body.e.orbit: an orbit needs central gravity: expected [gravity] central = { ... }, or position and velocity instead of orbit",
+        ],
+    },
+    Case {
+        file: "no-orbit-plane.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+attitude_relative_to = "orbital"
+position = [7e6, 0.0, 0.0]
+velocity = [-10.0, 0.0, 0.0]
+angular_velocity = "orbital"
+[[node]]
+name = "ball"
+mass = 1.0
+relative_to = "sat"
+axes = "orbital"
+position = [1.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "no-orbit-plane.toml:8:24: body.sat.attitude_relative_to: the orbital axes are undefined: the body's position and velocity are parallel (R × V = 0)",
+            "no-orbit-plane.toml:11:20: body.sat.angular_velocity: the orbital axes are undefined: the body's position and velocity are parallel (R × V = 0)",
+        ],
+    },
+    Case {
+        file: "body-references.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+attachments = { boom = [0.0, 0.0, -1.0], Arm = [1.0, 0.0, 0.0], tip = [1.0, 0.0], mast = "up" }
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+relative_to = "ship"
+axes = "body"
+position = [0.0, 0.0, -3.0]
+[[node]]
+name = "bob"
+mass = 1.0
+relative_to = "sat"
+position = [0.0, 0.0, -3.0]
+[[node]]
+name = "puck"
+mass = 1.0
+axes = "body"
+position = [0.0, 0.0, -3.0]
+[[node]]
+name = "cone"
+mass = 1.0
+relative_to = "sat"
+axes = "local"
+position = [0.0, 0.0, -3.0]
+[[tether]]
+name = "one"
+from = "sat"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.0
+[[tether]]
+name = "two"
+from = "sat.bom"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.0
+[[tether]]
+name = "three"
+from = "ship.boom"
+to = "ball"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.0
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-references.toml:8:42: body.sat.attachments.Arm: expected an attachment name of lowercase letters, digits, '-' and '_' starting with a letter, found \"Arm\"",
+            "body-references.toml:8:71: body.sat.attachments.tip: expected an array of 3 numbers (m, body axes, relative to the reference point), found 2 numbers",
+            "body-references.toml:8:90: body.sat.attachments.mast: expected an array of 3 numbers (m, body axes, relative to the reference point), found \"up\"",
+            "body-references.toml:13:15: node.ball.relative_to: no body is named \"ship\"; known bodies: sat",
+            "body-references.toml:16:1: node.bob.axes: missing; expected one of: \"orbital\", \"body\", \"inertial\" (the axes position and velocity are given in)",
+            "body-references.toml:24:1: node.puck.axes: unused: axes goes with relative_to = \"<body>\"",
+            "body-references.toml:30:8: node.cone.axes: unknown axes \"local\"; expected one of: \"orbital\", \"body\", \"inertial\"",
+            "body-references.toml:34:8: tether.one.from: \"sat\" is a body: expected one of its attachments, \"sat.<attachment>\"; known attachments: sat.boom, sat.tip, sat.mast",
+            "body-references.toml:42:8: tether.two.from: body sat has no attachment \"bom\"; known attachments: sat.boom, sat.tip, sat.mast",
+            "body-references.toml:50:8: tether.three.from: no anchor, node or body attachment is named \"ship.boom\"; known: ball, bob, puck, cone, sat.boom, sat.tip, sat.mast",
+        ],
+    },
+    Case {
+        file: "body-attachments-type.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+attachments = [0.0, 0.0, -1.0]
+position = [0.0, 0.0, 0.0]
+[[node]]
+name = "ball"
+mass = 1.0
+position = [1.0, 0.0, 0.0]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "body-attachments-type.toml:8:15: body.sat.attachments: expected a table of named points, e.g. { boom = [0.0, 0.0, -1.0] }, found [0.0, 0.0, -1.0]",
+        ],
+    },
+    Case {
         file: "empty.toml",
         text: "",
         errors: &[

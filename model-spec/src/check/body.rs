@@ -112,7 +112,11 @@ fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 /// A number for messages: 10 significant digits, shortest form.
 fn num(x: f64) -> String {
     let rounded: f64 = format!("{x:.9e}").parse().unwrap_or(x);
-    format!("{rounded}")
+    if rounded != 0.0 && !(1e-4..1e12).contains(&rounded.abs()) {
+        format!("{rounded:e}")
+    } else {
+        format!("{rounded}")
+    }
 }
 
 /// An array of exactly `n` finite numbers; `what` names it in messages
