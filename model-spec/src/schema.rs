@@ -16,7 +16,10 @@ use schemars::JsonSchema;
 struct Spec {
     model: Model,
     gravity: Option<Gravity>,
-    /// Fixed points.
+    /// A rigid body (at most one for now; needs dimensions = 3).
+    #[serde(default)]
+    body: Vec<Body>,
+    /// Fixed points (not with a rigid body).
     #[serde(default)]
     anchor: Vec<Anchor>,
     /// Point masses.
@@ -41,6 +44,17 @@ struct Model {
     /// 2 (planar) or 3.
     #[schemars(range(min = 2, max = 3))]
     dimensions: u8,
+    /// The unknowns with a rigid body; default "body-frame" (no effect without a body).
+    formulation: Option<FormulationWord>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum FormulationWord {
+    /// The paper's: nodes relative to the body, in body axes.
+    BodyFrame,
+    /// Nodes in inertial coordinates, the body by Newton–Euler.
+    Inertial,
 }
 
 /// Absent: no gravity.
@@ -60,8 +74,8 @@ struct Central {
     /// μ = γM (m³/s²); default the paper's 6.67e-11 × 5.9763e24.
     #[schemars(range(min = 0.0))]
     mu: Option<f64>,
-    /// "exact" (−μ x/|x|³ at every mass); "linearised" is reserved for the
-    /// gravity-gradient form about a rigid body (not supported yet).
+    /// "exact" (−μ x/|x|³ at every mass, the default) or "linearised" (the
+    /// gravity-gradient form of eq. 21 about the rigid body; needs a body).
     field: Option<CentralField>,
 }
 
@@ -69,6 +83,89 @@ struct Central {
 #[serde(rename_all = "kebab-case")]
 enum CentralField {
     Exact,
+    Linearised,
+}
+
+/// Give exactly one of `inertia` (about the reference point O) or
+/// `principal_moments` (about the centre of mass), and exactly one of `orbit`
+/// or `position` (with `velocity`). Vectors are body axes unless noted.
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct Body {
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    name: String,
+    /// kg, > 0.
+    mass: f64,
+    /// 3×3 symmetric inertia tensor about the reference point O (kg m²).
+    inertia: Option<[[f64; 3]; 3]>,
+    /// Principal moments [A, B, C] about the centre of mass, along the body axes (kg m²).
+    principal_moments: Option<[f64; 3]>,
+    /// Relative to O (m); default [0, 0, 0].
+    centre_of_mass: Option<[f64; 3]>,
+    /// Named points fixed in the body, relative to O (m); tethers end at
+    /// them as "<body>.<attachment>".
+    attachments: Option<std::collections::BTreeMap<String, [f64; 3]>>,
+    /// Attitude coordinates; default "euler-angles".
+    attitude: Option<AttitudeWord>,
+    /// Initial attitude as the paper's angles [θ1, θ2, θ3] (degrees); default zero.
+    euler_angles_deg: Option<[f64; 3]>,
+    /// Initial attitude as a unit quaternion [q0, q1, q2, q3], scalar first,
+    /// of the body → reference-axes rotation.
+    quaternion: Option<[f64; 4]>,
+    /// The axes the initial attitude is given relative to; default "inertial".
+    attitude_relative_to: Option<RelativeWord>,
+    /// Initial inertial position of O (m).
+    position: Option<[f64; 3]>,
+    /// Initial inertial velocity of O (m/s); default zero.
+    velocity: Option<[f64; 3]>,
+    /// Initial motion on an orbit of the central field instead of position/velocity.
+    orbit: Option<Orbit>,
+    /// rad/s, body axes, or "orbital" (the orbit rate about the orbit normal); default zero.
+    angular_velocity: Option<AngularVelocity>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum AttitudeWord {
+    EulerAngles,
+    Quaternion,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum RelativeWord {
+    Inertial,
+    Orbital,
+}
+
+#[derive(JsonSchema)]
+#[serde(untagged)]
+enum AngularVelocity {
+    Vector([f64; 3]),
+    Orbital(OrbitalWord),
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum OrbitalWord {
+    Orbital,
+}
+
+/// Starts at perigee on the inertial x axis, ascending node on that axis:
+/// R0 = (r, 0, 0), V0 = sqrt(μ(1 + e)/r) (0, cos i, sin i).
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct Orbit {
+    /// m above the paper's Earth radius 6371.1 km, >= 0; either this or `radius`.
+    #[schemars(range(min = 0))]
+    altitude: Option<f64>,
+    /// Perigee radius (m), > 0.
+    radius: Option<f64>,
+    /// Degrees; default 0.
+    inclination_deg: Option<f64>,
+    /// In [0, 1); default 0 (circular).
+    #[schemars(range(min = 0))]
+    eccentricity: Option<f64>,
 }
 
 #[derive(JsonSchema)]
@@ -95,8 +192,22 @@ struct Node {
     /// m/s, default zero.
     #[schemars(length(min = 2, max = 3))]
     velocity: Option<Vec<f64>>,
-    /// Default: free.
+    /// Default: free. Not with a rigid body.
     constraint: Option<Constraint>,
+    /// A body: `position` and `velocity` are then relative to its reference
+    /// point and to the (rotating) `axes`.
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    relative_to: Option<String>,
+    /// With `relative_to`: "orbital", "body" or "inertial".
+    axes: Option<AxesWord>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum AxesWord {
+    Orbital,
+    Body,
+    Inertial,
 }
 
 #[derive(JsonSchema)]
@@ -129,11 +240,11 @@ enum FixedWord {
 struct Tether {
     #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
     name: String,
-    /// Anchor or node name.
-    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    /// Anchor or node name, or "<body>.<attachment>".
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*(\.[a-z][a-z0-9_-]*)?$"))]
     from: String,
-    /// Anchor or node name, not `from`.
-    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*$"))]
+    /// Anchor or node name, or "<body>.<attachment>"; not `from`.
+    #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*(\.[a-z][a-z0-9_-]*)?$"))]
     to: String,
     /// Number of equal elements, >= 1.
     #[schemars(range(min = 1))]

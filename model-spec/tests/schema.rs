@@ -64,7 +64,10 @@ fn schema_properties_are_the_accepted_keys() {
     let top = properties(&s, &s);
     assert_eq!(
         top,
-        ["anchor", "force", "gravity", "initial", "model", "node", "output", "solver", "tether"]
+        [
+            "anchor", "body", "force", "gravity", "initial", "model", "node", "output", "solver",
+            "tether"
+        ]
     );
     for section in &top {
         let prop = &s["properties"][section.as_str()];
@@ -109,6 +112,10 @@ fn schema_lists_the_enumerated_words() {
         "\"static\"",
         "\"rkf45\"",
         "\"fixed\"",
+        "\"body-frame\"",
+        "\"euler-angles\"",
+        "\"linearised\"",
+        "\"orbital\"",
     ] {
         assert!(text.contains(word), "{word}");
     }
