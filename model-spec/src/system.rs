@@ -119,8 +119,9 @@ pub struct Body {
     /// attitude (3 or 4).
     pub coord_offset: usize,
     /// Index of the body's first velocity in `v`: its translational velocity
-    /// (3; body axes in the body-frame formulation, inertial in the inertial
-    /// one), then `ω` (3, body axes).
+    /// (3; `v₀ = Λ Ṙ₀` in body axes in the body-frame formulation, the centre
+    /// of mass's inertial velocity in the inertial one), then `ω` (3, body
+    /// axes).
     pub dof_offset: usize,
 }
 
@@ -384,11 +385,12 @@ impl System {
     /// `v₀ = Λ Ṙ₀` (body axes) and a free node's coordinates are
     /// `r = Λ (X − R₀)`, its rates `ṙ = Λ Ẋ − v₀ − ω × r` (relative to the
     /// body axes, body components); in the [`Formulation::Inertial`] nodes
-    /// are inertial (as without a body) and the translational velocity is `Ṙ₀`.
+    /// are inertial (as without a body) and the translational velocity is the
+    /// centre of mass's, `Ṙ₀ + Λᵀ(ω × c)` (Newton–Euler about it).
     pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
         let mut q = vec![0.0; self.n_coords];
         let mut v = vec![0.0; self.n_dof];
-        use crate::attitude::{apply, cross};
+        use crate::attitude::{apply, apply_transpose, cross};
         // The body frame, when nodes are expressed in it.
         let frame = match (self.bodies.first(), self.formulation) {
             (Some(b), Formulation::BodyFrame) => {
@@ -402,9 +404,15 @@ impl System {
             q[c..c + 3].copy_from_slice(&b.position);
             q[c + 3..c + 3 + b.attitude_coords.len()].copy_from_slice(&b.attitude_coords);
             let d = b.dof_offset;
+            // Inertial formulation: the centre of mass's velocity
+            // `Ṙ₀ + Λᵀ(ω × c)`, so the body's mass matrix is constant.
             let translational = match &frame {
                 Some((_, _, v0)) => *v0,
-                None => b.velocity,
+                None => {
+                    let lambda = b.attitude_matrix();
+                    let w = apply_transpose(&lambda, cross(b.angular_velocity, b.centre_of_mass));
+                    [0, 1, 2].map(|i| b.velocity[i] + w[i])
+                }
             };
             v[d..d + 3].copy_from_slice(&translational);
             v[d + 3..d + 6].copy_from_slice(&b.angular_velocity);
