@@ -709,7 +709,6 @@ pub(super) fn node_frame<'b>(
         Some(Some("body")) => Some(Axes::Body),
         Some(Some(_)) => Some(Axes::Inertial),
         Some(None) => {
-            let _ = head;
             ctx.missing(t, "axes", "one of: \"orbital\", \"body\", \"inertial\" (the axes position and velocity are given in)");
             None
         }
