@@ -300,8 +300,17 @@ fn inertial_formulation_keeps_nodes_inertial() {
         assert_eq!(&q[p.dof_offset..p.dof_offset + 3], &p.position[..]);
         assert_eq!(&v[p.dof_offset..p.dof_offset + 3], &p.velocity[..]);
     }
+    // The translational velocity is the centre of mass's: Ṙ₀ + Λᵀ(ω × c).
     let b = &s.bodies[0];
-    assert_eq!(&v[b.dof_offset..b.dof_offset + 3], &b.velocity);
+    let w = attitude::apply_transpose(
+        &b.attitude_matrix(),
+        attitude::cross(b.angular_velocity, b.centre_of_mass),
+    );
+    for i in 0..3 {
+        let vc = b.velocity[i] + w[i];
+        assert!((v[b.dof_offset + i] - vc).abs() <= 1e-12 * vc.abs().max(1.0));
+    }
+    assert!(attitude::norm(w) > 0.0, "the draft's centre of mass is off O");
     assert_eq!(&v[b.dof_offset + 3..], &b.angular_velocity);
 }
 
