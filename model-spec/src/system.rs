@@ -53,8 +53,9 @@ pub enum Formulation {
     /// the body's `R₀`, attitude, `v₀ = Λ Ṙ₀` (body axes) and `ω` (body axes).
     #[default]
     BodyFrame,
-    /// Every node in inertial coordinates; the body's `R₀`, attitude, `Ṙ₀`
-    /// (inertial axes) and `ω` (body axes): Newton–Euler for the body.
+    /// Every node in inertial coordinates; the body's `R₀`, attitude, the
+    /// centre of mass's velocity `Ṙ₀ + Λᵀ(ω × c)` (inertial axes) and `ω`
+    /// (body axes): Newton–Euler about the centre of mass for the body.
     Inertial,
 }
 
