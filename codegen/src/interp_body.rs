@@ -18,14 +18,9 @@ impl T {
             tape: Tape::new(g, outputs),
         }
     }
+    /// `env` holds every symbol's value, by symbol number.
     fn eval(&self, env: &[f64]) -> Vec<f64> {
-        let inputs: Vec<f64> = self
-            .tape
-            .input_symbols()
-            .iter()
-            .map(|&s| env[s as usize])
-            .collect();
-        self.tape.eval_vec(&inputs)
+        self.tape.eval_vec(env)
     }
 }
 

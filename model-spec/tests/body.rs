@@ -9,7 +9,7 @@ use tros_spec::*;
 
 fn draft(name: &str) -> System {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("drafts")
+        .join("models")
         .join(name);
     match load(&path) {
         Ok(s) => s,
@@ -228,7 +228,7 @@ fn inertial_from_body_frame(s: &System, q: &[f64], v: &[f64]) -> Vec<([f64; 3], 
 fn body_frame_initial_state_transforms_back_exactly() {
     for quaternion in [false, true] {
         let mut text = std::fs::read_to_string(
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("drafts/tethered-satellite-body-frame.toml"),
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tethered-satellite-body-frame.toml"),
         )
         .unwrap();
         // A tilted, spinning body so that nothing is trivially aligned.
@@ -310,7 +310,10 @@ fn inertial_formulation_keeps_nodes_inertial() {
         let vc = b.velocity[i] + w[i];
         assert!((v[b.dof_offset + i] - vc).abs() <= 1e-12 * vc.abs().max(1.0));
     }
-    assert!(attitude::norm(w) > 0.0, "the draft's centre of mass is off O");
+    assert!(
+        attitude::norm(w) > 0.0,
+        "the draft's centre of mass is off O"
+    );
     assert_eq!(&v[b.dof_offset + 3..], &b.angular_velocity);
 }
 
@@ -443,7 +446,7 @@ fn euler_angles_given_in_inertial_axes_are_the_coordinates() {
 fn orbital_attitude_composes_with_the_orbital_axes() {
     let s = draft("tethered-satellite-body-frame.toml");
     let text = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("drafts/tethered-satellite-body-frame.toml"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("models/tethered-satellite-body-frame.toml"),
     )
     .unwrap()
     .replace(

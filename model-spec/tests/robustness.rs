@@ -1,5 +1,5 @@
 //! Parsing never panics: random truncations and byte edits of the bundled
-//! specs and the drafts either parse or give located errors.
+//! specs either parse or give located errors.
 
 use std::path::Path;
 
@@ -17,10 +17,10 @@ impl Rng {
     }
 }
 
-/// The bundled specs and the drafts (the rigid-body parser is fuzzed too).
+/// The bundled specs (the tethered satellites fuzz the rigid-body parser).
 fn bundled() -> Vec<(String, String)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut out: Vec<(String, String)> = ["models", "drafts"]
+    let mut out: Vec<(String, String)> = ["models"]
         .iter()
         .flat_map(|d| std::fs::read_dir(root.join(d)).unwrap())
         .map(|e| e.unwrap().path())
