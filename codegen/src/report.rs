@@ -32,6 +32,11 @@ pub fn latex_number(v: f64) -> String {
 
 /// LaTeX name of a kernel symbol: `qa0` → `q_{a,1}`, `v1` → `\dot q_{2}`.
 pub fn latex_symbol(name: &str) -> String {
+    // `fa<k>_<i>`: component i of the element force on attachment k.
+    if let Some((k, i)) = name.strip_prefix("fa").and_then(|r| r.split_once('_')) {
+        let i = i.parse::<usize>().map_or(0, |i| i + 1);
+        return format!("F_{{a{k},{i}}}");
+    }
     let digits = name.trim_start_matches(|c: char| c.is_ascii_alphabetic());
     let prefix = &name[..name.len() - digits.len()];
     let i = digits.parse::<usize>().map(|i| i + 1).unwrap_or(0);
@@ -41,6 +46,11 @@ pub fn latex_symbol(name: &str) -> String {
         "q" => format!("q_{{{i}}}"),
         "v" => format!("\\dot q_{{{i}}}"),
         "f" => format!("F_{{{i}}}"),
+        "bq" => format!("q_{{B,{i}}}"),
+        "w" => format!("u_{{{i}}}"),
+        "ab" => format!("\\dot u_{{{i}}}"),
+        "o" => format!("R_{{0,{i}}}"),
+        "l" => format!("\\Lambda_{{{}{}}}", (i - 1) / 3 + 1, (i - 1) % 3 + 1),
         _ => format!("\\mathrm{{{name}}}"),
     }
 }
@@ -408,6 +418,116 @@ fn point_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
         .collect()
 }
 
+/// The rigid body (kinematics, constant mass matrix, accelerations) and its
+/// node kinds (position, energies, forces, accelerations).
+fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
+    let g = &ir.graph;
+    let b = ir.body.as_ref().expect("a body system");
+    let mut out = Vec::new();
+    let mut p = LatexPrinter::new(g);
+    let mut outputs = b.coordinate_rates.clone();
+    outputs.extend(&b.acceleration);
+    outputs.extend([b.kinetic, b.gravity]);
+    let defs = p.share(&outputs);
+    let mut eqs: Vec<Eq> = b
+        .coordinate_rates
+        .iter()
+        .enumerate()
+        .map(|(i, &e)| Eq {
+            lhs: format!("\\dot q_{{B,{}}}", i + 1),
+            rhs: p.latex(e),
+        })
+        .collect();
+    eqs.push(Eq {
+        lhs: "T_B".into(),
+        rhs: p.latex(b.kinetic),
+    });
+    eqs.push(Eq {
+        lhs: "V_{g,B}".into(),
+        rhs: p.latex(b.gravity),
+    });
+    for (e, &m) in b.mass_matrix.iter().enumerate() {
+        if m != 0.0 {
+            eqs.push(Eq {
+                lhs: format!("M_{{B,{}{}}}", e / 6 + 1, e % 6 + 1),
+                rhs: latex_number(m),
+            });
+        }
+    }
+    for (i, &e) in b.acceleration.iter().enumerate() {
+        eqs.push(Eq {
+            lhs: format!("\\dot u_{{{}}}", i + 1),
+            rhs: p.latex(e),
+        });
+    }
+    out.push(KindSection {
+        title: format!("rigid body `{}` ({:?}, {:?})", b.name, b.formulation, b.attitude),
+        instances: format!(
+            "Coordinates $q_B$ = (R₀, attitude) at q[{}..], velocities $u$ at v[{}..]; \\
+             $F_{{a,k}}$ are the element forces on attachment k.",
+            b.coord_offset, b.dof_offset
+        ),
+        definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+        equations: eqs,
+    });
+    for k in &b.nodes {
+        let mut p = LatexPrinter::new(g);
+        let mut outputs = vec![k.kinetic, k.gravity, k.external];
+        outputs.extend(&k.position);
+        outputs.extend(&k.force);
+        outputs.extend(&k.acceleration);
+        let defs = p.share(&outputs);
+        let axis = ["X", "Y", "Z"];
+        let mut eqs: Vec<Eq> = k
+            .position
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| Eq {
+                lhs: axis[i].to_string(),
+                rhs: p.latex(x),
+            })
+            .collect();
+        eqs.push(Eq {
+            lhs: "T".into(),
+            rhs: p.latex(k.kinetic),
+        });
+        eqs.push(Eq {
+            lhs: "V_g".into(),
+            rhs: p.latex(k.gravity),
+        });
+        if k.external != Graph::ZERO {
+            eqs.push(Eq {
+                lhs: "V_P".into(),
+                rhs: p.latex(k.external),
+            });
+        }
+        for i in 0..3 {
+            eqs.push(Eq {
+                lhs: format!("Q_{{{}}}", i + 1),
+                rhs: p.latex(k.force[i]),
+            });
+        }
+        for i in 0..3 {
+            eqs.push(Eq {
+                lhs: format!("\\ddot q_{{{}}}", i + 1),
+                rhs: p.latex(k.acceleration[i]),
+            });
+        }
+        let count: usize = k.runs.iter().map(|r| r.count).sum();
+        let first = &system.points[k.runs[0].point].name;
+        out.push(KindSection {
+            title: format!("node, m = {} kg", k.mass),
+            instances: format!(
+                "{count} node(s), first `{first}`, in {} run(s).",
+                k.runs.len()
+            ),
+            definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+            equations: eqs,
+        });
+    }
+    out
+}
+
 /// Markdown (with `$$` LaTeX) of the equations the compiler derived for each
 /// kind of element and point of `system`.
 pub fn equations_markdown(system: &System) -> String {
@@ -418,7 +538,10 @@ pub fn equations_markdown(system: &System) -> String {
         spec_hash: ir.spec_hash.clone(),
         version: env!("CARGO_PKG_VERSION"),
         elements: element_sections(&ir, system),
-        points: point_sections(&ir, system),
+        points: match &ir.body {
+            Some(_) => body_sections(&ir, system),
+            None => point_sections(&ir, system),
+        },
     };
     let ctx = tera::Context::from_serialize(&report).expect("report context serializes");
     tera::Tera::one_off(TEMPLATE, &ctx, false).expect("the report template renders")
