@@ -220,3 +220,30 @@ pub fn machine_line() -> String {
         .unwrap_or(0);
     format!("{cpu}, {cores} cores")
 }
+
+/// Seconds per call of `f`: calibrated to ~0.05 s a batch, best of 5 batches
+/// of 4× that (as `cli/benches/rhs.rs`).
+pub fn time_per_call(f: &mut dyn FnMut()) -> f64 {
+    let mut n = 1usize;
+    loop {
+        let t = Instant::now();
+        for _ in 0..n {
+            f();
+        }
+        if t.elapsed().as_secs_f64() > 0.05 {
+            break;
+        }
+        n *= 2;
+    }
+    let n = n * 4;
+    (0..5)
+        .map(|_| {
+            let t = Instant::now();
+            for _ in 0..n {
+                f();
+            }
+            t.elapsed().as_secs_f64() / n as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+

@@ -182,6 +182,45 @@ fn main() {
             "RHS check: max relative difference peer/tros accelerations {worst:.2e}; energy {e_peer:.12e} vs {e_tros:.12e}"
         );
         assert!(worst < 1e-9, "the peer is not the same model");
+
+        // The right-hand sides alone, as the integrators call them
+        // (`y' = [v, a]`, the copy of v included).
+        use std::hint::black_box;
+        let yt: Vec<f64> = q.iter().chain(&v).copied().collect();
+        let mut dyt = vec![0.0; 2 * n];
+        let t_tros = time_per_call(&mut || {
+            let (q, v) = black_box(&yt).split_at(n);
+            let (dq, dv) = dyt.split_at_mut(n);
+            dq.copy_from_slice(v);
+            model.accelerations(q, v, dv);
+            black_box(&mut dyt);
+        });
+        let t_peer = time_per_call(&mut || {
+            chain.diff(0.0, black_box(&y), &mut dy);
+            black_box(&mut dy);
+        });
+        println!(
+            "RHS alone: tros {:.1} ns ({:.2} ns/element), peer {:.1} ns ({:.2} ns/element); peer/tros {:.2}",
+            t_tros * 1e9,
+            t_tros * 1e9 / 22.0,
+            t_peer * 1e9,
+            t_peer * 1e9 / 22.0,
+            t_peer / t_tros
+        );
+    }
+    if let Some(i) = args.iter().position(|a| a == "--only") {
+        // One run at the paper's tolerances, for a profiler.
+        let what = args.get(i + 1).map(String::as_str).unwrap_or("tros");
+        let method = args.get(i + 2).map(String::as_str).unwrap_or("rkf45");
+        let (w, ev) = if what == "tros" {
+            let r = tros_once(&system, model.as_ref(), method_of(method), 1e-11, 1e-12, payload);
+            (r.wall, r.evals)
+        } else {
+            let r = peer_run(&chain, method, 1e-11, 1e-12);
+            (r.wall, r.evals)
+        };
+        println!("{what} {method}: {w:.4} s, {ev} RHS evaluations");
+        return;
     }
 
     // Reference: tros DOP853 at rtol = atol = 1e-13. Its own error is

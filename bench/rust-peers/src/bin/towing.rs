@@ -247,7 +247,7 @@ fn main() {
                     Ok(run) => {
                         walls.push(run.wall);
                         // A slow case is not repeated.
-                        let slow = run.wall > 20.0;
+                        let slow = run.wall > 5.0;
                         last = Some(run);
                         if slow {
                             break;
