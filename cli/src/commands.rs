@@ -4,9 +4,10 @@
 use std::path::{Path, PathBuf};
 
 use miette::{miette, IntoDiagnostic, Result};
-use tros_runtime::output::{write_run, OutputOptions};
+use tros_runtime::output::{momentum_audit, write_run, OutputOptions};
 use tros_runtime::simulate::{self, RunOptions};
 use tros_runtime::Outcome;
+use tros_spec::attitude::norm;
 use tros_spec::System;
 
 use crate::{kernels_for, Backend};
@@ -123,6 +124,14 @@ pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
             "energy: total {:.9e} J, max drift {:.3e} J at t = {:.4} s ({:.3e} of peak kinetic energy)",
             a.initial_total, a.max_abs_drift, a.max_drift_time, a.relative_to_peak_kinetic
         );
+        if let Some(m) = momentum_audit(&record) {
+            let (h, p) = (&m.angular, &m.linear);
+            println!(
+                "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s",
+                norm(h.initial), h.relative, h.max_change_time,
+                norm(p.initial), p.relative, p.max_change_time
+            );
+        }
     }
     println!("{}", written.dir.display());
     match &record.outcome {

@@ -18,7 +18,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Simulate a spec and write nodes.csv, elements.csv, energy.csv, summary.json and plots.
+    /// Simulate a spec and write nodes.csv, elements.csv, energy.csv, summary.json and plots
+    /// (with a rigid body also body.csv, orbital.csv, libration.csv and their plots).
     Run {
         spec: PathBuf,
         /// Output folder (default: out/<model name>).

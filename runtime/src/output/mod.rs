@@ -8,6 +8,7 @@
 //! written. A failed write removes its temporary directory and leaves any
 //! previous `dir` as it was, so an output folder is never half written.
 
+mod body;
 mod plots;
 mod summary;
 mod tables;
@@ -20,6 +21,7 @@ use std::path::{Path, PathBuf};
 
 use crate::record::RunRecord;
 
+pub use body::{momentum_audit, MomentumAudit, MomentumDrift};
 pub use plots::register_fonts;
 pub use summary::summary_json;
 pub use tables::format_f64;
@@ -214,11 +216,21 @@ fn write_files(
     opts: &OutputOptions,
 ) -> Result<Vec<String>, OutputError> {
     let mut names = Vec::new();
-    for (name, write) in [
+    let mut tables = vec![
         ("nodes.csv", tables::write_nodes as tables::Writer),
         ("elements.csv", tables::write_elements),
         ("energy.csv", tables::write_energy),
-    ] {
+    ];
+    if body::has_body(record) {
+        tables.push(("body.csv", tables::write_body));
+        if body::has_orbit(record) {
+            tables.push(("orbital.csv", tables::write_orbital));
+            if !body::tethers(record).is_empty() {
+                tables.push(("libration.csv", tables::write_libration));
+            }
+        }
+    }
+    for (name, write) in tables {
         write(record, &dir.join(name))?;
         names.push(name.to_string());
     }
@@ -265,7 +277,31 @@ fn check_record(r: &RunRecord) -> Result<(), OutputError> {
         ));
     }
     let n_coords = r.dimensions * n_points;
+    let with_body = r.samples.first().is_some_and(|s| s.body.is_some());
+    let with_momentum = r.samples.first().is_some_and(|s| s.momentum.is_some());
+    if with_body && r.dimensions != 3 {
+        return bad(format!(
+            "a rigid body in {} dimensions (expected 3)",
+            r.dimensions
+        ));
+    }
     for s in &r.samples {
+        if s.body.is_some() != with_body {
+            return bad(format!(
+                "the sample at t = {} {} a body state, the first one {}",
+                s.t,
+                if s.body.is_some() { "has" } else { "lacks" },
+                if with_body { "has" } else { "does not" }
+            ));
+        }
+        if s.momentum.is_some() != with_momentum {
+            return bad(format!(
+                "the sample at t = {} {} momentum, the first one {}",
+                s.t,
+                if s.momentum.is_some() { "has" } else { "lacks" },
+                if with_momentum { "has" } else { "does not" }
+            ));
+        }
         if s.positions.len() != n_coords || s.velocities.len() != n_coords {
             return bad(format!(
                 "the sample at t = {} has {} position and {} velocity components, expected {n_coords} ({n_points} points in {} dimensions)",

@@ -1,7 +1,9 @@
 //! The plots of a run, after the paper's figures: coordinates of the tether
 //! points against time (figs. 5-6), tether shapes at chosen times (figs.
-//! 7-8), total energy against time (fig. 9). Each is drawn once per backend,
-//! as PNG (bitmap) and SVG.
+//! 7-8), total energy against time (fig. 9); for a run with a rigid body on
+//! an orbit also the tether in the body's orbital frame and the libration
+//! angles against time. Each is drawn once per backend, as PNG (bitmap) and
+//! SVG.
 //!
 //! Text is rendered with the DejaVu Sans font embedded in the binary and
 //! registered with plotters' `ab_glyph` support, so plots come out the same on
@@ -15,7 +17,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
-use super::OutputError;
+use super::{body, OutputError};
 use crate::record::{Outcome, RunRecord, Sample};
 
 /// DejaVu Sans (licence in `assets/DejaVuSans.LICENSE`).
@@ -97,6 +99,18 @@ pub(super) fn write_plots(
     };
     names.extend(save(&shapes, dir, "shapes")?);
     names.extend(save(&EnergyPlot { r }, dir, "energy")?);
+    if body::has_body(r) && body::has_orbit(r) {
+        let shapes = OrbitalShape {
+            r,
+            chains: &chains,
+            samples: orbital_shape_samples(&r.samples, shape_times),
+        };
+        names.extend(save(&shapes, dir, "orbital-shape")?);
+        let librations = body::librations(r);
+        if !librations.is_empty() {
+            names.extend(save(&LibrationPlot { r, librations }, dir, "libration")?);
+        }
+    }
     Ok(names)
 }
 
@@ -182,6 +196,35 @@ fn axes<'a, DB: DrawingBackend>(
         .draw()
         .msg()?;
     Ok(chart)
+}
+
+/// An axis range `(lo, hi)`.
+type Span = (f64, f64);
+
+/// Equal aspect for a panel drawn with [`axes`]: stretch the range whose
+/// metres per pixel are fewer, after measuring the plotting area that layout
+/// leaves.
+fn equal_aspect<DB: DrawingBackend>(
+    panel: &DrawingArea<DB, Shift>,
+    (x0, x1): (f64, f64),
+    (y0, y1): (f64, f64),
+) -> Result<(Span, Span), String> {
+    let (w, h) = {
+        let probe = ChartBuilder::on(panel)
+            .margin(MARGIN)
+            .x_label_area_size(X_LABELS)
+            .y_label_area_size(Y_LABELS)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+            .msg()?;
+        probe.plotting_area().dim_in_pixel()
+    };
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let per_px = ((x1 - x0) / w).max((y1 - y0) / h);
+    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    Ok((
+        (cx - 0.5 * per_px * w, cx + 0.5 * per_px * w),
+        (cy - 0.5 * per_px * h, cy + 0.5 * per_px * h),
+    ))
 }
 
 /// Tick label formatter for an axis spanning `lo..hi`: as many digits as
@@ -541,24 +584,7 @@ impl Figure for Shapes<'_> {
                     (0..r.point_names.len()).map(move |p| comp(r, &s.positions, p, c))
                 })
             };
-            let (mut x0, mut x1) = range(coords(0));
-            let (mut y0, mut y1) = range(coords(v));
-            // Equal aspect: stretch the range whose metres per pixel are
-            // fewer, after measuring the plotting area this layout leaves.
-            let (w, h) = {
-                let probe = ChartBuilder::on(panel)
-                    .margin(MARGIN)
-                    .x_label_area_size(X_LABELS)
-                    .y_label_area_size(Y_LABELS)
-                    .build_cartesian_2d(0.0..1.0, 0.0..1.0)
-                    .msg()?;
-                probe.plotting_area().dim_in_pixel()
-            };
-            let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
-            let per_px = ((x1 - x0) / w).max((y1 - y0) / h);
-            let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-            (x0, x1) = (cx - 0.5 * per_px * w, cx + 0.5 * per_px * w);
-            (y0, y1) = (cy - 0.5 * per_px * h, cy + 0.5 * per_px * h);
+            let ((x0, x1), (y0, y1)) = equal_aspect(panel, range(coords(0)), range(coords(v)))?;
 
             let y_desc = format!("{} (m)", AXIS_NAMES[v]);
             let mut chart = axes(panel, None, (x0, x1), (y0, y1), "x (m)", &y_desc)?;
@@ -692,6 +718,235 @@ impl Figure for EnergyPlot<'_> {
             .border_style(BLACK)
             .draw()
             .msg()?;
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------- orbital shape
+
+/// The samples whose shapes `orbital-shape` draws: those of the shape times
+/// when they pick at least two, else eight spread evenly over the run.
+pub(crate) fn orbital_shape_samples(samples: &[Sample], times: &[f64]) -> Vec<usize> {
+    let picked = if times.is_empty() {
+        Vec::new()
+    } else {
+        shape_samples(samples, times)
+    };
+    if picked.len() >= 2 {
+        return picked;
+    }
+    let n = samples.len();
+    if n == 0 {
+        return picked;
+    }
+    let mut even: Vec<usize> = (0..8).map(|k| k * (n - 1) / 7).collect();
+    even.dedup();
+    even
+}
+
+/// The tethers in the orbital frame of the body at a few times, relative to
+/// its reference point `O`: radial (up, away from the Earth) against
+/// along-track, and against cross-track; equal scales.
+struct OrbitalShape<'a> {
+    r: &'a RunRecord,
+    chains: &'a [Vec<usize>],
+    samples: Vec<usize>,
+}
+
+impl Figure for OrbitalShape<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1600, 800)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let r = self.r;
+        root.fill(&WHITE).msg()?;
+        let title = format!(
+            "{}: tether in the orbital frame, relative to the body's point O{}",
+            r.model,
+            outcome_note(r)
+        );
+        let body_area = root.titled(&title, font(TITLE)).msg()?;
+        // orbital coordinates (radial, along, cross) of every point, per shown sample
+        let shown: Vec<(f64, Vec<[f64; 3]>)> = self
+            .samples
+            .iter()
+            .map(|&i| {
+                let s = &r.samples[i];
+                let f = body::frame(s);
+                let xs = (0..r.point_names.len())
+                    .map(|p| f.coords(body::point(s, p)))
+                    .collect();
+                (s.t, xs)
+            })
+            .collect();
+        let views = [(1, "along-track (m)"), (2, "cross-track (m)")];
+        let panels = body_area.split_evenly((1, views.len()));
+        for ((h, x_desc), panel) in views.into_iter().zip(&panels) {
+            let xy = |x: &[f64; 3]| (x[h], x[0]);
+            let all = || {
+                shown
+                    .iter()
+                    .flat_map(|(_, xs)| xs.iter().map(xy))
+                    .chain(std::iter::once((0.0, 0.0)))
+            };
+            let ((x0, x1), (y0, y1)) =
+                equal_aspect(panel, range(all().map(|p| p.0)), range(all().map(|p| p.1)))?;
+            let mut chart = axes(panel, None, (x0, x1), (y0, y1), x_desc, "radial (m)")?;
+            let n = shown.len();
+            for (i, (t, xs)) in shown.iter().enumerate() {
+                let color = ramp(fraction(i, n));
+                let style = color.stroke_width(2);
+                let mut label = Some(format!("t = {} s", short_time(*t)));
+                for chain in self.chains {
+                    curve(
+                        &mut chart,
+                        chain.iter().map(|&p| xy(&xs[p])),
+                        style,
+                        label.take(),
+                    )?;
+                }
+                let nodes: Vec<(f64, f64)> = xs
+                    .iter()
+                    .map(xy)
+                    .filter(|&(x, y)| plottable(x) && plottable(y))
+                    .collect();
+                chart
+                    .draw_series(
+                        nodes
+                            .into_iter()
+                            .map(|xy| Circle::new(xy, 3, color.filled())),
+                    )
+                    .msg()?;
+            }
+            let origin = BLACK.stroke_width(2);
+            chart
+                .draw_series(std::iter::once(Cross::new((0.0, 0.0), 7, origin)))
+                .msg()?
+                .label("O")
+                .legend(move |(x, y)| Cross::new((x + 12, y), 6, origin));
+            let corner = legend_corner(all(), (x0, x1), (y0, y1));
+            chart
+                .configure_series_labels()
+                .position(corner)
+                .label_font(font(LEGEND))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .msg()?;
+        }
+        Ok(())
+    }
+}
+
+// -------------------------------------------------------------- libration
+
+/// Top: in-plane (pitch) angle of each tether's chord against time; bottom:
+/// its out-of-plane (roll) angle.
+struct LibrationPlot<'a> {
+    r: &'a RunRecord,
+    librations: Vec<body::Libration>,
+}
+
+/// An angle axis range of at least 0.01° (rounding noise stays flat).
+fn angle_range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = range(values);
+    const MIN_SPAN: f64 = 0.01;
+    if hi - lo >= MIN_SPAN {
+        return (lo, hi);
+    }
+    let c = 0.5 * (lo + hi);
+    (c - 0.5 * MIN_SPAN, c + 0.5 * MIN_SPAN)
+}
+
+impl Figure for LibrationPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 900)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let r = self.r;
+        root.fill(&WHITE).msg()?;
+        let title = format!(
+            "{}: libration of the tether chord in the orbital frame{}",
+            r.model,
+            outcome_note(r)
+        );
+        let body_area = root.titled(&title, font(TITLE)).msg()?;
+        let (top, bottom) = body_area.split_vertically(body_area.dim_in_pixel().1 / 2);
+        let (t0, t1) = range(r.samples.iter().map(|s| s.t));
+        let n = self.librations.len();
+        let reference = if self.librations.iter().all(|l| l.toward_earth) {
+            "the nadir (−radial)"
+        } else if self.librations.iter().all(|l| !l.toward_earth) {
+            "the zenith (+radial)"
+        } else {
+            "the local vertical"
+        };
+        let panels = [
+            (
+                &top,
+                0,
+                format!("in-plane (pitch) angle from {reference}, positive along-track"),
+                "in-plane (°)",
+            ),
+            (
+                &bottom,
+                1,
+                "out-of-plane (roll) angle, positive toward the orbit normal".to_string(),
+                "out-of-plane (°)",
+            ),
+        ];
+        for (panel, k, caption, y_desc) in panels {
+            let (lo, hi) = angle_range(
+                self.librations
+                    .iter()
+                    .flat_map(|l| l.rows.iter().map(move |row| row[k])),
+            );
+            let mut chart = axes(panel, Some(&caption), (t0, t1), (lo, hi), "t (s)", y_desc)?;
+            for (i, l) in self.librations.iter().enumerate() {
+                let color = if n == 1 { BLACK } else { ramp(fraction(i, n)) };
+                let label = format!(
+                    "{} ({} → {}){}",
+                    l.tether.name,
+                    r.point_names[l.tether.from],
+                    r.point_names[l.tether.to],
+                    if reference == "the local vertical" {
+                        if l.toward_earth {
+                            ", from nadir"
+                        } else {
+                            ", from zenith"
+                        }
+                    } else {
+                        ""
+                    }
+                );
+                curve(
+                    &mut chart,
+                    r.samples.iter().zip(&l.rows).map(|(s, row)| (s.t, row[k])),
+                    color.stroke_width(2),
+                    Some(label),
+                )?;
+            }
+            let corner = legend_corner(
+                self.librations.iter().flat_map(|l| {
+                    r.samples
+                        .iter()
+                        .zip(&l.rows)
+                        .map(move |(s, row)| (s.t, row[k]))
+                }),
+                (t0, t1),
+                (lo, hi),
+            );
+            chart
+                .configure_series_labels()
+                .position(corner)
+                .label_font(font(LEGEND))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .msg()?;
+        }
         Ok(())
     }
 }

@@ -2,6 +2,7 @@
 
 use serde_json::{json, Value};
 
+use super::body;
 use crate::record::RunRecord;
 
 fn value<T: serde::Serialize>(x: &T) -> Value {
@@ -25,7 +26,10 @@ pub(crate) fn max_tension(r: &RunRecord) -> Option<(f64, f64, usize)> {
 }
 
 /// The summary of a run: model, outcome, integrator statistics, energy
-/// audit, maximum tension, statics report. [`super::write_run`] adds the
+/// audit, maximum tension, statics report; for a run with a rigid body also
+/// the momentum audit over the output samples (`momentum_audit`, see
+/// [`super::MomentumAudit`]) and, on an orbit, each tether's libration range
+/// (`libration`). [`super::write_run`] adds the
 /// list of files it wrote as `files`.
 pub fn summary_json(r: &RunRecord) -> Value {
     let max_tension = match max_tension(r) {
@@ -37,7 +41,7 @@ pub fn summary_json(r: &RunRecord) -> Value {
         }),
         None => Value::Null,
     };
-    json!({
+    let mut summary = json!({
         "model": r.model,
         "dimensions": r.dimensions,
         "n_points": r.point_names.len(),
@@ -50,5 +54,41 @@ pub fn summary_json(r: &RunRecord) -> Value {
         "energy_audit": value(&r.audit),
         "max_tension": max_tension,
         "statics": value(&r.statics),
-    })
+    });
+    if let Value::Object(map) = &mut summary {
+        if let Some(audit) = body::momentum_audit(r) {
+            map.insert("momentum_audit".into(), value(&audit));
+        }
+        if body::has_body(r) && body::has_orbit(r) {
+            map.insert("libration".into(), libration(r));
+        }
+    }
+    summary
+}
+
+/// Per tether: its reference vertical and the range of its libration angles
+/// over the samples (degrees).
+fn libration(r: &RunRecord) -> Value {
+    let range = |xs: &mut dyn Iterator<Item = f64>| {
+        let xs: Vec<f64> = xs.collect();
+        let finite = xs.iter().copied().filter(|x| x.is_finite());
+        json!({
+            "initial": xs.first(),
+            "min": finite.clone().reduce(f64::min),
+            "max": finite.reduce(f64::max),
+        })
+    };
+    body::librations(r)
+        .iter()
+        .map(|l| {
+            json!({
+                "tether": l.tether.name,
+                "from": r.point_names.get(l.tether.from),
+                "to": r.point_names.get(l.tether.to),
+                "reference": if l.toward_earth { "nadir" } else { "zenith" },
+                "in_plane_deg": range(&mut l.rows.iter().map(|row| row[0])),
+                "out_of_plane_deg": range(&mut l.rows.iter().map(|row| row[1])),
+            })
+        })
+        .collect()
 }

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::OutputError;
+use super::{body, OutputError};
 use crate::record::RunRecord;
 
 pub(super) type Writer = fn(&RunRecord, &Path) -> Result<(), OutputError>;
@@ -114,12 +114,16 @@ pub(super) fn write_elements(r: &RunRecord, path: &Path) -> Result<(), OutputErr
 }
 
 /// `energy.csv`: `t,kinetic,elastic,gravity,work,total`, with
-/// `total = kinetic + elastic + gravity − work` ([`crate::Sample::total`]).
+/// `total = kinetic + elastic + gravity − work` ([`crate::Sample::total`]);
+/// when the samples carry momentum, also `px,py,pz` (linear, kg m/s) and
+/// `hx,hy,hz` (angular about the inertial origin, kg m²/s).
 pub(super) fn write_energy(r: &RunRecord, path: &Path) -> Result<(), OutputError> {
-    let mut t = Table::create(
-        path,
-        &["t", "kinetic", "elastic", "gravity", "work", "total"],
-    )?;
+    let momentum = body::has_momentum(r);
+    let mut header = vec!["t", "kinetic", "elastic", "gravity", "work", "total"];
+    if momentum {
+        header.extend(["px", "py", "pz", "hx", "hy", "hz"]);
+    }
+    let mut t = Table::create(path, &header)?;
     for s in &r.samples {
         t.num(s.t);
         t.num(s.energy.kinetic);
@@ -127,7 +131,108 @@ pub(super) fn write_energy(r: &RunRecord, path: &Path) -> Result<(), OutputError
         t.num(s.energy.gravity);
         t.num(s.work);
         t.num(s.total());
+        if momentum {
+            let m = s.momentum.unwrap_or_default();
+            for x in m.linear.into_iter().chain(m.angular) {
+                t.num(x);
+            }
+        }
         t.end_row()?;
+    }
+    t.finish()
+}
+
+/// `orbital.csv`: `t,node,radial,along_track,cross_track`, every point's
+/// position relative to the body's reference point `O` in the orbital axes of
+/// `O` at that sample ([`body`] module docs): `C (X − R)`.
+pub(super) fn write_orbital(r: &RunRecord, path: &Path) -> Result<(), OutputError> {
+    let mut t = Table::create(path, &["t", "node", "radial", "along_track", "cross_track"])?;
+    for s in &r.samples {
+        let f = body::frame(s);
+        for (p, name) in r.point_names.iter().enumerate() {
+            t.num(s.t);
+            t.text(name);
+            for x in f.coords(body::point(s, p)) {
+                t.num(x);
+            }
+            t.end_row()?;
+        }
+    }
+    t.finish()
+}
+
+/// `body.csv`: the body's reference point, attitude and angular velocity
+/// ([`body`] module docs for the conventions).
+pub(super) fn write_body(r: &RunRecord, path: &Path) -> Result<(), OutputError> {
+    let mut t = Table::create(
+        path,
+        &[
+            "t",
+            "x",
+            "y",
+            "z",
+            "vx",
+            "vy",
+            "vz",
+            "q0",
+            "q1",
+            "q2",
+            "q3",
+            "theta1_deg",
+            "theta2_deg",
+            "theta3_deg",
+            "omega1",
+            "omega2",
+            "omega3",
+            "orbital_theta1_deg",
+            "orbital_theta2_deg",
+            "orbital_theta3_deg",
+        ],
+    )?;
+    for (s, a) in r.samples.iter().zip(body::attitudes(r)) {
+        let b = s.body.unwrap_or_default();
+        t.num(s.t);
+        for x in b.position.into_iter().chain(b.velocity) {
+            t.num(x);
+        }
+        for x in a.quaternion {
+            t.num(x);
+        }
+        for x in a.euler_deg.into_iter().chain(b.angular_velocity) {
+            t.num(x);
+        }
+        for x in a.orbital_euler_deg {
+            t.num(x);
+        }
+        t.end_row()?;
+    }
+    t.finish()
+}
+
+/// `libration.csv`: `t,tether,in_plane_deg,out_of_plane_deg,length_m`, the
+/// angles of each tether's chord from the local vertical in the orbital frame
+/// and the chord's length ([`body`] module docs).
+pub(super) fn write_libration(r: &RunRecord, path: &Path) -> Result<(), OutputError> {
+    let mut t = Table::create(
+        path,
+        &[
+            "t",
+            "tether",
+            "in_plane_deg",
+            "out_of_plane_deg",
+            "length_m",
+        ],
+    )?;
+    let librations = body::librations(r);
+    for (i, s) in r.samples.iter().enumerate() {
+        for l in &librations {
+            t.num(s.t);
+            t.text(&l.tether.name);
+            for x in l.rows[i] {
+                t.num(x);
+            }
+            t.end_row()?;
+        }
     }
     t.finish()
 }

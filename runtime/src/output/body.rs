@@ -1,0 +1,312 @@
+//! What a run with a rigid body adds to the outputs, computed from the
+//! samples: the orbital frame of the body at each sample, the points in it,
+//! the body's attitude in several forms, the libration angles of every tether
+//! and the momentum audit.
+//!
+//! Conventions (also in the crate README's outputs table):
+//! - The **orbital frame** at a sample has its origin at the body's reference
+//!   point `O` and the axes of [`tros_spec::attitude::orbital_axes`] of `O`'s
+//!   position `R` and velocity `V` at that sample: `C` has the rows
+//!   `e_r = R/|R|` (radial, outward), `e_t = e_n × e_r` (along-track),
+//!   `e_n = R×V/|R×V|` (cross-track, orbit normal). A point `X` has orbital
+//!   coordinates `x = C (X − R)`, so `X = R + Cᵀ x`. Where `R × V = 0` there
+//!   is no orbital frame; its values are NaN.
+//! - **Attitude**: the quaternion (scalar first) of the body → inertial
+//!   rotation, `Λᵀ = R(q)` ([`tros_spec::attitude::quaternion_matrix`]); its
+//!   sign is chosen with `q₀ ≥ 0` at the first sample and then continuous
+//!   (`q(t)·q(t−) ≥ 0`). Euler angles are the paper's (`Λ = Rx(θ₁)·Rz(θ₃)·Ry(θ₂)`),
+//!   of `Λ` (inertial → body) and of `Λ Cᵀ` (orbital → body components), in
+//!   degrees; `θ₁` and `θ₂` are unwrapped (continuous in time, starting in
+//!   `(−180°, 180°]`), `θ₃ ∈ [−90°, 90°]`.
+//! - **Libration** of a tether: its chord `d = C (X_to − X_from)` from its
+//!   `from` end to its `to` end. The reference vertical is the nadir `−e_r`
+//!   when the chord points toward the Earth at the first sample
+//!   (`d_r ≤ 0`), else the zenith `+e_r`; the in-plane (pitch) angle is
+//!   `atan2(d_t, ∓d_r)` — 0 along the reference vertical, positive ahead
+//!   (along-track), unwrapped; the out-of-plane (roll) angle is
+//!   `atan2(d_n, hypot(d_r, d_t))` ∈ [−90°, 90°].
+
+use serde::Serialize;
+use tros_spec::attitude::{self, Mat3};
+
+use crate::record::{RunRecord, Sample};
+
+/// Whether the record is of a model with a rigid body.
+pub(crate) fn has_body(r: &RunRecord) -> bool {
+    r.samples.first().is_some_and(|s| s.body.is_some())
+}
+
+/// Whether the record has momentum in its samples.
+pub(crate) fn has_momentum(r: &RunRecord) -> bool {
+    r.samples.first().is_some_and(|s| s.momentum.is_some())
+}
+
+/// Whether the orbital frame is defined at the first sample (a body on an
+/// orbit, not at rest or falling straight).
+pub(crate) fn has_orbit(r: &RunRecord) -> bool {
+    r.samples.first().is_some_and(|s| frame(s).axes.is_some())
+}
+
+/// The orbital frame at one sample.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Frame {
+    /// `R`, the body's reference point `O` (inertial).
+    pub origin: [f64; 3],
+    /// `C` (rows `e_r`, `e_t`, `e_n`), where defined.
+    pub axes: Option<Mat3>,
+}
+
+impl Frame {
+    /// `C (X − R)`: orbital coordinates of the inertial point `x`, NaN where
+    /// the frame is undefined.
+    pub fn coords(&self, x: [f64; 3]) -> [f64; 3] {
+        self.vector(sub(x, self.origin))
+    }
+    /// `C d`: orbital components of the inertial vector `d`.
+    pub fn vector(&self, d: [f64; 3]) -> [f64; 3] {
+        match &self.axes {
+            Some(c) => attitude::apply(c, d),
+            None => [f64::NAN; 3],
+        }
+    }
+}
+
+/// The orbital frame of the body at sample `s` (NaN origin without a body).
+pub(crate) fn frame(s: &Sample) -> Frame {
+    match &s.body {
+        Some(b) => Frame {
+            origin: b.position,
+            axes: attitude::orbital_axes(b.position, b.velocity),
+        },
+        None => Frame {
+            origin: [f64::NAN; 3],
+            axes: None,
+        },
+    }
+}
+
+/// Inertial position of point `p` (the record is 3-D when it has a body).
+pub(crate) fn point(s: &Sample, p: usize) -> [f64; 3] {
+    [
+        s.positions[3 * p],
+        s.positions[3 * p + 1],
+        s.positions[3 * p + 2],
+    ]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// `Λ` of a [`crate::BodyState`] (row-major nine) as a matrix.
+fn matrix(m: &[f64; 9]) -> Mat3 {
+    [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]]
+}
+
+/// `a` (degrees) shifted by a multiple of 360° to lie within 180° of `prev`.
+fn unwrap_deg(prev: Option<f64>, a: f64) -> f64 {
+    match prev {
+        Some(p) if p.is_finite() && a.is_finite() => a + 360.0 * ((p - a) / 360.0).round(),
+        _ => a,
+    }
+}
+
+/// The body's attitude at one sample, in the forms `body.csv` writes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Attitude {
+    /// Unit quaternion, scalar first, body → inertial.
+    pub quaternion: [f64; 4],
+    /// The paper's angles of `Λ`, degrees.
+    pub euler_deg: [f64; 3],
+    /// The paper's angles of `Λ Cᵀ` (relative to the orbital axes), degrees.
+    pub orbital_euler_deg: [f64; 3],
+}
+
+/// The attitude at every sample (empty without a body), continuous in time
+/// as the module docs say.
+pub(crate) fn attitudes(r: &RunRecord) -> Vec<Attitude> {
+    let mut out: Vec<Attitude> = Vec::with_capacity(r.samples.len());
+    for s in &r.samples {
+        let Some(b) = &s.body else {
+            return Vec::new();
+        };
+        let lambda = matrix(&b.rotation);
+        let mut q = if lambda.iter().flatten().all(|x| x.is_finite()) {
+            attitude::matrix_to_quaternion(&lambda)
+        } else {
+            [f64::NAN; 4]
+        };
+        let deg = |a: [f64; 3]| a.map(f64::to_degrees);
+        let mut euler = deg(attitude::matrix_to_euler(&lambda));
+        let mut orbital = match frame(s).axes {
+            Some(c) => deg(attitude::matrix_to_euler(&attitude::mat_mul(
+                &lambda,
+                &attitude::transpose(&c),
+            ))),
+            None => [f64::NAN; 3],
+        };
+        if let Some(prev) = out.last() {
+            let dot: f64 = q.iter().zip(prev.quaternion).map(|(a, b)| a * b).sum();
+            if dot < 0.0 {
+                q = q.map(|x| -x);
+            }
+            for k in 0..2 {
+                euler[k] = unwrap_deg(Some(prev.euler_deg[k]), euler[k]);
+                orbital[k] = unwrap_deg(Some(prev.orbital_euler_deg[k]), orbital[k]);
+            }
+        }
+        out.push(Attitude {
+            quaternion: q,
+            euler_deg: euler,
+            orbital_euler_deg: orbital,
+        });
+    }
+    out
+}
+
+/// A tether of the record: its elements (consecutive, named `<tether>#k`)
+/// and its end points.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Tether {
+    pub name: String,
+    /// Point index of its `from` end (the start of its first element).
+    pub from: usize,
+    /// Point index of its `to` end (the end of its last element).
+    pub to: usize,
+}
+
+/// The tethers, from the element names `<tether>#k` (consecutive elements
+/// with the same `<tether>`) and their ends; an element whose name has no
+/// `#k` is a tether of its own. Empty without element ends.
+pub(crate) fn tethers(r: &RunRecord) -> Vec<Tether> {
+    let mut out: Vec<Tether> = Vec::new();
+    let mut last_name: Option<&str> = None;
+    for (name, &(a, b)) in r.element_names.iter().zip(&r.element_ends) {
+        let tether = match name.rsplit_once('#') {
+            Some((t, k)) if !k.is_empty() && k.bytes().all(|c| c.is_ascii_digit()) => t,
+            _ => name.as_str(),
+        };
+        match out.last_mut() {
+            Some(t) if last_name == Some(tether) && t.to == a => t.to = b,
+            _ => out.push(Tether {
+                name: tether.to_string(),
+                from: a,
+                to: b,
+            }),
+        }
+        last_name = Some(tether);
+    }
+    out
+}
+
+/// Libration of one tether: per sample `(in_plane_deg, out_of_plane_deg,
+/// chord length m)`.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Libration {
+    pub tether: Tether,
+    /// The reference vertical is the nadir (`−e_r`); else the zenith.
+    pub toward_earth: bool,
+    pub rows: Vec<[f64; 3]>,
+}
+
+/// The libration angles of every tether at every sample (conventions in the
+/// module docs); empty without a body.
+pub(crate) fn librations(r: &RunRecord) -> Vec<Libration> {
+    if !has_body(r) {
+        return Vec::new();
+    }
+    let frames: Vec<Frame> = r.samples.iter().map(frame).collect();
+    tethers(r)
+        .into_iter()
+        .map(|tether| {
+            let chord = |i: usize| {
+                let s = &r.samples[i];
+                sub(point(s, tether.to), point(s, tether.from))
+            };
+            let toward_earth = (0..r.samples.len())
+                .map(|i| frames[i].vector(chord(i))[0])
+                .find(|d_r| d_r.is_finite())
+                .is_none_or(|d_r| d_r <= 0.0);
+            let sign = if toward_earth { -1.0 } else { 1.0 };
+            let mut rows: Vec<[f64; 3]> = Vec::with_capacity(r.samples.len());
+            for (i, f) in frames.iter().enumerate() {
+                let d = chord(i);
+                let [d_r, d_t, d_n] = f.vector(d);
+                let in_plane = d_t.atan2(sign * d_r).to_degrees();
+                let in_plane = unwrap_deg(rows.last().map(|row| row[0]), in_plane);
+                let out_of_plane = d_n.atan2(d_r.hypot(d_t)).to_degrees();
+                rows.push([in_plane, out_of_plane, attitude::norm(d)]);
+            }
+            Libration {
+                tether,
+                toward_earth,
+                rows,
+            }
+        })
+        .collect()
+}
+
+/// Change of one momentum vector over the output samples.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct MomentumDrift {
+    /// At the first sample.
+    pub initial: [f64; 3],
+    /// max over the samples of `|m(t) − m(0)|` (Euclidean norm).
+    pub max_abs_change: f64,
+    /// Time where it occurred.
+    pub max_change_time: f64,
+    /// `max_abs_change / |m(0)|` (null in JSON when `m(0) = 0`).
+    pub relative: f64,
+    /// `|m(t_last) − m(0)|`.
+    pub final_change: f64,
+}
+
+/// Momentum audit of a run over its output samples. Angular momentum is about
+/// the inertial origin: conserved in a central field centred there or without
+/// gravity; linear momentum only without gravity.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct MomentumAudit {
+    /// `p` (kg m/s).
+    pub linear: MomentumDrift,
+    /// `H` about the origin (kg m²/s).
+    pub angular: MomentumDrift,
+}
+
+/// The momentum audit of `r`, if its samples carry momentum.
+pub fn momentum_audit(r: &RunRecord) -> Option<MomentumAudit> {
+    let first = r.samples.first()?.momentum?;
+    let drift = |initial: [f64; 3], pick: fn(&crate::Momentum) -> [f64; 3]| {
+        let mut d = MomentumDrift {
+            initial,
+            ..Default::default()
+        };
+        for s in &r.samples {
+            let Some(m) = &s.momentum else { continue };
+            let change = attitude::norm(sub(pick(m), initial));
+            if change > d.max_abs_change || (change.is_nan() && !d.max_abs_change.is_nan()) {
+                d.max_abs_change = change;
+                d.max_change_time = s.t;
+            }
+            d.final_change = change;
+        }
+        d.relative = d.max_abs_change / attitude::norm(initial);
+        d
+    };
+    Some(MomentumAudit {
+        linear: drift(first.linear, |m| m.linear),
+        angular: drift(first.angular, |m| m.angular),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unwrapping_keeps_angles_continuous() {
+        assert_eq!(unwrap_deg(None, 179.0), 179.0);
+        assert_eq!(unwrap_deg(Some(179.0), -179.0), 181.0);
+        assert_eq!(unwrap_deg(Some(-350.0), 5.0), -355.0);
+        assert!(unwrap_deg(Some(1.0), f64::NAN).is_nan());
+    }
+}
