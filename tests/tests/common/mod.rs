@@ -2,6 +2,8 @@
 //! states, and the paper's hand formulas as an independent oracle.
 #![allow(dead_code)]
 
+pub mod body;
+
 use std::path::PathBuf;
 
 use tros_runtime::Model;
