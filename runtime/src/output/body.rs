@@ -299,8 +299,310 @@ pub fn momentum_audit(r: &RunRecord) -> Option<MomentumAudit> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+    use crate::model::{BodyState, ElementState, Momentum};
+    use crate::record::{EnergyAudit, Outcome, Stats};
+    use attitude::{apply_transpose, euler_matrix, mat_mul, orbital_axes, quaternion_matrix};
+
+    const RADIUS: f64 = 7.0e6;
+    const RATE: f64 = 1.0e-3;
+    const INCLINATION: f64 = 0.9;
+    const LENGTH: f64 = 500.0;
+
+    /// Position and velocity on a circular inclined orbit at time `t`.
+    fn orbit(t: f64) -> ([f64; 3], [f64; 3]) {
+        let (s, c) = (RATE * t).sin_cos();
+        let (si, ci) = INCLINATION.sin_cos();
+        (
+            [RADIUS * c, RADIUS * s * ci, RADIUS * s * si],
+            [
+                -RADIUS * RATE * s,
+                RADIUS * RATE * c * ci,
+                RADIUS * RATE * c * si,
+            ],
+        )
+    }
+
+    /// The attitude relative to the orbital axes at `t` (radians).
+    pub(crate) fn relative_angles(t: f64) -> [f64; 3] {
+        [
+            0.2 * (1e-3 * t).sin(),
+            0.1 * (2e-3 * t).cos(),
+            -0.3 * (1.5e-3 * t).sin(),
+        ]
+    }
+
+    /// In-plane angle of the `up` tether: tumbling, several turns.
+    fn up_angle(t: f64) -> f64 {
+        0.1 + 0.05 * t
+    }
+    const UP_ROLL: f64 = 0.2;
+
+    /// In-plane angle of the `down` tether: librating.
+    fn down_angle(t: f64) -> f64 {
+        -0.3 * (0.01 * t).cos()
+    }
+
+    /// A body on an orbit with an attachment 2 m above `O`, a two-element
+    /// tether `up` from it toward the zenith, tumbling in the orbit plane
+    /// tilted 0.2 rad out of it, and a one-element tether `down` toward the
+    /// nadir librating in the plane. Points: boom, up[1], payload, low.
+    pub(crate) fn orbiting(n: usize, dt: f64) -> RunRecord {
+        let samples = (0..n)
+            .map(|i| {
+                let t = i as f64 * dt;
+                let (r, v) = orbit(t);
+                let c = orbital_axes(r, v).unwrap();
+                let lambda = mat_mul(&euler_matrix(relative_angles(t)), &c);
+                let at = |x: [f64; 3]| {
+                    let d = apply_transpose(&c, x);
+                    [r[0] + d[0], r[1] + d[1], r[2] + d[2]]
+                };
+                let (a, b) = (up_angle(t), UP_ROLL);
+                let up = [
+                    LENGTH * a.cos() * b.cos(),
+                    LENGTH * a.sin() * b.cos(),
+                    LENGTH * b.sin(),
+                ];
+                let d = down_angle(t);
+                let boom = [2.0, 0.0, 0.0];
+                let points = [
+                    boom,
+                    [2.0 + up[0] / 2.0, up[1] / 2.0, up[2] / 2.0],
+                    [2.0 + up[0], up[1], up[2]],
+                    [2.0 - LENGTH * d.cos(), LENGTH * d.sin(), 0.0],
+                ];
+                let positions: Vec<f64> = points.iter().flat_map(|&x| at(x)).collect();
+                Sample {
+                    t,
+                    q: vec![],
+                    v: vec![],
+                    velocities: vec![0.0; positions.len()],
+                    positions,
+                    elements: vec![ElementState::default(); 3],
+                    energy: Default::default(),
+                    work: 0.0,
+                    momentum: Some(Momentum {
+                        linear: [3.0 * t, 4.0, 0.0],
+                        angular: [0.0, 0.0, 10.0 + 1e-3 * (t - 1.0).abs()],
+                    }),
+                    body: Some(BodyState {
+                        position: r,
+                        velocity: v,
+                        rotation: lambda.concat().try_into().unwrap(),
+                        angular_velocity: [0.0, 0.0, RATE],
+                    }),
+                }
+            })
+            .collect();
+        RunRecord {
+            model: "orbiting".into(),
+            dimensions: 3,
+            point_names: ["sat.boom", "up[1]", "payload", "low"]
+                .map(String::from)
+                .to_vec(),
+            element_names: ["up#1", "up#2", "down#1"].map(String::from).to_vec(),
+            element_ends: vec![(0, 1), (1, 2), (0, 3)],
+            samples,
+            stats: Stats::default(),
+            audit: EnergyAudit::default(),
+            outcome: Outcome::Completed,
+            statics: None,
+        }
+    }
+
+    #[test]
+    fn tethers_group_their_elements() {
+        let r = orbiting(2, 1.0);
+        let t = tethers(&r);
+        assert_eq!(
+            t,
+            vec![
+                Tether {
+                    name: "up".into(),
+                    from: 0,
+                    to: 2
+                },
+                Tether {
+                    name: "down".into(),
+                    from: 0,
+                    to: 3
+                }
+            ]
+        );
+    }
+
+    #[test]
+    fn orbital_coordinates_invert_the_inertial_positions() {
+        let r = orbiting(3, 100.0);
+        let s = &r.samples[2];
+        let f = frame(s);
+        let x = f.coords(point(s, 0));
+        for (a, b) in x.iter().zip([2.0, 0.0, 0.0]) {
+            assert!((a - b).abs() < 1e-8, "{x:?}");
+        }
+    }
+
+    #[test]
+    fn attitude_forms_agree_and_stay_continuous_over_an_orbit() {
+        // an orbit (2π/RATE ≈ 6283 s) in 80 s steps
+        let r = orbiting(80, 80.0);
+        let att = attitudes(&r);
+        assert_eq!(att.len(), 80);
+        assert!(att[0].quaternion[0] >= 0.0);
+        for (i, (s, a)) in r.samples.iter().zip(&att).enumerate() {
+            let lambda = matrix(&s.body.unwrap().rotation);
+            let from_q = quaternion_matrix(a.quaternion);
+            let from_euler = euler_matrix(a.euler_deg.map(f64::to_radians));
+            for k in 0..3 {
+                for l in 0..3 {
+                    assert!((from_q[k][l] - lambda[k][l]).abs() < 1e-12);
+                    assert!((from_euler[k][l] - lambda[k][l]).abs() < 1e-12);
+                }
+            }
+            let rel = relative_angles(s.t).map(f64::to_degrees);
+            for k in 0..3 {
+                assert!(
+                    (a.orbital_euler_deg[k] - rel[k]).abs() < 1e-9,
+                    "{a:?} vs {rel:?}"
+                );
+            }
+            if i > 0 {
+                let p = &att[i - 1];
+                let dot: f64 = a
+                    .quaternion
+                    .iter()
+                    .zip(p.quaternion)
+                    .map(|(x, y)| x * y)
+                    .sum();
+                assert!(dot > 0.9, "quaternion jumps at t = {}", s.t);
+                for k in 0..2 {
+                    assert!(
+                        (a.euler_deg[k] - p.euler_deg[k]).abs() < 30.0,
+                        "θ{} jumps: {:?} {:?}",
+                        k + 1,
+                        p,
+                        a
+                    );
+                }
+            }
+        }
+        // the body turned once with the orbit, so some angle went past ±180°
+        // and q0 changed sign
+        assert!(att.iter().any(|a| a.quaternion[0] < -0.5));
+        assert!(att
+            .iter()
+            .any(|a| a.euler_deg[..2].iter().any(|x| x.abs() > 180.0)));
+    }
+
+    #[test]
+    fn libration_measures_from_the_nearer_vertical_and_unwraps() {
+        let r = orbiting(200, 1.0); // `up` turns 10 rad
+        let l = librations(&r);
+        assert_eq!(l.len(), 2);
+        let (up, down) = (&l[0], &l[1]);
+        assert!(!up.toward_earth && down.toward_earth);
+        for (s, (u, d)) in r.samples.iter().zip(up.rows.iter().zip(&down.rows)) {
+            assert!(
+                (u[0] - up_angle(s.t).to_degrees()).abs() < 1e-6,
+                "{} {u:?}",
+                s.t
+            );
+            assert!((u[1] - UP_ROLL.to_degrees()).abs() < 1e-6);
+            assert!((u[2] - LENGTH).abs() < 1e-6);
+            assert!((d[0] - down_angle(s.t).to_degrees()).abs() < 1e-6);
+            assert!(d[1].abs() < 1e-6);
+        }
+        assert!(up.rows.last().unwrap()[0] > 360.0);
+    }
+
+    #[test]
+    fn a_body_run_writes_its_tables_and_plots() {
+        use crate::output::{write_run, OutputError, OutputOptions};
+        let r = orbiting(200, 1.0);
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("o");
+        let opts = OutputOptions {
+            plots: true,
+            shape_times: vec![],
+        };
+        let written = write_run(&r, &out, &opts).unwrap();
+        let names: Vec<String> = written
+            .files
+            .iter()
+            .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        for f in [
+            "body.csv",
+            "orbital.csv",
+            "libration.csv",
+            "orbital-shape.png",
+            "orbital-shape.svg",
+            "libration.png",
+            "libration.svg",
+        ] {
+            assert!(names.iter().any(|n| n == f), "{f} not in {names:?}");
+        }
+        let lines = |f: &str| {
+            std::fs::read_to_string(out.join(f))
+                .unwrap()
+                .lines()
+                .count()
+        };
+        assert_eq!(lines("body.csv"), 201);
+        assert_eq!(lines("orbital.csv"), 1 + 200 * 4);
+        assert_eq!(lines("libration.csv"), 1 + 200 * 2);
+        let energy = std::fs::read_to_string(out.join("energy.csv")).unwrap();
+        assert!(energy.starts_with("t,kinetic,elastic,gravity,work,total,px,py,pz,hx,hy,hz\n"));
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["libration"][0]["reference"], "zenith");
+        assert_eq!(summary["libration"][1]["reference"], "nadir");
+        assert_eq!(summary["momentum_audit"]["linear"]["max_abs_change"], 597.0);
+
+        // a body needs three dimensions, and every sample its state
+        let mut flat = r.clone();
+        flat.dimensions = 2;
+        flat.samples
+            .iter_mut()
+            .for_each(|s| s.positions.truncate(8));
+        flat.samples
+            .iter_mut()
+            .for_each(|s| s.velocities.truncate(8));
+        let e = write_run(&flat, &out, &opts).unwrap_err();
+        assert!(matches!(e, OutputError::InvalidRecord(_)), "{e}");
+        let mut mixed = r.clone();
+        mixed.samples[5].body = None;
+        let e = write_run(&mixed, &out, &opts).unwrap_err();
+        assert!(e.to_string().contains("t = 5 lacks a body state"), "{e}");
+        let mut mixed = r;
+        mixed.samples[7].momentum = None;
+        let e = write_run(&mixed, &out, &opts).unwrap_err();
+        assert!(e.to_string().contains("t = 7 lacks momentum"), "{e}");
+    }
+
+    #[test]
+    fn momentum_audit_over_the_samples() {
+        let r = orbiting(3, 1.0); // t = 0, 1, 2
+        let m = momentum_audit(&r).unwrap();
+        assert_eq!(m.linear.initial, [0.0, 4.0, 0.0]);
+        assert_eq!(m.linear.max_abs_change, 6.0);
+        assert_eq!(m.linear.max_change_time, 2.0);
+        assert_eq!(m.linear.relative, 1.5);
+        assert_eq!(m.linear.final_change, 6.0);
+        // |ΔH| = 1e-3 |t − 1| − 1e-3: 0 at t = 0 and 2, largest at t = 1
+        assert!((m.angular.max_abs_change - 1e-3).abs() < 1e-15);
+        assert_eq!(m.angular.max_change_time, 1.0);
+        assert!((m.angular.relative - 1e-3 / 10.001).abs() < 1e-12);
+        assert!(m.angular.final_change.abs() < 1e-15);
+        let mut point = r.clone();
+        for s in &mut point.samples {
+            s.momentum = None;
+        }
+        assert_eq!(momentum_audit(&point), None);
+    }
 
     #[test]
     fn unwrapping_keeps_angles_continuous() {

@@ -762,8 +762,13 @@ impl Figure for OrbitalShape<'_> {
         let r = self.r;
         root.fill(&WHITE).msg()?;
         let title = format!(
-            "{}: tether in the orbital frame, relative to the body's point O{}",
+            "{}: {} in the orbital frame, relative to the body's point O{}",
             r.model,
+            if body::tethers(r).len() > 1 {
+                "tethers"
+            } else {
+                "tether"
+            },
             outcome_note(r)
         );
         let body_area = root.titled(&title, font(TITLE)).msg()?;
@@ -868,8 +873,13 @@ impl Figure for LibrationPlot<'_> {
         let r = self.r;
         root.fill(&WHITE).msg()?;
         let title = format!(
-            "{}: libration of the tether chord in the orbital frame{}",
+            "{}: libration of the {} in the orbital frame{}",
             r.model,
+            if self.librations.len() > 1 {
+                "tether chords"
+            } else {
+                "tether chord"
+            },
             outcome_note(r)
         );
         let body_area = root.titled(&title, font(TITLE)).msg()?;
