@@ -17,8 +17,9 @@ towing, 0.5 s up to 4.5 s -- before the first slack near 4.7 s -- for the
 tension-only spec) and over the payload (falling-5kg, tension-only) or every
 point (towing: its named nodes, tug and cargo, weigh 7 and 8 t and hardly
 feel the tether) of the Euclidean position error against a reference:
-tros dop853 at rtol 1e-13, atol 1e-14, cross-checked against tros dop853 at
-rtol 1e-12 and SciPy DOP853 at rtol 1e-13 (bench/results/validation.json).
+tros dop853 at rtol 1e-13, atol 1e-13 (atol 1e-14 drives its step count
+up 4x into rounding noise), cross-checked against tros dop853 at rtol 1e-12
+and SciPy DOP853 at rtol 1e-13, atol 1e-13 (bench/results/validation.json).
 Energy drift: max |E(t) - E(0)| over the output samples (every 0.01 s;
 0.005 s for towing) of the whole run, for every tool alike.
 Cost: wall time of the integration alone (tros: summary.json's
@@ -62,7 +63,7 @@ CHECKPOINTS = {
 # whose positions the error is taken over: the payload, or for towing (two
 # heavy sliding ends that barely feel the tether) every point of the system
 ERROR_NODES = {"falling-5kg": "named", "towing": "all", "falling-5kg-tension-only": "named"}
-REF = dict(method="dop853", rtol=1e-13, atol=1e-14)
+REF = dict(method="dop853", rtol=1e-13, atol=1e-13)
 PAPER = dict(rtol=1e-11, atol=1e-12)
 ENV1 = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
@@ -261,7 +262,7 @@ def plot_all():
         for r in pr:
             series.setdefault((r["tool"], r["method"]), []).append(r)
         fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), sharey=True)
-        floor = 1e-13
+        floor = 1e-12
         for si, ((tool, method), rs) in enumerate(sorted(series.items())):
             key = (lambda r: -float(r["rtol"])) if rs[0]["rtol"] else (lambda r: -float(r["step"] or 0))
             rs.sort(key=key)
@@ -393,6 +394,79 @@ def summarize():
     return out
 
 
+# ---------------------------------------------------------------- head to head
+def head_to_head(rounds):
+    """The comparisons behind the goals, re-measured interleaved (A, B, A, B,
+    ...) so that both sides see the same load on a shared machine."""
+    tros, sp, md = read_rows("tros.csv"), read_rows("scipy.csv"), read_rows("moordyn.csv")
+    pairs = []
+    for problem in ("falling-5kg", "towing"):
+        cps = CHECKPOINTS[problem]
+        keep = ERROR_NODES[problem]
+        rt, at = PAPER["rtol"], PAPER["atol"]
+        sides = [("tros", m, (lambda m=m, p=problem: tros_run(p, m, rt, at, CHECKPOINTS[p], keep=ERROR_NODES[p])))
+                 for m in ("rkf45", "dop853")]
+        sides += [("scipy", m, (lambda m=m, p=problem: scipy_run(p, m, rt, at, CHECKPOINTS[p],
+                                                                  all_nodes=ERROR_NODES[p] == "all")))
+                  for m in ("RK45", "DOP853")]
+        pairs.append((problem, sides))
+    problem = "falling-5kg-tension-only"
+    prt = [r for r in tros if r["problem"] == problem]
+    sides = []
+    for r in md:
+        if r["method"] != "RK4" or not r["payload_error_m"] or float(r["step"]) not in (0.001, 0.0005):
+            continue
+        c = cheapest_within(prt, float(r["payload_error_m"]))
+        dt = float(r["step"])
+        sides.append(("moordyn", f"RK4 dt {dt:g}",
+                      lambda dt=dt: moordyn_run(problem, "RK4", dt, CHECKPOINTS[problem], blowup=0.1)))
+        if c:
+            m, rt, at = c["method"], float(c["rtol"]), float(c["atol"])
+            sides.append(("tros", f"{m} rtol {rt:g}",
+                          lambda m=m, rt=rt, at=at: tros_run(problem, m, rt, at, CHECKPOINTS[problem])))
+    if sides:
+        pairs.append((problem, sides))
+    out = {}
+    for problem, sides in pairs:
+        walls = {(t, m): [] for t, m, _ in sides}
+        last = {}
+        for k in range(rounds):
+            for t, m, fn in sides:
+                res = fn()
+                walls[(t, m)].append(res.get("wall_s"))
+                last[(t, m)] = res
+                log(f"  [{problem}] round {k + 1}: {t} {m}: {res.get('wall_s')} s")
+        ref = refs_cache(problem)
+        out[problem] = {f"{t} {m}": dict(walls_s=w, median_s=statistics.median(w),
+                                          rhs_evals=last[(t, m)].get("rhs_evals"),
+                                          steps=last[(t, m)].get("steps"),
+                                          error_m=pos_error(last[(t, m)].get("payload", {}), ref),
+                                          energy_drift_J=last[(t, m)].get("energy_drift_J"))
+                        for (t, m), w in walls.items() if all(x is not None for x in w)}
+    (RESULTS / "head-to-head.json").write_text(json.dumps(out, indent=1))
+    log(f"wrote {RESULTS / 'head-to-head.json'}")
+    for problem, d in out.items():
+        log(f"{problem}:")
+        for k, v in d.items():
+            log(f"  {k:28s} median {v['median_s']:.4g} s  error {v['error_m']!s:>10}  RHS {v['rhs_evals']}")
+
+
+_REFS = {}
+
+
+def refs_cache(problem):
+    """Reference positions (the checkpoints' error nodes) for a problem."""
+    if problem not in _REFS:
+        ref = tros_run(problem, REF["method"], REF["rtol"], REF["atol"], CHECKPOINTS[problem], keep="all")
+        named = {n["name"] for n in tomllib_load(MODELS / f"{problem}.toml").get("node", [])}
+        if ERROR_NODES[problem] == "named":
+            _REFS[problem] = {c: {nm: x for nm, x in nodes.items() if nm in named}
+                              for c, nodes in ref["payload"].items()}
+        else:
+            _REFS[problem] = ref["payload"]
+    return _REFS[problem]
+
+
 # ---------------------------------------------------------------- main
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -401,6 +475,9 @@ def main():
     ap.add_argument("--problems", default="falling-5kg,towing,falling-5kg-tension-only")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--plot-only", action="store_true")
+    ap.add_argument("--validate-only", action="store_true", help="only the reference and its cross-checks")
+    ap.add_argument("--head-to-head", type=int, metavar="ROUNDS", default=None,
+                    help="only re-measure the goal comparisons, interleaved, ROUNDS times (uses the CSVs)")
     ap.add_argument("--no-validate", action="store_true", help="skip the SciPy DOP853 cross-check of the reference")
     a = ap.parse_args()
     ensure_venv()
@@ -411,6 +488,9 @@ def main():
     tools = a.tools.split(",")
     problems = a.problems.split(",")
     build_tros()
+    if a.head_to_head:
+        head_to_head(a.head_to_head)
+        return
     RESULTS.mkdir(parents=True, exist_ok=True)
     if a.quick:
         rtols = [1e-5, 1e-7, 1e-9, 1e-11]
@@ -447,9 +527,9 @@ def main():
         loose = tros_run(problem, "dop853", 1e-12, 1e-13, cps, keep="all")
         v["tros_dop853_rtol1e-12_vs_reference_m"] = pos_error(loose["payload"], ref["payload"])
         log(f"  tros dop853 1e-12 vs reference (all nodes): {v['tros_dop853_rtol1e-12_vs_reference_m']:.3e} m")
-        if "scipy" in tools and not a.no_validate and not a.quick:
-            log("  cross-check: SciPy DOP853 rtol 1e-13 atol 1e-14 (all nodes)")
-            sp = scipy_run(problem, "DOP853", 1e-13, 1e-14, cps, all_nodes=True)
+        if ("scipy" in tools and not a.no_validate and not a.quick) or a.validate_only:
+            log(f"  cross-check: SciPy DOP853 rtol {REF['rtol']:g} atol {REF['atol']:g} (all nodes)")
+            sp = scipy_run(problem, "DOP853", REF["rtol"], REF["atol"], cps, all_nodes=True)
             v["scipy_dop853_rtol1e-13_vs_reference_m"] = pos_error(sp["payload"], ref["payload"])
             v["scipy_energy0_J"] = sp.get("energy0_J")
             v["scipy_dop853_wall_s"] = sp.get("wall_s")
@@ -457,6 +537,8 @@ def main():
                 f"{v['scipy_dop853_rtol1e-13_vs_reference_m']:.3e} m; E(0) scipy {sp.get('energy0_J')!r} "
                 f"tros {ref['energy0_J']!r}")
         vpath.write_text(json.dumps(validation, indent=1, sort_keys=True))
+    if a.validate_only:
+        return
 
     if "tros" in tools:
         rows = []
@@ -478,10 +560,13 @@ def main():
                 continue  # MoorDyn's problem; SciPy would integrate across the kinks blindly
             for method in ("RK45", "DOP853"):
                 for r in scipy_rtols:
+                    if method == "RK45" and r < PAPER["rtol"]:
+                        continue  # RK45 below the paper's tolerance: minutes per point
                     rt, at = tol(r)
+                    paper = (rt, at) == (PAPER["rtol"], PAPER["atol"])
                     res = repeated(lambda: scipy_run(problem, method, rt, at, CHECKPOINTS[problem],
                                                      all_nodes=ERROR_NODES[problem] == "all"),
-                                   1 if a.quick else min(repeat, 3))
+                                   1 if a.quick else min(repeat, 3), slow=1e9 if paper else 5.0)
                     rows.append(row(problem, "scipy", method, rt, at, None, res, refs[problem]))
                     log(f"[{problem}] scipy {method} rtol {rt:g}: {res.get('wall_s')} s ({res.get('runs')} runs), "
                         f"{res.get('rhs_evals')} RHS, {res.get('steps')} steps, "
@@ -514,6 +599,9 @@ def main():
             w.writerows(srows)
     plot_all()
     summarize()
+    if not a.quick and set(tools) >= {"tros", "scipy", "moordyn"}:
+        log("head to head (interleaved, 3 rounds):")
+        head_to_head(3)
 
 
 if __name__ == "__main__":
