@@ -126,8 +126,17 @@ pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
         );
         if let Some(m) = momentum_audit(&record) {
             let (h, p) = (&m.angular, &m.linear);
+            // what gravity alone does to each (external forces aside)
+            let (h_note, p_note) = match system.gravity {
+                tros_spec::Gravity::None => ("", ""),
+                tros_spec::Gravity::Uniform(_) => (
+                    " (not conserved: uniform gravity)",
+                    " (not conserved: gravity)",
+                ),
+                tros_spec::Gravity::Central { .. } => ("", " (not conserved: gravity)"),
+            };
             println!(
-                "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s",
+                "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s{h_note}; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s{p_note}",
                 norm(h.initial), h.relative, h.max_change_time,
                 norm(p.initial), p.relative, p.max_change_time
             );

@@ -3,6 +3,18 @@
 //! paper's figures (node coordinates against time, tether shapes at chosen
 //! times, total energy against time), as PNG and SVG.
 //!
+//! A run whose samples carry a rigid body's state ([`crate::Sample::body`])
+//! also gets `body.csv` (position, velocity, attitude as a quaternion and as
+//! the paper's angles, inertial and relative to the orbital axes, angular
+//! velocity), and, when the body is on an orbit (`R × V ≠ 0` at the first
+//! sample), `orbital.csv` (every point relative to the body's reference point
+//! in its orbital axes), `libration.csv` (each tether's in-plane and
+//! out-of-plane angle from the local vertical) and the plots `orbital-shape`
+//! and `libration`; `energy.csv` gains momentum columns and `summary.json` a
+//! `momentum_audit` and a `libration` range. Conventions: the `body` module
+//! (`runtime/src/output/body.rs`) and the README's outputs table. Runs
+//! without a body write exactly the files above.
+//!
 //! Everything is written atomically: into a fresh sibling directory
 //! `<dir>.tmp-<pid>` first, which replaces `dir` only once every file has been
 //! written. A failed write removes its temporary directory and leaves any
@@ -32,7 +44,8 @@ pub struct OutputOptions {
     /// Draw `coordinates`, `shapes` and `energy` plots (PNG and SVG).
     pub plots: bool,
     /// Times whose tether shapes are drawn: the sample nearest to each. Empty
-    /// means five samples spread evenly over the run.
+    /// means five samples spread evenly over the run (`orbital-shape`: eight,
+    /// also when the times pick fewer than two samples).
     pub shape_times: Vec<f64>,
 }
 
@@ -113,7 +126,8 @@ fn io_err(path: &Path) -> impl FnOnce(io::Error) -> OutputError + '_ {
 
 /// Write `record` into the folder `dir` (created, or replaced as a whole).
 ///
-/// Files: `nodes.csv`, `elements.csv`, `energy.csv`, the plots when
+/// Files: `nodes.csv`, `elements.csv`, `energy.csv`, for a body run
+/// `body.csv`, `orbital.csv` and `libration.csv`, the plots when
 /// `opts.plots`, and `summary.json` last. A diverged run is written like a
 /// completed one, with the samples it has; its summary says how it ended.
 pub fn write_run(
