@@ -185,10 +185,9 @@ fn torque_free_tumble_conserves_momentum_and_energy_in_both_parametrisations() {
     assert!(dw <= SLACK * (ew + qw) + floor, "ω differs by {dw:e}");
     // Conserved quantities can drift no more than the state errors allow:
     // H = Λᵀ J ω gives |ΔH|/|H| ≤ 3 |ΔΛ|_max + (C/A) |Δω|/|ω|, and
-    // E = ½ ωᵀ J ω gives |ΔE|/E ≤ 2 (C/A) |Δω|/|ω| (|ω| ≥ 0.5 rad/s
-    // throughout: ω² = (2T B − H² … ) stays near its start below the
-    // separatrix), with SLACK on the error estimates, plus the rounding
-    // floor of sums of O(1e2) terms.
+    // E = ½ ωᵀ J ω gives |ΔE|/E ≤ 2 (C/A) |Δω|/|ω|, with |ω| ≥ 0.4 rad/s
+    // throughout (|ω|² ≥ 2T/C = 0.22 rad²/s²); SLACK on the error
+    // estimates, plus the rounding floor of sums of O(1e2) terms.
     let ratio = MOMENTS[2] / MOMENTS[0];
     for (what, h, e, l, w) in [("euler", eh, ee, el, ew), ("quaternion", qh, qe, ql, qw)] {
         let bound_h = SLACK * (3.0 * l + ratio * w / 0.4) + 1e-13;
