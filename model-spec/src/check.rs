@@ -1081,7 +1081,31 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     if let Some(item) = root.get("initial") {
         initial = None;
         if let Some(t) = ctx.table(item, "initial".into(), INITIAL_KEYS) {
-            match ctx.choice(&t, "state", &["as-given", "static"]) {
+            match ctx.choice(&t, "state", &["as-given", "static", "relative-equilibrium"]) {
+                Some(Some("relative-equilibrium")) => {
+                    let span = t.get("state").map_or(0..0, |i| i.span.clone());
+                    if let Some(h) = t.key_span("held") {
+                        ctx.error(
+                            h,
+                            "initial.held",
+                            "unused: held goes with state = \"static\"",
+                        );
+                    } else if !has_body {
+                        ctx.error(
+                            span,
+                            "initial.state",
+                            "state = \"relative-equilibrium\" is the rest state in a body's orbital axes; it needs a [[body]]",
+                        );
+                    } else if matches!(gravity, Some(Gravity::None | Gravity::Uniform(_))) {
+                        ctx.error(
+                            span,
+                            "initial.state",
+                            "state = \"relative-equilibrium\" needs [gravity] central (an orbit to rest in)",
+                        );
+                    } else {
+                        initial = Some(Initial::RelativeEquilibrium);
+                    }
+                }
                 Some(None | Some("as-given")) => {
                     if let Some(span) = t.key_span("held") {
                         ctx.error(
@@ -1098,7 +1122,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                     ctx.error(
                         span,
                         "initial.state",
-                        format!("state = \"static\" is {with_body}; expected \"as-given\""),
+                        format!("state = \"static\" is {with_body}; expected \"as-given\" or \"relative-equilibrium\""),
                     );
                 }
                 Some(Some(_)) => {

@@ -301,6 +301,7 @@ struct Initial {
 enum StateWord {
     AsGiven,
     Static,
+    RelativeEquilibrium,
 }
 
 #[derive(JsonSchema)]

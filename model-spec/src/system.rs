@@ -328,6 +328,13 @@ pub enum Initial {
     /// Static equilibrium found first by Newton with the listed points held at
     /// their given positions, then released at rest.
     Static { held: Vec<usize> },
+    /// A system with a body in the central field, at rest in the orbital
+    /// axes of the body: the body keeps its given position and attitude,
+    /// the nodes and the orbit rate are solved for so that every mass is in
+    /// equilibrium in the frame turning about the orbit normal (gravity with
+    /// its gradient, elastic and centrifugal forces; Coriolis vanishes at
+    /// rest), and the whole system is released in that rigid rotation.
+    RelativeEquilibrium,
 }
 
 /// Time-integration method (`solver.method`).

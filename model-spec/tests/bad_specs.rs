@@ -561,7 +561,7 @@ t_end = 1.0
 "#,
         errors: &[
             "unknown-words.toml:19:7: tether.rope.law: unknown law \"elastic\"; expected one of: \"bilateral\", \"tension-only\"",
-            "unknown-words.toml:21:9: initial.state: unknown state \"relaxed\"; expected one of: \"as-given\", \"static\"",
+            "unknown-words.toml:21:9: initial.state: unknown state \"relaxed\"; expected one of: \"as-given\", \"static\", \"relative-equilibrium\"",
             "unknown-words.toml:23:10: solver.method: unknown method \"euler\"; expected one of: \"rkf45\", \"dopri5\", \"dop853\"",
         ],
     },
@@ -887,7 +887,49 @@ t_end = 1.0
             "body-restrictions.toml:14:1: anchor.pin: anchors are not supported with a rigid body yet",
             "body-restrictions.toml:21:14: node.bead.constraint: node constraints are not supported with a rigid body yet",
             "body-restrictions.toml:23:8: node.sat.name: duplicate name: \"sat\" is already the name of the body on line 5",
-            "body-restrictions.toml:27:9: initial.state: state = \"static\" is not supported with a rigid body yet; expected \"as-given\"",
+            "body-restrictions.toml:27:9: initial.state: state = \"static\" is not supported with a rigid body yet; expected \"as-given\" or \"relative-equilibrium\"",
+        ],
+    },
+    Case {
+        file: "relative-equilibrium-needs-orbit.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[gravity]
+uniform = [0.0, 0.0, -9.81]
+[[body]]
+name = "sat"
+mass = 10.0
+principal_moments = [1.0, 1.0, 1.0]
+position = [0.0, 0.0, 0.0]
+[initial]
+state = "relative-equilibrium"
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "relative-equilibrium-needs-orbit.toml:12:9: initial.state: state = \"relative-equilibrium\" needs [gravity] central (an orbit to rest in)",
+        ],
+    },
+    Case {
+        file: "relative-equilibrium-needs-body.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[gravity]
+central = {}
+[[node]]
+name = "ball"
+mass = 1.0
+position = [7e6, 0.0, 0.0]
+[initial]
+state = "relative-equilibrium"
+held = ["ball"]
+[solver]
+t_end = 1.0
+"#,
+        errors: &[
+            "relative-equilibrium-needs-body.toml:12:1: initial.held: unused: held goes with state = \"static\"",
         ],
     },
     Case {

@@ -1,11 +1,13 @@
 //! The tros runtime. It owns the [`Model`] trait that generated kernels
 //! implement, the integrators (RKF45, Dormand–Prince 5(4) and DOP853 with
-//! error control and event location), the Newton solver for statics, the
+//! error control and event location), the Newton solver for statics and for the relative
+//! equilibrium of an orbiting body, the
 //! energy audit, and the writers of results, plots and summaries. It knows
 //! nothing of any particular model.
 
 pub mod integrate;
 pub mod model;
+pub mod orbital;
 pub mod output;
 pub mod record;
 pub mod simulate;

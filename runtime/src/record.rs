@@ -78,6 +78,14 @@ pub struct StaticReport {
     /// Max-norm of the residual force at the solution (N).
     pub residual: f64,
     pub held: Vec<String>,
+    /// For a relative equilibrium: the rotation rate Ω (rad/s) and the body's
+    /// residual radial (m/s²) and angular (rad/s²) accelerations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub orbit_rate: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_radial_residual: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub body_angular_residual: Option<f64>,
 }
 
 /// Everything a run produced.

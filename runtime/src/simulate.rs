@@ -162,6 +162,19 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
     let (mut q, v) = system.initial_state();
     match &system.initial {
         Initial::AsGiven => Ok((q, v, None)),
+        Initial::RelativeEquilibrium => {
+            let eq = crate::orbital::relative_equilibrium(system, model)
+                .map_err(|e| RunError::Statics(e, None))?;
+            let report = StaticReport {
+                iterations: eq.iterations,
+                residual: eq.residual,
+                held: Vec::new(),
+                orbit_rate: Some(eq.rate),
+                body_radial_residual: Some(eq.body_radial),
+                body_angular_residual: Some(eq.body_angular),
+            };
+            Ok((eq.q, eq.v, Some(report)))
+        }
         Initial::Static { held } => {
             if let Some(&bad) = held.iter().find(|&&i| i >= system.points.len()) {
                 return Err(RunError::Setup(format!(
@@ -186,6 +199,7 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
                     .iter()
                     .map(|&i| system.points[i].name.clone())
                     .collect(),
+                ..StaticReport::default()
             };
             Ok((sol.q, vec![0.0; system.n_dof], Some(report)))
         }

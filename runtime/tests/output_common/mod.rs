@@ -124,6 +124,7 @@ pub fn record(dims: usize) -> RunRecord {
             iterations: 4,
             residual: 1e-10,
             held: vec!["pin".into()],
+            ..Default::default()
         }),
     }
 }
