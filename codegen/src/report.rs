@@ -461,7 +461,10 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
         });
     }
     out.push(KindSection {
-        title: format!("rigid body `{}` ({:?}, {:?})", b.name, b.formulation, b.attitude),
+        title: format!(
+            "rigid body `{}` ({:?}, {:?})",
+            b.name, b.formulation, b.attitude
+        ),
         instances: format!(
             "Coordinates $q_B$ = (R₀, attitude) at q[{}..], velocities $u$ at v[{}..]; \\
              $F_{{a,k}}$ are the element forces on attachment k.",
