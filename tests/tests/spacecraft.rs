@@ -397,10 +397,13 @@ fn tethered_satellite_one_orbit_in_both_formulations() {
         assert!(e_rel < 1e-12, "{e_rel:e}");
         assert!(worst_h < 1e-12, "{worst_h:e}");
     }
-    // Same inertial positions at every output time. The global error of
-    // each run at these tolerances is ~1e-5 m on the vibrating interior
-    // nodes (their ~100 rad/s axial modes), ~1e-6 m on the payload; the
-    // difference between the formulations must stay within that.
+    // Same inertial positions at every output time, within the integrator's
+    // global error: each run against itself at rtol 1e-12, atol 1e-13
+    // (measured with `tros run`, 2026-12-13) differs by 1.6e-5 m (body
+    // frame) and 4.3e-5 m (inertial) at the payload, 1.4e-4 m at the worst
+    // (vibrating) interior node; the inertial run carries 7e6 m coordinates,
+    // whose rounding (ε·7e6 ≈ 1.5e-9 m a step over ~3.8e6 steps) is part of
+    // that. The formulations differ by 6.8e-6 m (payload) and 1.3e-4 m.
     let mut worst = 0.0f64;
     let mut worst_payload = 0.0f64;
     let payload = bf.point_names.iter().position(|n| n == "payload").unwrap();
