@@ -259,6 +259,17 @@ fn kind_name(k: &PointKind) -> &'static str {
     }
 }
 
+/// An element end's kind; a body's attachment reads its frame position.
+fn end_name(k: &crate::lower::ElementKernel, end: usize) -> &'static str {
+    if k.attached[end].is_some() {
+        "attached to a body"
+    } else if end == 0 {
+        kind_name(&k.kind_a)
+    } else {
+        kind_name(&k.kind_b)
+    }
+}
+
 fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
     let g = &ir.graph;
     ir.elements
@@ -317,8 +328,8 @@ fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
                     "{law}, EF = {} N, l = {} m, ends {} – {}",
                     k.ea,
                     k.rest_length,
-                    kind_name(&k.kind_a),
-                    kind_name(&k.kind_b)
+                    end_name(k, 0),
+                    end_name(k, 1)
                 ),
                 instances: format!(
                     "{count} element(s), first `{first}`, in {} run(s).",
