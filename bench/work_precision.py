@@ -41,6 +41,7 @@ import pathlib
 import statistics
 import subprocess
 import sys
+import shutil
 import tempfile
 import time
 
@@ -55,16 +56,28 @@ MODELS = ROOT / "model-spec" / "models"
 COLUMNS = ["problem", "tool", "method", "rtol", "atol", "step", "wall_s", "rhs_evals", "steps",
            "payload_error_m", "energy_drift_J", "peak_rss_kb"]
 
+# a problem is a bundled spec, optionally cut short (--t-end): the tension-only
+# tether to 4.6 s is its smooth part, before the first slack near 4.7 s
+SPEC_OF = {"falling-5kg-tension-only-to-4.6s": ("falling-5kg-tension-only", 4.6)}
+
+
+def spec_of(problem):
+    return SPEC_OF.get(problem, (problem, None))
+
+
 CHECKPOINTS = {
     "falling-5kg": [float(t) for t in range(1, 13)],
     "towing": [round(0.1 * k, 10) for k in range(1, 19)],
     "falling-5kg-tension-only": [0.5 * k for k in range(1, 10)],
+    "falling-5kg-tension-only-to-4.6s": [0.5 * k for k in range(1, 10)],
 }
 # whose positions the error is taken over: the payload, or for towing (two
 # heavy sliding ends that barely feel the tether) every point of the system
-ERROR_NODES = {"falling-5kg": "named", "towing": "all", "falling-5kg-tension-only": "named"}
+ERROR_NODES = {"falling-5kg": "named", "towing": "all", "falling-5kg-tension-only": "named",
+               "falling-5kg-tension-only-to-4.6s": "named"}
 REF = dict(method="dop853", rtol=1e-13, atol=1e-13)
 PAPER = dict(rtol=1e-11, atol=1e-12)
+TENSION_ONLY = ("falling-5kg-tension-only", "falling-5kg-tension-only-to-4.6s")
 ENV1 = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
 
@@ -84,8 +97,23 @@ def ensure_venv():
     os.execv(str(VPY), [str(VPY), str(pathlib.Path(__file__).resolve())] + sys.argv[1:])
 
 
-def build_tros():
+def build_tros(binary=None):
+    """Build tros and run a private copy of the binary, so that a rebuild by
+    someone else in the same working tree cannot swap it mid-run."""
+    global TROS
+    if binary:
+        TROS = pathlib.Path(binary).resolve()
+        return
     subprocess.run(["cargo", "build", "--release", "-q", "-p", "tros"], cwd=ROOT, check=True)
+    import hashlib
+    src = ROOT / "target" / "release" / "tros"
+    digest = hashlib.sha256(src.read_bytes()).hexdigest()[:12]
+    dst = ROOT / "target" / "bench-tros" / f"tros-{digest}"
+    if not dst.exists():
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(src, dst)
+    TROS = dst
+    log(f"tros binary: {dst}")
 
 
 def run_child(cmd, cwd=None):
@@ -107,11 +135,12 @@ def run_child(cmd, cwd=None):
 
 # ---------------------------------------------------------------- tros
 def tros_run(problem, method, rtol, atol, checkpoints, keep=None):
-    spec = MODELS / f"{problem}.toml"
+    name, t_end = spec_of(problem)
+    spec = MODELS / f"{name}.toml"
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / "out"
         cmd = [str(TROS), "run", str(spec), "--method", method, "--rtol", repr(rtol), "--atol", repr(atol),
-               "--out", str(out), "--quiet", "--no-plots"]
+               "--out", str(out), "--quiet", "--no-plots"] + (["--t-end", repr(t_end)] if t_end else [])
         _, pwall, rss, rc = run_child(cmd)
         if rc != 0 or not (out / "summary.json").exists():
             return dict(status=f"exit {rc}", wall_s=None, rss=rss)
@@ -160,13 +189,15 @@ def peer_run(script, args):
 
 
 def scipy_run(problem, method, rtol, atol, checkpoints, all_nodes=False):
-    args = [MODELS / f"{problem}.toml", "--method", method, "--rtol", repr(rtol), "--atol", repr(atol),
-            "--checkpoints", ",".join(map(repr, checkpoints))]
+    name, t_end = spec_of(problem)
+    args = ([MODELS / f"{name}.toml"] + (["--t-end", repr(t_end)] if t_end else []) + ["--method", method, "--rtol", repr(rtol), "--atol", repr(atol),
+            "--checkpoints", ",".join(map(repr, checkpoints))])
     return peer_run("scipy_peer.py", args + (["--all-nodes"] if all_nodes else []))
 
 
-def moordyn_run(problem, scheme, dt, checkpoints, blowup=None, t_end=None):
-    args = [MODELS / f"{problem}.toml", "--dt", repr(dt), "--scheme", scheme,
+def moordyn_run(problem, scheme, dt, checkpoints, blowup=None):
+    name, t_end = spec_of(problem)
+    args = [MODELS / f"{name}.toml", "--dt", repr(dt), "--scheme", scheme,
             "--checkpoints", ",".join(map(repr, checkpoints))]
     if blowup is not None:
         args += ["--blowup", repr(blowup)]
@@ -243,54 +274,69 @@ def plot_all():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     rows = []
+    own = {"tros.csv", "scipy.csv", "moordyn.csv"}
     for path in sorted(glob.glob(str(RESULTS / "*.csv"))):
-        if path.endswith("moordyn-stability.csv"):
-            continue
         with open(path) as f:
             r = csv.DictReader(f)
             if not set(COLUMNS) <= set(r.fieldnames or []):
-                continue
-            rows += list(r)
+                continue  # not a work-precision table (build times, checkpoints, ...)
+            src = os.path.basename(path)
+            for x in r:
+                if x["method"].endswith("-reference"):
+                    continue
+                x["source"] = "" if src in own else src
+                rows.append(x)
     problems = sorted({r["problem"] for r in rows})
     colors = {"tros": "tab:blue", "scipy": "tab:orange", "moordyn": "tab:green"}
-    markers = ["o", "s", "^", "D", "v", "P", "X", "*"]
+    spare = ["tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
+    markers = ["o", "s", "^", "D", "v", "P", "X", "*", "h", "<", ">"]
+    floor = 1e-12
     for problem in problems:
         pr = [r for r in rows if r["problem"] == problem and r["payload_error_m"] and r["wall_s"]]
         if not pr:
             continue
         series = {}
         for r in pr:
-            series.setdefault((r["tool"], r["method"]), []).append(r)
-        fig, axes = plt.subplots(1, 2, figsize=(13, 5.5), sharey=True)
-        floor = 1e-12
-        for si, ((tool, method), rs) in enumerate(sorted(series.items())):
-            key = (lambda r: -float(r["rtol"])) if rs[0]["rtol"] else (lambda r: -float(r["step"] or 0))
-            rs.sort(key=key)
-            base = tool.split("-")[0] if tool not in colors else tool
-            color = colors.get(tool, None)
+            series.setdefault((r["source"], r["tool"], r["method"]), []).append(r)
+        fig, axes = plt.subplots(1, 2, figsize=(13, 6.5), sharey=True)
+        handles = []
+        for si, ((src, tool, method), rs) in enumerate(sorted(series.items())):
+            if rs[0]["rtol"]:
+                rs.sort(key=lambda r: -float(r["rtol"]))
+            else:
+                rs.sort(key=lambda r: -float(r["step"] or 0))
+            if src:
+                key = src + tool
+                if key not in colors:
+                    colors[key] = spare[len([k for k in colors if k not in ("tros", "scipy", "moordyn")]) % len(spare)]
+                color, ls, mfc = colors[key], ":", "none"
+                label = f"{tool} {method} [{src}]"
+            else:
+                color, ls, mfc = colors.get(tool, "black"), "-" if tool == "tros" else "--", None
+                label = f"{tool} {method}" + (" (fixed step)" if tool == "moordyn" else "")
             mk = markers[si % len(markers)]
-            label = f"{tool} {method}"
             for ax, xcol in zip(axes, ("wall_s", "rhs_evals")):
                 pts = [(float(r[xcol]), max(float(r["payload_error_m"]), floor), r) for r in rs if r[xcol]]
                 if not pts:
                     continue
-                line, = ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=mk, ms=5,
-                                  color=color, label=label, lw=1.2,
-                                  ls="-" if base in ("tros", "rust") else "--")
+                h, = ax.loglog([p[0] for p in pts], [p[1] for p in pts], marker=mk, ms=5, color=color,
+                               mfc=mfc, label=label, lw=1.2, ls=ls)
+                if ax is axes[0]:
+                    handles.append(h)
                 for x, y, r in pts:
-                    if r["rtol"] and abs(float(r["rtol"]) - PAPER["rtol"]) < 1e-20 and \
-                            r["atol"] and abs(float(r["atol"]) - PAPER["atol"]) < 1e-21:
-                        ax.loglog([x], [y], marker=mk, ms=11, mfc="none", mec="black", mew=1.5)
+                    if r["rtol"] and r["atol"] and abs(float(r["rtol"]) / PAPER["rtol"] - 1) < 1e-6 \
+                            and abs(float(r["atol"]) / PAPER["atol"] - 1) < 1e-6:
+                        ax.loglog([x], [y], marker="o", ms=12, mfc="none", mec="black", mew=1.3)
         axes[0].set_xlabel("wall time of the integration (s), median")
         axes[1].set_xlabel("right-hand-side evaluations")
         who = "every point" if ERROR_NODES.get(problem) == "all" else "payload"
         axes[0].set_ylabel(f"max position error ({who}) at the checkpoints (m)")
         for ax in axes:
             ax.grid(True, which="both", alpha=0.3)
-        axes[0].legend(fontsize=8, loc="best")
-        fig.suptitle(f"{problem}: work-precision (black ring: the paper's atol 1e-12, rtol 1e-11; "
-                     f"errors below {floor:g} m drawn at {floor:g})", fontsize=10)
-        fig.tight_layout()
+        fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+        fig.suptitle(f"{problem}: work-precision. Black ring: the paper's tolerances (atol 1e-12, rtol 1e-11); "
+                     f"errors below {floor:g} m (the reference's resolution) drawn at {floor:g}", fontsize=10)
+        fig.tight_layout(rect=(0, 0.04 + 0.025 * ((len(handles) + 2) // 3), 1, 1))
         out = RESULTS / f"work-precision-{problem}.png"
         fig.savefig(out, dpi=110)
         plt.close(fig)
@@ -326,7 +372,7 @@ def machine():
         pass
     info["cores"] = os.cpu_count()
     info["date"] = subprocess.run(["date"], capture_output=True, text=True).stdout.strip()
-    import numpy, scipy, matplotlib  # noqa: E401
+    import numpy, scipy  # noqa: E401
     from importlib.metadata import version
     info["python"] = sys.version.split()[0]
     info["numpy"], info["scipy"], info["moordyn"] = numpy.__version__, scipy.__version__, version("moordyn")
@@ -335,6 +381,7 @@ def machine():
     dirty = subprocess.run(["git", "-C", str(ROOT), "diff", "--quiet", "HEAD", "--", "cli", "codegen", "runtime",
                             "model-spec", "generated", "Cargo.toml", "Cargo.lock"]).returncode != 0
     info["tros_built_from"] = "the working tree, with uncommitted changes" if dirty else "HEAD"
+    info["tros_binary"] = TROS.name
     info["rustc"] = subprocess.run(["rustc", "--version"], capture_output=True, text=True).stdout.strip()
     return info
 
@@ -370,25 +417,27 @@ def summarize():
                     tros=c and f"{c['method']} rtol {c['rtol']}", tros_wall_s=c and fnum(c["wall_s"]),
                     tros_error_m=c and fnum(c["payload_error_m"]),
                     speedup=c and fnum(r["wall_s"]) / fnum(c["wall_s"])))
-    problem = "falling-5kg-tension-only"
-    pr = [r for r in tros if r["problem"] == problem]
-    if md and pr:
-        g = out.setdefault(problem, {})
-        for r in md:
-            e = fnum(r["payload_error_m"])
-            c = cheapest_within(pr, e) if e is not None else None
-            cd = None
-            if fnum(r["energy_drift_J"]) is not None:
-                okd = [t for t in pr if fnum(t["energy_drift_J"]) <= fnum(r["energy_drift_J"])]
-                cd = min(okd, key=lambda t: fnum(t["wall_s"])) if okd else None
-            g.setdefault("matched_moordyn", []).append(dict(
-                scheme=r["method"], step=r["step"], moordyn_wall_s=fnum(r["wall_s"]), moordyn_error_m=e,
-                moordyn_drift_J=fnum(r["energy_drift_J"]),
-                tros_same_error=c and f"{c['method']} rtol {c['rtol']}", tros_wall_s=c and fnum(c["wall_s"]),
-                speedup=c and fnum(r["wall_s"]) / fnum(c["wall_s"]),
-                tros_same_drift=cd and f"{cd['method']} rtol {cd['rtol']}",
-                tros_wall_same_drift_s=cd and fnum(cd["wall_s"]),
-                speedup_same_drift=cd and fnum(r["wall_s"]) / fnum(cd["wall_s"])))
+    for problem in TENSION_ONLY:
+        pr = [r for r in tros if r["problem"] == problem]
+        if md and pr:
+            g = out.setdefault(problem, {})
+            for r in md:
+                if r["problem"] != problem or not r["payload_error_m"]:
+                    continue  # diverged runs have no error and are not matched
+                e = fnum(r["payload_error_m"])
+                c = cheapest_within(pr, e) if e is not None else None
+                cd = None
+                if fnum(r["energy_drift_J"]) is not None:
+                    okd = [t for t in pr if fnum(t["energy_drift_J"]) <= fnum(r["energy_drift_J"])]
+                    cd = min(okd, key=lambda t: fnum(t["wall_s"])) if okd else None
+                g.setdefault("matched_moordyn", []).append(dict(
+                    scheme=r["method"], step=r["step"], moordyn_wall_s=fnum(r["wall_s"]), moordyn_error_m=e,
+                    moordyn_drift_J=fnum(r["energy_drift_J"]),
+                    tros_same_error=c and f"{c['method']} rtol {c['rtol']}", tros_wall_s=c and fnum(c["wall_s"]),
+                    speedup=c and fnum(r["wall_s"]) / fnum(c["wall_s"]),
+                    tros_same_drift=cd and f"{cd['method']} rtol {cd['rtol']}",
+                    tros_wall_same_drift_s=cd and fnum(cd["wall_s"]),
+                    speedup_same_drift=cd and fnum(r["wall_s"]) / fnum(cd["wall_s"])))
     (RESULTS / "summary.json").write_text(json.dumps(out, indent=1))
     log(f"wrote {RESULTS / 'summary.json'}")
     return out
@@ -398,34 +447,34 @@ def summarize():
 def head_to_head(rounds):
     """The comparisons behind the goals, re-measured interleaved (A, B, A, B,
     ...) so that both sides see the same load on a shared machine."""
-    tros, sp, md = read_rows("tros.csv"), read_rows("scipy.csv"), read_rows("moordyn.csv")
+    tros, md = read_rows("tros.csv"), read_rows("moordyn.csv")
     pairs = []
     for problem in ("falling-5kg", "towing"):
-        cps = CHECKPOINTS[problem]
-        keep = ERROR_NODES[problem]
         rt, at = PAPER["rtol"], PAPER["atol"]
-        sides = [("tros", m, (lambda m=m, p=problem: tros_run(p, m, rt, at, CHECKPOINTS[p], keep=ERROR_NODES[p])))
+        sides = [("tros", m, (lambda m=m, p=problem, rt=rt, at=at:
+                               tros_run(p, m, rt, at, CHECKPOINTS[p], keep=ERROR_NODES[p])))
                  for m in ("rkf45", "dop853")]
-        sides += [("scipy", m, (lambda m=m, p=problem: scipy_run(p, m, rt, at, CHECKPOINTS[p],
-                                                                  all_nodes=ERROR_NODES[p] == "all")))
+        sides += [("scipy", m, (lambda m=m, p=problem, rt=rt, at=at:
+                                scipy_run(p, m, rt, at, CHECKPOINTS[p], all_nodes=ERROR_NODES[p] == "all")))
                   for m in ("RK45", "DOP853")]
         pairs.append((problem, sides))
-    problem = "falling-5kg-tension-only"
-    prt = [r for r in tros if r["problem"] == problem]
-    sides = []
-    for r in md:
-        if r["method"] != "RK4" or not r["payload_error_m"] or float(r["step"]) not in (0.001, 0.0005):
-            continue
-        c = cheapest_within(prt, float(r["payload_error_m"]))
-        dt = float(r["step"])
-        sides.append(("moordyn", f"RK4 dt {dt:g}",
-                      lambda dt=dt: moordyn_run(problem, "RK4", dt, CHECKPOINTS[problem], blowup=0.1)))
-        if c:
-            m, rt, at = c["method"], float(c["rtol"]), float(c["atol"])
-            sides.append(("tros", f"{m} rtol {rt:g}",
-                          lambda m=m, rt=rt, at=at: tros_run(problem, m, rt, at, CHECKPOINTS[problem])))
-    if sides:
-        pairs.append((problem, sides))
+    for problem in TENSION_ONLY:
+        prt = [r for r in tros if r["problem"] == problem]
+        sides = []
+        for r in md:
+            if r["problem"] != problem or r["method"] != "RK4" or not r["payload_error_m"] \
+                    or float(r["step"]) not in (0.001, 0.0005):
+                continue
+            c = cheapest_within(prt, float(r["payload_error_m"]))
+            dt = float(r["step"])
+            sides.append(("moordyn", f"RK4 dt {dt:g}",
+                          lambda dt=dt, p=problem: moordyn_run(p, "RK4", dt, CHECKPOINTS[p], blowup=0.1)))
+            if c:
+                m, rt, at = c["method"], float(c["rtol"]), float(c["atol"])
+                sides.append(("tros", f"{m} rtol {rt:g}",
+                              lambda m=m, rt=rt, at=at, p=problem: tros_run(p, m, rt, at, CHECKPOINTS[p])))
+        if sides:
+            pairs.append((problem, sides))
     out = {}
     for problem, sides in pairs:
         walls = {(t, m): [] for t, m, _ in sides}
@@ -458,7 +507,7 @@ def refs_cache(problem):
     """Reference positions (the checkpoints' error nodes) for a problem."""
     if problem not in _REFS:
         ref = tros_run(problem, REF["method"], REF["rtol"], REF["atol"], CHECKPOINTS[problem], keep="all")
-        named = {n["name"] for n in tomllib_load(MODELS / f"{problem}.toml").get("node", [])}
+        named = {n["name"] for n in tomllib_load(MODELS / f"{spec_of(problem)[0]}.toml").get("node", [])}
         if ERROR_NODES[problem] == "named":
             _REFS[problem] = {c: {nm: x for nm, x in nodes.items() if nm in named}
                               for c, nodes in ref["payload"].items()}
@@ -472,8 +521,9 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer tolerances and steps, one repeat of SciPy, no cross-check")
     ap.add_argument("--tools", default="tros,scipy,moordyn")
-    ap.add_argument("--problems", default="falling-5kg,towing,falling-5kg-tension-only")
+    ap.add_argument("--problems", default="falling-5kg,towing,falling-5kg-tension-only,falling-5kg-tension-only-to-4.6s")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--tros", help="use this tros binary instead of building one")
     ap.add_argument("--plot-only", action="store_true")
     ap.add_argument("--validate-only", action="store_true", help="only the reference and its cross-checks")
     ap.add_argument("--head-to-head", type=int, metavar="ROUNDS", default=None,
@@ -487,7 +537,7 @@ def main():
         return
     tools = a.tools.split(",")
     problems = a.problems.split(",")
-    build_tros()
+    build_tros(a.tros)
     if a.head_to_head:
         head_to_head(a.head_to_head)
         return
@@ -515,7 +565,7 @@ def main():
         ref = tros_run(problem, REF["method"], REF["rtol"], REF["atol"], cps, keep="all")
         if ref.get("status") != "completed":
             raise SystemExit(f"reference run failed: {ref}")
-        named = {n["name"] for n in tomllib_load(MODELS / f"{problem}.toml").get("node", [])}
+        named = {n["name"] for n in tomllib_load(MODELS / f"{spec_of(problem)[0]}.toml").get("node", [])}
         if ERROR_NODES[problem] == "named":
             refs[problem] = {c: {nm: x for nm, x in nodes.items() if nm in named}
                              for c, nodes in ref["payload"].items()}
@@ -527,7 +577,9 @@ def main():
         loose = tros_run(problem, "dop853", 1e-12, 1e-13, cps, keep="all")
         v["tros_dop853_rtol1e-12_vs_reference_m"] = pos_error(loose["payload"], ref["payload"])
         log(f"  tros dop853 1e-12 vs reference (all nodes): {v['tros_dop853_rtol1e-12_vs_reference_m']:.3e} m")
-        if ("scipy" in tools and not a.no_validate and not a.quick) or a.validate_only:
+        # (not on the whole tension-only run: SciPy needs ~8 min to step across its kinks at 1e-13)
+        if (("scipy" in tools and not a.no_validate and not a.quick) or a.validate_only) \
+                and problem != "falling-5kg-tension-only":
             log(f"  cross-check: SciPy DOP853 rtol {REF['rtol']:g} atol {REF['atol']:g} (all nodes)")
             sp = scipy_run(problem, "DOP853", REF["rtol"], REF["atol"], cps, all_nodes=True)
             v["scipy_dop853_rtol1e-13_vs_reference_m"] = pos_error(sp["payload"], ref["payload"])
@@ -556,7 +608,7 @@ def main():
     if "scipy" in tools:
         rows = []
         for problem in problems:
-            if problem == "falling-5kg-tension-only":
+            if problem in TENSION_ONLY:
                 continue  # MoorDyn's problem; SciPy would integrate across the kinks blindly
             for method in ("RK45", "DOP853"):
                 for r in scipy_rtols:
@@ -573,19 +625,22 @@ def main():
                         f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
         write_csv("scipy.csv", rows, problems)
 
+    if "moordyn" in tools:
+        rows = []
+        for problem in [p for p in problems if p in TENSION_ONLY]:
+            for scheme in ("RK4",) if a.quick else ("RK4", "RK2"):
+                for dt in md_steps:
+                    res = repeated(lambda: moordyn_run(problem, scheme, dt, CHECKPOINTS[problem], blowup=0.1),
+                                   repeat)
+                    rows.append(row(problem, "moordyn", scheme, None, None, dt, res, refs[problem]))
+                    log(f"[{problem}] moordyn {scheme} dt {dt:.4g}: {res.get('wall_s')} s, {res.get('status')}, "
+                        f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
+        write_csv("moordyn.csv", rows, problems)
     if "moordyn" in tools and "falling-5kg-tension-only" in problems:
         problem = "falling-5kg-tension-only"
-        rows = []
-        for scheme in ("RK4",) if a.quick else ("RK4", "RK2"):
-            for dt in md_steps:
-                res = repeated(lambda: moordyn_run(problem, scheme, dt, CHECKPOINTS[problem], blowup=0.1), repeat)
-                rows.append(row(problem, "moordyn", scheme, None, None, dt, res, refs[problem]))
-                log(f"[{problem}] moordyn {scheme} dt {dt:.4g}: {res.get('wall_s')} s, {res.get('status')}, "
-                    f"err {rows[-1]['payload_error_m']} m, drift {rows[-1]['energy_drift_J']} J")
-        write_csv("moordyn.csv", rows, [problem])
         # stability: the largest fixed step that runs the 12 s without blowing up
         srows = []
-        grid = [2e-4, 5e-4, 1e-3, 1.2e-3, 1.4e-3, 1.5e-3, 1.55e-3, 1.6e-3, 1.65e-3, 1.7e-3, 1.8e-3, 2e-3, 2.5e-3]
+        grid = [1e-4, 2e-4, 5e-4, 1e-3, 1.2e-3, 1.4e-3, 1.5e-3, 1.55e-3, 1.6e-3, 1.65e-3, 1.7e-3, 1.8e-3, 2e-3, 2.5e-3]
         for scheme in ("RK4",) if a.quick else ("RK4", "RK2"):
             for dt in grid:
                 res = moordyn_run(problem, scheme, dt, [], blowup=0.1)

@@ -187,6 +187,8 @@ def run(spec, dt, scheme="RK4", t_end=None, checkpoints=(), sample=None, workdir
     start_err = float(np.max(np.abs(np.concatenate([blk[:, [0, 2]].ravel(), blk[:, [3, 5]].ravel()])
                                     - np.concatenate([model.y0[:model.ndof - 2], model.y0[model.ndof:-2]]))))
     e0 = model.energy(y0)[4]
+    # energy scale of the problem: the whole mass falling the tether's length
+    scale = float(np.sum(model.mass) * np.linalg.norm(model.g) * model.l * model.n_el)
     peak_ke = 0.0
     # Advance one output interval per Step call when dt divides it (MoorDyn
     # then takes exactly sample/dt internal steps), else one dt per call.
@@ -221,7 +223,7 @@ def run(spec, dt, scheme="RK4", t_end=None, checkpoints=(), sample=None, workdir
         en = model.energy(y)
         drift = max(drift, abs(en[4] - e0))
         peak_ke = max(peak_ke, en[0])
-        if blowup is not None and drift > blowup * max(peak_ke, 1.0):
+        if blowup is not None and drift > blowup * scale:
             status = f"diverged at t = {t:.4f} s: energy drift {drift:.3g} J"
             break
         if k in cp:
@@ -244,7 +246,7 @@ def main():
     ap.add_argument("--sample", type=float)
     ap.add_argument("--checkpoints", default="")
     ap.add_argument("--blowup", type=float, default=None,
-                    help="stop when the energy drift exceeds this fraction of the peak kinetic energy")
+                    help="stop (diverged) when the energy drift exceeds this fraction of m_total g L")
     a = ap.parse_args()
     cps = [float(c) for c in a.checkpoints.split(",") if c]
     print(json.dumps(run(a.spec, a.dt, a.scheme, a.t_end, cps, a.sample, blowup=a.blowup)))

@@ -18,8 +18,10 @@ Read from the spec file itself (tomllib) with tros's conventions
   position), a ``{ line = d }`` point one, s, with x = x0 + s d (d
   normalised), a fixed node or an anchor none; the mass matrix is diagonal;
 * energy = kinetic + elastic + gravity (-m g.x) + external (-P.x), conserved;
-* ``initial.state = "static"``: Newton on the static forces with the held
-  nodes (and anchors) kept, from a sag guess, then released at rest.
+* ``initial.state = "static"``: the static equilibrium with the held nodes
+  (and anchors) kept -- the potential minimised by a trust-region Newton
+  method with the exact Hessian from a parabolic sag guess, then polished by
+  Newton steps -- then released at rest.
 
 Supported: what the bundled examples use -- one tether, whose two ends are
 anchors or nodes, uniform gravity, constant forces, free / fixed / line
@@ -217,10 +219,10 @@ class TetherModel:
 
     # ------------------------------------------------------------------
     def statics(self, q, held):
-        """Static equilibrium, `held` points (and anchors) kept: Newton with
-        the exact Jacobian and a backtracking line search, from a parabola
+        """Static equilibrium, `held` points (and anchors) kept: trust-region
+        Newton on the potential, then Newton on the forces, from a parabola
         hanging below the chord with the rest length as its arc length."""
-        dim, n = self.dim, self.n_el
+        n = self.n_el
         q = q.copy()
         X = self.positions(q)
         pa, pb = X[0], X[-1]
