@@ -159,7 +159,17 @@ pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
 /// `tros static`: the static equilibrium with the spec's held nodes held.
 pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
     let mut system = load(spec)?;
-    if matches!(system.initial, tros_spec::Initial::AsGiven) {
+    if !system.bodies.is_empty() {
+        // A body system rests only relative to its orbital axes.
+        if !matches!(system.gravity, tros_spec::Gravity::Central { .. }) {
+            return Err(miette!(
+                "{}: a system with a rigid body has no static equilibrium; it has a relative \
+                 equilibrium in its orbital axes in [gravity] central",
+                spec.display()
+            ));
+        }
+        system.initial = tros_spec::Initial::RelativeEquilibrium;
+    } else if matches!(system.initial, tros_spec::Initial::AsGiven) {
         system.initial = tros_spec::Initial::Static { held: vec![] };
     }
     let (model, backend) = kernels_for(&system, interpret);
@@ -173,15 +183,31 @@ pub fn statics(spec: &Path, interpret: bool) -> Result<()> {
     model.element_states(&q, &mut elements);
     use std::fmt::Write as _;
     let mut text = String::new();
-    if let Some(r) = report {
-        let _ = writeln!(
-            text,
-            "{}: static equilibrium in {} Newton iterations, residual {:.3e} N, held: [{}]",
-            system.name,
-            r.iterations,
-            r.residual,
-            r.held.join(", ")
-        );
+    match report {
+        Some(r) if r.orbit_rate.is_some() => {
+            let _ = writeln!(
+                text,
+                "{}: relative equilibrium in the orbital axes, orbit rate {:.12e} rad/s, {} Newton \
+                 iterations, node residual {:.3e} N, body radial residual {:.3e} m/s², angular {:.3e} rad/s²",
+                system.name,
+                r.orbit_rate.unwrap_or_default(),
+                r.iterations,
+                r.residual,
+                r.body_radial_residual.unwrap_or_default(),
+                r.body_angular_residual.unwrap_or_default()
+            );
+        }
+        Some(r) => {
+            let _ = writeln!(
+                text,
+                "{}: static equilibrium in {} Newton iterations, residual {:.3e} N, held: [{}]",
+                system.name,
+                r.iterations,
+                r.residual,
+                r.held.join(", ")
+            );
+        }
+        None => {}
     }
     let _ = writeln!(text, "\npoint,{}", ["x", "y", "z"][..dim].join(","));
     for (i, p) in system.points.iter().enumerate() {

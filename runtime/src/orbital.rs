@@ -11,18 +11,18 @@
 //! accelerations:
 //!
 //! - body-frame formulation: every node's `r̈` (relative to the body axes)
-//!   vanishes, and so does the radial part of the body's `v̇₀` (its axes turn
-//!   with it, so `v₀` is constant in a rigid rotation);
+//!   vanishes when the body's `u̇` does, and so does the radial part of the
+//!   body's `v̇₀` (its axes turn with it, so `v₀` is constant in a rigid
+//!   rotation);
 //! - inertial formulation: every node's `Ẍ = −Ω² X⊥` (centripetal, `X⊥` the
 //!   part of `X` in the orbit plane), and radially the same for the body's
 //!   centre of mass.
 //!
-//! Newton on the nodes at fixed `Ω` (Jacobian: the model's node stiffness
-//! plus the centrifugal `m Ω² (E − n nᵀ)`, the coupling through the body's
-//! acceleration left out: it is `O(m_nodes/m_body)` and only slows the
-//! convergence), inside a secant iteration on `Ω` for the body's radial
-//! balance. The body's torque balance is not imposed; its residual angular
-//! acceleration is reported.
+//! Newton on the nodes at fixed `Ω` (the nodes' equations with the body's
+//! acceleration taken out, whose Jacobian is exactly the model's node
+//! stiffness plus the centrifugal `m Ω² (E − n nᵀ)`), inside a secant
+//! iteration on `Ω` for the body's radial balance. The body's torque balance
+//! is not imposed; its residual angular acceleration is reported.
 
 use tros_spec::attitude::{apply, apply_transpose, cross, dot, norm};
 use tros_spec::{Formulation, Gravity, PointKind, System};
@@ -104,9 +104,15 @@ impl Problem<'_> {
         let er = self.r0.map(|x| x / norm(self.r0));
         let radial = match self.system.formulation {
             Formulation::BodyFrame => {
+                // A node's equation with the body's acceleration taken out
+                // (it is zero in the equilibrium, and is the body's own
+                // condition): m (r̈ + v̇₀ + ω̇ × r) = F − m c.
+                let v0dot = [a[db], a[db + 1], a[db + 2]];
+                let wdot = [a[db + 3], a[db + 4], a[db + 5]];
                 for &(d, m) in &self.masses {
+                    let wr = cross(wdot, [q[d], q[d + 1], q[d + 2]]);
                     for i in 0..3 {
-                        res[d + i] = m * a[d + i];
+                        res[d + i] = m * (a[d + i] + v0dot[i] + wr[i]);
                     }
                 }
                 dot(apply(&self.lambda, er), [a[db], a[db + 1], a[db + 2]])
@@ -207,8 +213,57 @@ impl Problem<'_> {
     }
 }
 
+/// First guess: a tether hanging from one of the body's attachments is
+/// turned about that attachment onto the local vertical (toward the side its
+/// chord points to), each node keeping its distance from the attachment.
+/// A single tether's relative equilibrium is radial; Newton from a tilted
+/// stiff tether would have to turn it by steps limited by its axial
+/// stiffness.
+fn radial_guess(p: &Problem, qn: &mut [f64]) {
+    let s = p.system;
+    let er = p.r0.map(|x| x / norm(p.r0));
+    let (er_frame, origin) = match s.formulation {
+        Formulation::BodyFrame => (apply(&p.lambda, er), [0.0; 3]),
+        Formulation::Inertial => (er, p.r0),
+    };
+    for t in &s.tethers {
+        let PointKind::Attached { offset, .. } = s.points[t.from].kind else {
+            continue;
+        };
+        let anchor = match s.formulation {
+            Formulation::BodyFrame => offset,
+            Formulation::Inertial => {
+                let d = apply_transpose(&p.lambda, offset);
+                [0, 1, 2].map(|i| origin[i] + d[i])
+            }
+        };
+        let mut nodes: Vec<usize> = t.interior.clone().collect();
+        nodes.push(t.to);
+        if nodes.iter().any(|&k| s.points[k].kind != PointKind::Free) {
+            continue;
+        }
+        let at = |qn: &[f64], k: usize| {
+            let d = s.points[k].dof_offset;
+            [0, 1, 2].map(|i| qn[d + i] - anchor[i])
+        };
+        let side = if dot(at(qn, t.to), er_frame) > 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        for &k in &nodes {
+            let dist = norm(at(qn, k));
+            let d = s.points[k].dof_offset;
+            for i in 0..3 {
+                qn[d + i] = anchor[i] + side * dist * er_frame[i];
+            }
+        }
+    }
+}
+
 /// The relative equilibrium of `system` (one body, central gravity): see
-/// the module docs. The given node positions are the first guess.
+/// the module docs. The given node positions are the first guess, with each
+/// tether hanging from the body turned onto the local vertical.
 pub fn relative_equilibrium(
     system: &System,
     model: &dyn Model,
@@ -244,9 +299,19 @@ pub fn relative_equilibrium(
     let r = norm(body.position);
     let g0 = mu / (r * r);
     let weight = p.masses.iter().map(|m| m.1).fold(0.0, f64::max) * g0;
-    let tol = 1e-12 * weight;
-    let accept = 1e-9 * weight;
+    // Coordinates are only known to ε·|x|: the residual cannot go below
+    // ~16 ε |x| k_max (|x| ≈ 7e6 m in inertial coordinates).
+    let x_scale = q0[..p.n_nodes].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let k_max = system
+        .elements
+        .iter()
+        .map(|e| e.ea / e.rest_length)
+        .fold(0.0, f64::max);
+    let floor = 16.0 * f64::EPSILON * x_scale * k_max;
+    let tol = (1e-12 * weight).max(floor);
+    let accept = (1e-9 * weight).max(floor);
     let mut qn = q0[..p.n_nodes].to_vec();
+    radial_guess(&p, &mut qn);
     let mut iterations = 0;
     let mut rates = [(mu / r.powi(3)).sqrt(), 0.0];
     rates[1] = rates[0] * (1.0 + 1e-7);

@@ -127,3 +127,58 @@ fn released_from_relative_equilibrium_it_stays_there() {
         );
     }
 }
+
+/// The bundled satellite starts 5° off the vertical with a stiff Kevlar
+/// tether: the solver turns it onto the local vertical first, then finds
+/// the same relative equilibrium in both formulations. Inertial coordinates
+/// of ~7e6 m carry ~1.5e-9 m of rounding, so the inertial solve stops at a
+/// residual of ~1e-6 N (×880 N/m per element) on a 0.077 N tension; the
+/// tension's share of Ω² is T/(m_B R Ω²) ≈ 1.8e-5, so Ω agrees to
+/// ~1e-5 · 1.8e-5 ≈ 2e-10: asserted to 1e-9, positions to 1e-6 m.
+#[test]
+fn the_bundled_satellite_has_one_relative_equilibrium_in_both_formulations() {
+    let solve = |name: &str| {
+        let system = load(name);
+        let model = compiled(&system);
+        let eq = tros_runtime::orbital::relative_equilibrium(&system, model.as_ref()).unwrap();
+        let mut x = vec![0.0; 3 * system.points.len()];
+        model.positions(&eq.q, &mut x);
+        (system, eq, x)
+    };
+    let (system, a, xa) = solve("tethered-satellite-body-frame");
+    let (_, b, xb) = solve("tethered-satellite-inertial");
+    println!(
+        "Ω = {:.15e} / {:.15e} rad/s, {} / {} Newton iterations, residual {:.1e} / {:.1e} N",
+        a.rate, b.rate, a.iterations, b.iterations, a.residual, b.residual
+    );
+    let worst = (0..system.points.len())
+        .map(|p| {
+            (0..3)
+                .map(|i| (xa[3 * p + i] - xb[3 * p + i]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0f64, f64::max);
+    println!(
+        "Ω differs by {:.1e} relative, positions by {worst:.1e} m",
+        (a.rate - b.rate).abs() / a.rate
+    );
+    assert!((a.rate - b.rate).abs() < 1e-9 * a.rate);
+    assert!(worst < 1e-6, "{worst:e}");
+    // Radial: every point on the line through the boom along R₀.
+    let body = &system.bodies[0];
+    let er = body
+        .position
+        .map(|x| x / tros_spec::attitude::norm(body.position));
+    let boom = system.point_index("sat.boom").unwrap();
+    for p in 0..system.points.len() {
+        let d: [f64; 3] = [0, 1, 2].map(|i| xa[3 * p + i] - xa[3 * boom + i]);
+        let along = tros_spec::attitude::dot(d, er);
+        let off = tros_spec::attitude::norm([0, 1, 2].map(|i| d[i] - along * er[i]));
+        assert!(
+            off < 1e-6,
+            "{}: {off:e} m off the vertical",
+            system.points[p].name
+        );
+    }
+}
