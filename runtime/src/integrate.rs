@@ -40,6 +40,14 @@
 //! RKF45 and Dormand–Prince and `q = 8` for DOP853; right after a rejection
 //! the factor is capped at 1 (no growth).
 //!
+//! DOP853 adds a round-off floor `h·ν_i` to each `sc_i`: `ν_i` is the noise
+//! that rounding the stage inputs puts into its error estimate, measured
+//! every 64 steps by 4 evaluations of `f` at ulp-perturbed states
+//! (`Roundoff`). Its error weights are ~37× RKF45's, so without the floor
+//! it shrank the step to chase round-off wherever a tolerance was below
+//! that noise (stiff elements far from the origin, velocity components near
+//! zero).
+//!
 //! # Output times and events
 //! By default a step that would pass the next output time is shortened to
 //! land on it exactly (the time is set to the output time, not to `t + h`);
@@ -504,7 +512,42 @@ struct Work {
     err3: Vec<f64>,
     /// Whether `k[0]` holds `f(t, y)` of the current step start.
     k1_valid: bool,
+    /// DOP853's round-off floor ([`measure_roundoff`]).
+    roundoff: Roundoff,
 }
+
+/// DOP853's estimate of the round-off in its own error estimate.
+///
+/// Rounding the stage inputs `y + h·Σ a·k` to doubles (relative error up to
+/// 2⁻⁵³ of each component) perturbs every stage derivative by some `δk_i`,
+/// and the error estimate `h·Σ E5_j k_j` carries `h·‖E5‖₂·δk_i` of noise
+/// that no step size removes (it shrinks only like `h`, not `h⁸`). DOP853's
+/// weights are large (‖E5‖₂ = 2.18, ‖b‖₂ = 7.56; RKF45's `b5 − b4`: 0.059),
+/// so where a tolerance is below that level — a stiff element between nodes
+/// far from the origin, a velocity component near zero with a tiny atol —
+/// the controller chased noise: 5× smaller steps than RKF45 on the tethered
+/// satellite, 4.3× the steps for a tenfold tolerance on falling-5kg. The
+/// floor `h·ν_i` is added to the component's scale (`sc_i = atol +
+/// rtol·max(|y|,|ynew|) + h·ν_i`), so errors at round-off level no longer
+/// shrink the step; accuracy below that level was not attainable anyway (the
+/// step's own output carries `h·‖b‖₂·δk_i`).
+struct Roundoff {
+    /// `ν_i = ‖E5‖₂·δk_i`, per component (empty unless DOP853).
+    floor: Vec<f64>,
+    /// Mean square probe response of the previous measurement.
+    prev_sq: Vec<f64>,
+    probe_y: Vec<f64>,
+    probe_f: Vec<f64>,
+    /// Probes so far (seeds the sign pattern; runs are reproducible).
+    probes: u64,
+    /// Accepted steps since the last measurement.
+    since: usize,
+}
+
+/// Random-sign probes per round-off measurement, and accepted steps between
+/// measurements (4 evaluations per 64 steps of 13: 0.5 % more).
+const ROUNDOFF_PROBES: usize = 4;
+const ROUNDOFF_INTERVAL: usize = 64;
 
 impl Work {
     fn new(n: usize, method: Method) -> Self {
@@ -521,6 +564,17 @@ impl Work {
             err: vec![0.0; n],
             err3: vec![0.0; if method == Method::Dop853 { n } else { 0 }],
             k1_valid: false,
+            roundoff: {
+                let m = if method == Method::Dop853 { n } else { 0 };
+                Roundoff {
+                    floor: vec![0.0; m],
+                    prev_sq: vec![0.0; m],
+                    probe_y: vec![0.0; m],
+                    probe_f: vec![0.0; m],
+                    probes: 0,
+                    since: 0,
+                }
+            },
         }
     }
 }
@@ -996,16 +1050,80 @@ fn dop853_step<S: OdeSystem>(
         *a *= h;
         *b *= h;
     }
-    // Hairer's combination: err = e5² / sqrt(e5² + 0.01·e3²) in the norm.
+    // Hairer's combination: err = e5² / sqrt(e5² + 0.01·e3²) in the norm,
+    // with the round-off floor h·ν_i in each component's scale.
     let ynew = &w.ynew[..n];
-    let n5 = scaled_error(y, ynew, &w.err[..n], opts);
-    let n3 = scaled_error(y, ynew, &w.err3[..n], opts);
-    match (n5, n3) {
-        (StepError::Finite(e5), StepError::Finite(e3)) => {
-            let den = e5 * e5 + 0.01 * e3 * e3;
-            StepError::Finite(if den > 0.0 { e5 * e5 / den.sqrt() } else { 0.0 })
+    let (e5, e3) = (&w.err[..n], &w.err3[..n]);
+    let floor = &w.roundoff.floor[..n];
+    let (mut max5, mut max3, mut sum5, mut sum3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for i in 0..n {
+        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs()) + h * floor[i];
+        let (r5, r3) = (e5[i].abs() / sc, e3[i].abs() / sc);
+        max5 = max5.max(r5);
+        max3 = max3.max(r3);
+        sum5 += r5 * r5;
+        sum3 += r3 * r3;
+    }
+    if !(sum5 + sum3).is_finite() {
+        let i = (0..n)
+            .find(|&i| !(e5[i].is_finite() && e3[i].is_finite() && ynew[i].is_finite()))
+            .unwrap_or(0);
+        return StepError::NonFinite(i);
+    }
+    let (n5, n3) = match opts.norm {
+        ErrorNorm::Max => (max5, max3),
+        ErrorNorm::Rms if n > 0 => ((sum5 / n as f64).sqrt(), (sum3 / n as f64).sqrt()),
+        ErrorNorm::Rms => (0.0, 0.0),
+    };
+    let den = n5 * n5 + 0.01 * n3 * n3;
+    StepError::Finite(if den > 0.0 { n5 * n5 / den.sqrt() } else { 0.0 })
+}
+
+/// Measures DOP853's round-off floor `ν` ([`Roundoff`]) at `(t, y)`, where
+/// `w.k[0] = f(t, y)` must be valid: `f` at `y` with every component moved
+/// by one relative machine epsilon (`±ε·|y_j|`, pseudo-random signs) differs
+/// from `f(t, y)` by about 5× what the rounding of a stage input (uniform
+/// within half an ulp) does. The mean square over the probes of this and the
+/// previous measurement (so a component whose couplings cancel for some sign
+/// pattern is not left at 0) gives `δk_i`; `ν_i = ‖E5‖₂·δk_i`.
+fn measure_roundoff<S: OdeSystem>(
+    sys: &mut S,
+    t: f64,
+    y: &[f64],
+    w: &mut Work,
+    stats: &mut IntegratorStats,
+) {
+    let n = y.len();
+    let ro = &mut w.roundoff;
+    if ro.floor.len() != n {
+        return;
+    }
+    let first = ro.probes == 0;
+    let mut sq = vec![0.0; n];
+    for _ in 0..ROUNDOFF_PROBES {
+        ro.probes += 1;
+        for (j, (p, v)) in ro.probe_y.iter_mut().zip(y).enumerate() {
+            // Fibonacci hashing of (component, probe): the top bit is the sign.
+            let key = (j as u64) ^ ro.probes.wrapping_mul(0xD1B5_4A32_D192_ED03);
+            let up = key.wrapping_add(1).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 63 == 0;
+            let d = f64::EPSILON * v.abs();
+            *p = if up { v + d } else { v - d };
         }
-        (StepError::NonFinite(i), _) | (_, StepError::NonFinite(i)) => StepError::NonFinite(i),
+        sys.rhs(t, &ro.probe_y, &mut ro.probe_f);
+        stats.rhs_evaluations += 1;
+        for ((s, f), k) in sq.iter_mut().zip(&ro.probe_f).zip(&w.k[0]) {
+            let d = f - k;
+            if d.is_finite() {
+                *s += d * d;
+            }
+        }
+    }
+    let e5_norm = DOP853_E5.iter().map(|e| e * e).sum::<f64>().sqrt();
+    for ((fl, prev), s) in ro.floor.iter_mut().zip(ro.prev_sq.iter_mut()).zip(&sq) {
+        let cur = s / ROUNDOFF_PROBES as f64;
+        let mean = if first { cur } else { 0.5 * (cur + *prev) };
+        *prev = cur;
+        *fl = e5_norm * mean.sqrt();
     }
 }
 
@@ -1309,6 +1427,10 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         None => initial_step(sys, t, &y, opts, &mut w, &mut stats),
     };
     h = h.min(opts.max_step).min(t_end - t0);
+    if opts.method == Method::Dop853 {
+        ensure_k1(sys, t, &y, &mut w, &mut stats);
+        measure_roundoff(sys, t, &y, &mut w, &mut stats);
+    }
     let mut attempts = 0usize;
     let mut target_idx = 0usize;
     let mut last_rejected = false;
@@ -1513,6 +1635,14 @@ pub fn integrate<S: OdeSystem, O: Observer>(
         y.copy_from_slice(&w.ynew);
         t = t_new;
         stats.accepted_steps += 1;
+        if opts.method == Method::Dop853 {
+            w.roundoff.since += 1;
+            if w.roundoff.since >= ROUNDOFF_INTERVAL {
+                // k[0] = f(t, y) by FSAL.
+                w.roundoff.since = 0;
+                measure_roundoff(sys, t, &y, &mut w, &mut stats);
+            }
+        }
         if shortened {
             clipped_min = clipped_min.min(h_taken);
             clipped_max = clipped_max.max(h_taken);
