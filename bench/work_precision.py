@@ -241,7 +241,10 @@ def repeated(fn, repeat, slow=5.0):
 
 
 def row(problem, tool, method, rtol, atol, step, res, ref):
-    err = pos_error(res.get("payload", {}), ref) if res.get("status") == "completed" else None
+    done = res.get("status") == "completed"
+    err = pos_error(res.get("payload", {}), ref) if done else None
+    if not done:  # a diverged run: its planned counts would mislead
+        res = dict(res, rhs_evals=None, steps=None)
     f = lambda v, fmt: "" if v is None else fmt.format(v)  # noqa: E731
     return dict(problem=problem, tool=tool, method=method, rtol=f(rtol, "{:g}"), atol=f(atol, "{:g}"),
                 step=f(step, "{:g}"), wall_s=f(res.get("wall_s"), "{:.6g}"),
