@@ -150,7 +150,13 @@ impl Interpreter {
         Self::from_ir(&compile(system))
     }
 
+    /// Panics on a system with a rigid body: that is
+    /// [`crate::BodyInterpreter`]'s.
     pub fn from_ir(ir: &ModelIr) -> Self {
+        assert!(
+            ir.body.is_none(),
+            "a system with a rigid body is interpreted by BodyInterpreter"
+        );
         let g = &ir.graph;
         let elements = ir
             .elements

@@ -39,6 +39,7 @@ struct ElementT {
 struct NodeT {
     force: T,
     jacobian: T,
+    jacobian_at: Vec<(usize, usize)>,
     acceleration: T,
     energy: T,
     position: T,
@@ -135,23 +136,28 @@ impl BodyInterpreter {
             .nodes
             .iter()
             .map(|k| {
+                // Entries that are not the constant zero, in the emitted
+                // order: own block, coupling (and its transpose), body share.
                 let mut blocks = Vec::new();
                 let mut at = Vec::new();
-                for e in 0..9 {
-                    blocks.push(k.mass_block[e]);
-                    at.push((e / 3, e % 3));
+                let parts: [(&[ExprId], usize, usize, usize); 3] = [
+                    (&k.mass_block, 3, 0, 0),
+                    (&k.coupling, 6, 0, 3),
+                    (&k.body_block, 6, 3, 3),
+                ];
+                for (block, cols, r0, c0) in parts {
+                    for (e, &x) in block.iter().enumerate() {
+                        if x != Graph::ZERO {
+                            blocks.push(x);
+                            at.push((r0 + e / cols, c0 + e % cols));
+                        }
+                    }
                 }
-                for e in 0..18 {
-                    blocks.push(k.coupling[e]);
-                    at.push((e / 6, 3 + e % 6));
-                }
-                for e in 0..36 {
-                    blocks.push(k.body_block[e]);
-                    at.push((3 + e / 6, 3 + e % 6));
-                }
+                let jac = nonzero_block(&k.jacobian, 3);
                 NodeT {
                     force: T::new(g, &k.force),
-                    jacobian: T::new(g, &k.jacobian),
+                    jacobian: T::new(g, &jac.iter().map(|e| e.2).collect::<Vec<_>>()),
+                    jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
                     acceleration: T::new(g, &k.acceleration),
                     energy: T::new(g, &[k.kinetic, k.gravity, k.external]),
                     position: T::new(g, &k.position),
@@ -392,10 +398,8 @@ impl BodyInterpreter {
         });
         self.each_node(|k, d, _| {
             self.set_node(&mut env, q, None, d);
-            for (e, x) in k.jacobian.eval(&env).into_iter().enumerate() {
-                if x != 0.0 {
-                    out.push((d + e / 3, d + e % 3, x));
-                }
+            for (&(r, c), x) in k.jacobian_at.iter().zip(k.jacobian.eval(&env)) {
+                out.push((d + r, d + c, x));
             }
         });
         out
@@ -414,11 +418,9 @@ impl BodyInterpreter {
             self.set_node(&mut env, q, None, d);
             let at = |i: usize| if i < 3 { d + i } else { db + i - 3 };
             for (&(r, c), x) in k.mass_at.iter().zip(k.mass.eval(&env)) {
-                if x != 0.0 {
-                    out.push((at(r), at(c), x));
-                    if r < 3 && c >= 3 {
-                        out.push((at(c), at(r), x));
-                    }
+                out.push((at(r), at(c), x));
+                if r < 3 && c >= 3 {
+                    out.push((at(c), at(r), x));
                 }
             }
         });

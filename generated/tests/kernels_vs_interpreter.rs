@@ -5,8 +5,96 @@
 
 use std::path::Path;
 
-use tros_codegen::Interpreter;
+use tros_codegen::{BodyInterpreter, Interpreter};
 use tros_runtime::{ElementState, Triplets};
+
+/// The interpreter's methods the kernels are compared with, for point
+/// systems and systems with a body alike.
+trait Reference {
+    fn n_events(&self) -> usize;
+    fn event_element(&self, k: usize) -> usize;
+    fn forces(&self, q: &[f64], f: &mut [f64]);
+    fn accelerations(&self, q: &[f64], v: &[f64], a: &mut [f64]);
+    fn jacobian(&self, q: &[f64]) -> Vec<(usize, usize, f64)>;
+    fn mass_matrix(&self, q: &[f64]) -> Vec<(usize, usize, f64)>;
+    fn energy(&self, q: &[f64], v: &[f64]) -> [f64; 4];
+    fn element_states(&self, q: &[f64]) -> Vec<[f64; 3]>;
+    fn events(&self, q: &[f64], g: &mut [f64]);
+    fn positions(&self, q: &[f64], out: &mut [f64]);
+    fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]);
+    /// `q̇`, momentum, body state, where the system has a body.
+    fn body_extras(&self, q: &[f64], v: &[f64]) -> Option<Vec<f64>>;
+}
+
+macro_rules! reference {
+    ($t:ty, $extras:expr) => {
+        impl Reference for $t {
+            fn n_events(&self) -> usize {
+                <$t>::n_events(self)
+            }
+            fn event_element(&self, k: usize) -> usize {
+                <$t>::event_element(self, k)
+            }
+            fn forces(&self, q: &[f64], f: &mut [f64]) {
+                <$t>::forces(self, q, f)
+            }
+            fn accelerations(&self, q: &[f64], v: &[f64], a: &mut [f64]) {
+                <$t>::accelerations(self, q, v, a)
+            }
+            fn jacobian(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
+                <$t>::jacobian(self, q)
+            }
+            fn mass_matrix(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
+                <$t>::mass_matrix(self, q)
+            }
+            fn energy(&self, q: &[f64], v: &[f64]) -> [f64; 4] {
+                <$t>::energy(self, q, v)
+            }
+            fn element_states(&self, q: &[f64]) -> Vec<[f64; 3]> {
+                <$t>::element_states(self, q)
+            }
+            fn events(&self, q: &[f64], g: &mut [f64]) {
+                <$t>::events(self, q, g)
+            }
+            fn positions(&self, q: &[f64], out: &mut [f64]) {
+                <$t>::positions(self, q, out)
+            }
+            fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+                <$t>::velocities(self, q, v, out)
+            }
+            fn body_extras(&self, q: &[f64], v: &[f64]) -> Option<Vec<f64>> {
+                let f: fn(&$t, &[f64], &[f64]) -> Option<Vec<f64>> = $extras;
+                f(self, q, v)
+            }
+        }
+    };
+}
+
+reference!(Interpreter, |_, _, _| None);
+reference!(BodyInterpreter, |it, q, v| {
+    let mut qdot = vec![0.0; it.n_coords()];
+    it.coordinate_rates(q, v, &mut qdot);
+    qdot.extend(it.momentum(q, v));
+    qdot.extend(it.body_state(q, v));
+    Some(qdot)
+});
+
+/// `q̇`, momentum and body state of compiled kernels, as `body_extras`.
+fn compiled_extras(m: &dyn tros_runtime::Model, q: &[f64], v: &[f64]) -> Option<Vec<f64>> {
+    let b = m.body_state(q, v)?;
+    let mut qdot = vec![0.0; m.n_coords()];
+    m.coordinate_rates(q, v, &mut qdot);
+    let h = m.momentum(q, v)?;
+    qdot.extend(h.linear.iter().chain(&h.angular));
+    qdot.extend(
+        b.position
+            .iter()
+            .chain(&b.velocity)
+            .chain(&b.rotation)
+            .chain(&b.angular_velocity),
+    );
+    Some(qdot)
+}
 
 struct Rng(u64);
 impl Rng {
@@ -41,7 +129,12 @@ fn compiled_kernels_match_the_interpreter() {
             "{}: registry hash is the spec's",
             entry.name
         );
-        let it = Interpreter::new(&sys);
+        let ir = tros_codegen::compile(&sys);
+        let it: Box<dyn Reference> = if ir.body.is_some() {
+            Box::new(BodyInterpreter::from_ir(&ir))
+        } else {
+            Box::new(Interpreter::from_ir(&ir))
+        };
         let m = (entry.make)();
         let name = entry.name;
         assert_eq!(m.name(), sys.name);
@@ -60,6 +153,7 @@ fn compiled_kernels_match_the_interpreter() {
         for _ in 0..10 {
             // Perturb the initial state, some elements slack, some stretched.
             let q: Vec<f64> = q0.iter().map(|x| x + rng.uniform(-0.2, 0.2)).collect();
+            assert_eq!(q.len(), m.n_coords(), "{}: coordinates", entry.name);
             let v: Vec<f64> = (0..n).map(|_| rng.uniform(-3.0, 3.0)).collect();
             let (mut fa, mut fb) = (vec![0.0; n], vec![0.0; n]);
             m.forces(&q, &mut fa);
@@ -100,6 +194,16 @@ fn compiled_kernels_match_the_interpreter() {
             m.velocities(&q, &v, &mut pa);
             it.velocities(&q, &v, &mut pb);
             same(&pa, &pb, "velocities", name);
+            match (compiled_extras(m.as_ref(), &q, &v), it.body_extras(&q, &v)) {
+                (Some(a), Some(b)) => same(&a, &b, "coordinate rates, momentum, body state", name),
+                (None, None) => {}
+                _ => panic!("{name}: only one side knows a body"),
+            }
+            assert_eq!(
+                m.singularity(&q).is_some(),
+                false,
+                "{name}: no gimbal lock here"
+            );
         }
     }
 }
