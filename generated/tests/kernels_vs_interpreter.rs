@@ -199,11 +199,7 @@ fn compiled_kernels_match_the_interpreter() {
                 (None, None) => {}
                 _ => panic!("{name}: only one side knows a body"),
             }
-            assert_eq!(
-                m.singularity(&q).is_some(),
-                false,
-                "{name}: no gimbal lock here"
-            );
+            assert!(m.singularity(&q).is_none(), "{name}: no gimbal lock here");
         }
     }
 }
