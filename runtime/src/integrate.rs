@@ -1055,15 +1055,29 @@ fn dop853_step<S: OdeSystem>(
     let ynew = &w.ynew[..n];
     let (e5, e3) = (&w.err[..n], &w.err3[..n]);
     let floor = &w.roundoff.floor[..n];
-    let (mut max5, mut max3, mut sum5, mut sum3) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
-    for i in 0..n {
-        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs()) + h * floor[i];
-        let (r5, r3) = (e5[i].abs() / sc, e3[i].abs() / sc);
-        max5 = max5.max(r5);
-        max3 = max3.max(r3);
-        sum5 += r5 * r5;
-        sum3 += r3 * r3;
+    // Lane-wise maxima and sums (4 lanes: the divisions vectorise).
+    let (mut max5, mut max3, mut sum5, mut sum3) =
+        ([0.0f64; 4], [0.0f64; 4], [0.0f64; 4], [0.0f64; 4]);
+    let mut i = 0;
+    while i < n {
+        let m = 4.min(n - i);
+        for l in 0..m {
+            let j = i + l;
+            let sc = opts.atol + opts.rtol * y[j].abs().max(ynew[j].abs()) + h * floor[j];
+            let (r5, r3) = (e5[j].abs() / sc, e3[j].abs() / sc);
+            max5[l] = max5[l].max(r5);
+            max3[l] = max3[l].max(r3);
+            sum5[l] += r5 * r5;
+            sum3[l] += r3 * r3;
+        }
+        i += m;
     }
+    let fold_max = |v: [f64; 4]| v[0].max(v[1]).max(v[2].max(v[3]));
+    let (max5, max3) = (fold_max(max5), fold_max(max3));
+    let (sum5, sum3) = (
+        (sum5[0] + sum5[1]) + (sum5[2] + sum5[3]),
+        (sum3[0] + sum3[1]) + (sum3[2] + sum3[3]),
+    );
     if !(sum5 + sum3).is_finite() {
         let i = (0..n)
             .find(|&i| !(e5[i].is_finite() && e3[i].is_finite() && ynew[i].is_finite()))
@@ -1131,14 +1145,35 @@ fn measure_roundoff<S: OdeSystem>(
 /// (`sc_i = atol + rtol·max(|y_i|, |ynew_i|)`).
 fn scaled_error(y: &[f64], ynew: &[f64], err: &[f64], opts: &Options) -> StepError {
     let n = y.len();
-    let mut max = 0.0f64;
-    let mut sum = 0.0f64;
-    for i in 0..n {
-        let sc = opts.atol + opts.rtol * y[i].abs().max(ynew[i].abs());
-        let r = err[i].abs() / sc;
-        max = max.max(r);
-        sum += r * r;
+    let (y, ynew, err) = (&y[..n], &ynew[..n], &err[..n]);
+    let (atol, rtol) = (opts.atol, opts.rtol);
+    // Four independent lanes, so the divisions and maxima vectorise (the
+    // serial `max`/`sum` chains did not: one scalar division per component
+    // was 16 % of a falling-5kg run). The maximum is the same value in any
+    // order; the sum (only the RMS norm uses it) differs at rounding level.
+    const L: usize = 4;
+    let (mut mx, mut sm) = ([0.0f64; L], [0.0f64; L]);
+    let mut chunks = y
+        .chunks_exact(L)
+        .zip(ynew.chunks_exact(L))
+        .zip(err.chunks_exact(L));
+    for ((yc, nc), ec) in &mut chunks {
+        for l in 0..L {
+            let sc = atol + rtol * yc[l].abs().max(nc[l].abs());
+            let r = ec[l].abs() / sc;
+            mx[l] = mx[l].max(r);
+            sm[l] += r * r;
+        }
     }
+    let tail = n - n % L;
+    for (l, i) in (tail..n).enumerate() {
+        let sc = atol + rtol * y[i].abs().max(ynew[i].abs());
+        let r = err[i].abs() / sc;
+        mx[l] = mx[l].max(r);
+        sm[l] += r * r;
+    }
+    let max = mx[0].max(mx[1]).max(mx[2].max(mx[3]));
+    let sum = (sm[0] + sm[1]) + (sm[2] + sm[3]);
     // A NaN anywhere makes `sum` NaN (`max` would skip it).
     if !sum.is_finite() {
         let i = (0..n)
@@ -1632,7 +1667,9 @@ pub fn integrate<S: OdeSystem, O: Observer>(
                 w.k1_valid = true;
             }
         }
-        y.copy_from_slice(&w.ynew);
+        // The candidate becomes the state; the old state's buffer is the next
+        // candidate's (every step overwrites all of `w.ynew`).
+        std::mem::swap(&mut y, &mut w.ynew);
         t = t_new;
         stats.accepted_steps += 1;
         if opts.method == Method::Dop853 {
