@@ -17,6 +17,12 @@ fn scale(v: &[f64]) -> f64 {
 fn compiled_matches_interpreter_and_hand_formulas() {
     for spec in bundled_specs() {
         let system = tros_spec::load(&spec).unwrap();
+        if !system.bodies.is_empty() {
+            // The hand oracle here is the paper's planar one; body systems
+            // are checked against eqs. 17–19 in `spacecraft.rs` and bit for
+            // bit against the interpreter in `generated/tests`.
+            continue;
+        }
         let compiled = compiled(&system);
         let interp = interpreted(&system);
         let mut rng = Rng::new(7);
@@ -139,14 +145,21 @@ fn generated_jacobians_match_central_differences() {
         let system = tros_spec::load(&spec).unwrap();
         let model = compiled(&system);
         let n = system.n_dof;
+        // With a body, `jacobian` is the node block at a fixed body state:
+        // rows and columns of the nodes' coordinates (before the body's).
+        let nb = system.bodies.first().map_or(n, |b| b.dof_offset);
         let mut rng = Rng::new(11);
         for _ in 0..3 {
-            let (q, _) = random_state(
-                &system,
-                &mut rng,
-                0.05 * system.elements[0].rest_length,
-                0.0,
-            );
+            let dx = 0.05 * system.elements[0].rest_length;
+            let q = if system.bodies.is_empty() {
+                random_state(&system, &mut rng, dx, 0.0).0
+            } else {
+                let mut q = system.initial_state().0;
+                for x in q.iter_mut().take(nb) {
+                    *x += dx * rng.sym();
+                }
+                q
+            };
             let mut jac = Triplets::new(n);
             model.jacobian(&q, &mut jac);
             let j = jac.to_dense();
@@ -161,15 +174,19 @@ fn generated_jacobians_match_central_differences() {
                     jmax = jmax.max(v.abs());
                 }
             }
-            for c in 0..n {
+            for c in 0..nb {
+                // Inertial coordinates of an orbit (~7e6 m) need a larger
+                // step to stay above their rounding; the step actually taken
+                // is `qp − qm`, exact.
+                let hc = h * (1.0 + q[c].abs() / 1e3);
                 let mut qp = q.clone();
                 let mut qm = q.clone();
-                qp[c] += h;
-                qm[c] -= h;
+                qp[c] += hc;
+                qm[c] -= hc;
                 model.forces(&qp, &mut fp);
                 model.forces(&qm, &mut fm);
-                for r in 0..n {
-                    let fd = (fp[r] - fm[r]) / (2.0 * h);
+                for r in 0..nb {
+                    let fd = (fp[r] - fm[r]) / (qp[c] - qm[c]);
                     assert!(
                         (fd - j[r][c]).abs() <= 1e-6 * jmax,
                         "{}: dF[{r}]/dq[{c}] = {} but central difference gives {fd}",
