@@ -233,11 +233,7 @@ impl Interpolant {
     fn set_row(&mut self, j: usize, k1: &[f64], ks: &[Vec<f64>], d: &[f64]) {
         let n = self.y0.len();
         let h = self.h;
-        let r = &mut self.f[j * n..(j + 1) * n];
-        combine(r, k1, ks, d);
-        for v in r.iter_mut() {
-            *v *= h;
-        }
+        combine_h(&mut self.f[j * n..(j + 1) * n], h, k1, ks, d);
     }
 }
 
@@ -912,28 +908,66 @@ const DOP853_D: [[f64; 16]; 4] = [
     ],
 ];
 
-/// `out = Σ_j a_j·k_j` over the first stage `k1` and the stages `ks`
-/// (`a[0]` weights `k1`, `a[j]` weights `ks[j − 1]`).
-fn combine(out: &mut [f64], k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
+/// How a stage sum `s_i = a₀ k₁ᵢ + Σ_j a_j k_jᵢ` is finished.
+#[derive(Clone, Copy)]
+enum Sum {
+    /// `y_i + h·s_i`: a stage input or the new state.
+    Advance(f64),
+    /// `s_i·h`: an error estimate or a dense-output row.
+    Scaled(f64),
+}
+
+/// `out = fin(Σ_j a_j·k_j)` over the first stage `k1` and the stages `ks`
+/// (`a[0]` weights `k1`, `a[j]` weights `ks[j − 1]`, zero weights skipped):
+/// one vectorised pass per weight, the finishing `y + h·s` or `s·h` fused
+/// into the last one (the same operations in the same order as a separate
+/// pass, so bit-identical, with one pass over `out` fewer).
+fn stage_sum(out: &mut [f64], y: &[f64], k1: &[f64], ks: &[Vec<f64>], a: &[f64], fin: Sum) {
     let n = out.len();
-    for (o, k) in out.iter_mut().zip(&k1[..n]) {
-        *o = a[0] * k;
-    }
-    for (aj, kj) in a[1..].iter().zip(ks) {
-        if *aj != 0.0 {
-            for (o, k) in out.iter_mut().zip(&kj[..n]) {
-                *o += aj * k;
+    let (k1, y) = (&k1[..n], &y[..n]);
+    let last = a[1..].iter().zip(ks).rposition(|(aj, _)| *aj != 0.0);
+    let finish = |o: &mut f64, s: f64, yi: f64| {
+        *o = match fin {
+            Sum::Advance(h) => yi + h * s,
+            Sum::Scaled(h) => s * h,
+        }
+    };
+    let a0 = a[0];
+    match last {
+        None => {
+            for ((o, k), yi) in out.iter_mut().zip(k1).zip(y) {
+                finish(o, a0 * k, *yi);
+            }
+        }
+        Some(last) => {
+            for (o, k) in out.iter_mut().zip(k1) {
+                *o = a0 * k;
+            }
+            for (aj, kj) in a[1..last + 1].iter().zip(ks) {
+                if *aj != 0.0 {
+                    for (o, k) in out.iter_mut().zip(&kj[..n]) {
+                        *o += aj * k;
+                    }
+                }
+            }
+            let (aj, kj) = (a[last + 1], &ks[last][..n]);
+            for ((o, k), yi) in out.iter_mut().zip(kj).zip(y) {
+                let s = *o + aj * k;
+                finish(o, s, *yi);
             }
         }
     }
 }
 
+/// `out = h·Σ_j a_j·k_j`.
+fn combine_h(out: &mut [f64], h: f64, k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
+    // `y` is not read for Sum::Scaled (k1 stands in for it).
+    stage_sum(out, k1, k1, ks, a, Sum::Scaled(h));
+}
+
 /// `out = y + h·(a₀ k₁ + Σ a_j k_j)`: a stage input or the new state.
 fn advance(out: &mut [f64], y: &[f64], h: f64, k1: &[f64], ks: &[Vec<f64>], a: &[f64]) {
-    combine(out, k1, ks, a);
-    for (o, yi) in out.iter_mut().zip(y) {
-        *o = yi + h * *o;
-    }
+    stage_sum(out, y, k1, ks, a, Sum::Advance(h));
 }
 
 /// Evaluates the explicit stages `2..=a.len() + 1` of a tableau into `ks`:
@@ -1012,11 +1046,7 @@ fn dopri5_step<S: OdeSystem>(
         sys.rhs(t + h, ynew, &mut w.ks[5]);
         stats.rhs_evaluations += 1;
     }
-    let err = &mut w.err[..n];
-    combine(err, &w.k[0], &w.ks, &DP5_E);
-    for e in err.iter_mut() {
-        *e *= h;
-    }
+    combine_h(&mut w.err[..n], h, &w.k[0], &w.ks, &DP5_E);
     scaled_error(y, &w.ynew[..n], &w.err[..n], opts)
 }
 
@@ -1036,20 +1066,14 @@ fn dop853_step<S: OdeSystem>(
     let b = DOP853_A[11];
     let ynew = &mut w.ynew[..n];
     advance(ynew, y, h, &w.k[0], &w.ks, b);
-    let err5 = &mut w.err[..n];
-    combine(err5, &w.k[0], &w.ks, &DOP853_E5);
-    let err3 = &mut w.err3[..n];
+    combine_h(&mut w.err[..n], h, &w.k[0], &w.ks, &DOP853_E5);
     // b − bhh: the 3rd-order estimate.
     let mut e3 = [0.0; 12];
     e3.copy_from_slice(b);
     e3[0] -= DOP853_BHH[0];
     e3[8] -= DOP853_BHH[1];
     e3[11] -= DOP853_BHH[2];
-    combine(err3, &w.k[0], &w.ks, &e3);
-    for (a, b) in err5.iter_mut().zip(err3.iter_mut()) {
-        *a *= h;
-        *b *= h;
-    }
+    combine_h(&mut w.err3[..n], h, &w.k[0], &w.ks, &e3);
     // Hairer's combination: err = e5² / sqrt(e5² + 0.01·e3²) in the norm,
     // with the round-off floor h·ν_i in each component's scale.
     let ynew = &w.ynew[..n];
