@@ -14,7 +14,7 @@ use quote::{format_ident, quote};
 
 use crate::interp::nonzero_block;
 use crate::ir::{ExprId, Graph, Op};
-use crate::lower::{ElementKernel, ModelIr, PointKernel};
+use crate::lower::{ElementKernel, ModelIr, PointKernel, PointRun};
 
 /// A float literal that round-trips exactly (sign handled by the caller).
 pub(crate) fn float_lit(v: f64, suffixed: bool) -> TokenStream {
@@ -341,12 +341,18 @@ fn point_load(name: &str) -> TokenStream {
     }
 }
 
-/// Wrap `body` in the loop over a point kind's instances (`d` dof, `p` point).
-fn point_loop(k: &PointKernel, need_point: bool, body: TokenStream) -> TokenStream {
+/// Wrap `body` in the loop over a point kind's instances (`d` dof, `p`
+/// point): `runs` of points with `n_dof` coordinates each.
+pub(crate) fn point_loop(
+    n_dof: usize,
+    runs: &[PointRun],
+    need_point: bool,
+    body: TokenStream,
+) -> TokenStream {
     let bindings = |d: TokenStream, p: TokenStream, single: bool| {
         let mut t = TokenStream::new();
-        if k.n_dof > 0 {
-            let x = if single { d } else { advance(d, k.n_dof) };
+        if n_dof > 0 {
+            let x = if single { d } else { advance(d, n_dof) };
             t.extend(quote!(let d = #x;));
         }
         if need_point {
@@ -355,8 +361,8 @@ fn point_loop(k: &PointKernel, need_point: bool, body: TokenStream) -> TokenStre
         }
         t
     };
-    if k.runs.len() == 1 {
-        let r = k.runs[0];
+    if runs.len() == 1 {
+        let r = runs[0];
         let (d, p) = (usize_lit(r.dof), usize_lit(r.point));
         if r.count == 1 {
             let bd = bindings(quote!(#d), quote!(#p), true);
@@ -367,7 +373,7 @@ fn point_loop(k: &PointKernel, need_point: bool, body: TokenStream) -> TokenStre
             quote!(for k in 0..#n { #bd #body })
         }
     } else {
-        let rows = k.runs.iter().map(|r| {
+        let rows = runs.iter().map(|r| {
             let (d, p, n) = (usize_lit(r.dof), usize_lit(r.point), usize_lit(r.count));
             quote!((#d, #p, #n))
         });
@@ -421,7 +427,7 @@ fn for_points(
         for (id, store) in &outs {
             stmts.push(store(body.expr(*id)));
         }
-        code.extend(point_loop(k, need_point, quote!(#(#stmts)*)));
+        code.extend(point_loop(k.n_dof, &k.runs, need_point, quote!(#(#stmts)*)));
     }
     code
 }

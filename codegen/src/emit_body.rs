@@ -8,7 +8,7 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
-use crate::emit::{element_loop, index, store, usize_lit, Body, Need, Store};
+use crate::emit::{element_loop, index, point_loop, store, usize_lit, Body, Need, Store};
 use crate::ir::{ExprId, Graph};
 use crate::lower::{BodyIr, ElementKernel, ModelIr, NodeKernel};
 
@@ -148,48 +148,7 @@ fn nodes_code(
             continue;
         }
         let inner = block(&ir.graph, outs, b.coord_offset, b.dof_offset);
-        let bind = |d: TokenStream, p: TokenStream, single: bool| {
-            let step = |x: TokenStream, s: usize| {
-                if single {
-                    x
-                } else if s == 1 {
-                    quote!(#x + k)
-                } else {
-                    let s = usize_lit(s);
-                    quote!(#x + k * #s)
-                }
-            };
-            let dd = step(d, 3);
-            let mut t = quote!(let d = #dd;);
-            if need_point {
-                let pp = step(p, 1);
-                t.extend(quote!(let p = #pp;));
-            }
-            t
-        };
-        if k.runs.len() == 1 {
-            let r = k.runs[0];
-            let (d, p) = (usize_lit(r.dof), usize_lit(r.point));
-            if r.count == 1 {
-                let bd = bind(quote!(#d), quote!(#p), true);
-                code.extend(quote!({ #bd #inner }));
-            } else {
-                let n = usize_lit(r.count);
-                let bd = bind(quote!(#d), quote!(#p), false);
-                code.extend(quote!(for k in 0..#n { #bd #inner }));
-            }
-        } else {
-            let rows = k.runs.iter().map(|r| {
-                let (d, p, n) = (usize_lit(r.dof), usize_lit(r.point), usize_lit(r.count));
-                quote!((#d, #p, #n))
-            });
-            let bd = bind(quote!(d0), quote!(p0), false);
-            code.extend(quote! {
-                for &(d0, p0, n) in [#(#rows),*].iter() {
-                    for k in 0..n { #bd #inner }
-                }
-            });
-        }
+        code.extend(point_loop(3, &k.runs, need_point, inner));
     }
     code
 }

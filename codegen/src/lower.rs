@@ -313,67 +313,8 @@ pub fn compile(system: &System) -> ModelIr {
     }
 
     // ---- elements
-    let mut elements: Vec<ElementKernel> = Vec::new();
-    let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
-    let mut event_elements = Vec::new();
-    for (ei, e) in system.elements.iter().enumerate() {
-        let (pa, pb) = (&system.points[e.a], &system.points[e.b]);
-        let law_tag = match e.law {
-            Law::Bilateral => 0,
-            Law::TensionOnly => 1,
-        };
-        let mut key = vec![law_tag, e.ea.to_bits(), e.rest_length.to_bits()];
-        key.extend(kind_key(&pa.kind, &pa.position));
-        key.push(u64::MAX);
-        key.extend(kind_key(&pb.kind, &pb.position));
-        let next = elements.len();
-        let ki = *element_kinds.entry(key).or_insert(next);
-        if ki == next {
-            elements.push(element_kernel(
-                &mut g,
-                e.law,
-                e.ea,
-                e.rest_length,
-                pa,
-                pb,
-                dim,
-            ));
-        }
-        let event = if e.law == Law::TensionOnly {
-            event_elements.push(ei);
-            event_elements.len() - 1
-        } else {
-            0
-        };
-        let k = &mut elements[ki];
-        let (da, db) = (
-            if k.n_a > 0 { pa.dof_offset } else { 0 },
-            if k.n_b > 0 { pb.dof_offset } else { 0 },
-        );
-        // Instance k of a run has its ends at `dof + k·stride` (a fixed end
-        // stays at 0); an element between two fixed points never runs.
-        let (sa, sb) = (
-            if k.n_a > 0 { k.stride } else { 0 },
-            if k.n_b > 0 { k.stride } else { 0 },
-        );
-        match k.runs.last_mut() {
-            Some(r)
-                if k.stride > 0
-                    && r.element + r.count == ei
-                    && r.dof_a + r.count * sa == da
-                    && r.dof_b + r.count * sb == db =>
-            {
-                r.count += 1
-            }
-            _ => k.runs.push(ElementRun {
-                element: ei,
-                dof_a: da,
-                dof_b: db,
-                event,
-                count: 1,
-            }),
-        }
-    }
+    let (elements, event_elements) =
+        lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
 
     ModelIr {
         name: system.name.clone(),
@@ -396,72 +337,16 @@ pub fn compile(system: &System) -> ModelIr {
 fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
     let body = crate::body::lower_body(&mut g, system);
     let attachment_of = |pi: usize| body.attachments.iter().position(|a| a.point == pi);
-    let free = |p: &tros_spec::Point| tros_spec::Point {
-        kind: PointKind::Free,
-        ..p.clone()
-    };
-    let mut elements: Vec<ElementKernel> = Vec::new();
-    let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
-    let mut event_elements = Vec::new();
-    for (ei, e) in system.elements.iter().enumerate() {
-        let (pa, pb) = (&system.points[e.a], &system.points[e.b]);
-        let attached = [attachment_of(e.a), attachment_of(e.b)];
-        let law_tag = match e.law {
-            Law::Bilateral => 0,
-            Law::TensionOnly => 1,
+    // Both ends read frame coordinates (three each); an attachment's are its
+    // position, computed from the body's state.
+    let (elements, event_elements) = lower_elements(&mut g, system, 3, |pi| {
+        let p = &system.points[pi];
+        let free = tros_spec::Point {
+            kind: PointKind::Free,
+            ..p.clone()
         };
-        let tag = |a: Option<usize>| a.map_or(u64::MAX, |k| k as u64);
-        let key = vec![
-            law_tag,
-            e.ea.to_bits(),
-            e.rest_length.to_bits(),
-            tag(attached[0]),
-            tag(attached[1]),
-        ];
-        let next = elements.len();
-        let ki = *element_kinds.entry(key).or_insert(next);
-        if ki == next {
-            let mut k = element_kernel(&mut g, e.law, e.ea, e.rest_length, &free(pa), &free(pb), 3);
-            k.attached = attached;
-            elements.push(k);
-        }
-        let event = if e.law == Law::TensionOnly {
-            event_elements.push(ei);
-            event_elements.len() - 1
-        } else {
-            0
-        };
-        let k = &mut elements[ki];
-        let da = if attached[0].is_some() {
-            0
-        } else {
-            pa.dof_offset
-        };
-        let db = if attached[1].is_some() {
-            0
-        } else {
-            pb.dof_offset
-        };
-        let sa = if attached[0].is_some() { 0 } else { k.stride };
-        let sb = if attached[1].is_some() { 0 } else { k.stride };
-        match k.runs.last_mut() {
-            Some(r)
-                if r.element + r.count == ei
-                    && r.dof_a + r.count * sa == da
-                    && r.dof_b + r.count * sb == db
-                    && (sa > 0 || sb > 0) =>
-            {
-                r.count += 1
-            }
-            _ => k.runs.push(ElementRun {
-                element: ei,
-                dof_a: da,
-                dof_b: db,
-                event,
-                count: 1,
-            }),
-        }
-    }
+        (free, attachment_of(pi))
+    });
     ModelIr {
         name: system.name.clone(),
         source: system.source.clone(),
@@ -476,6 +361,78 @@ fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
         points: Vec::new(),
         body: Some(body),
     }
+}
+
+/// Element kinds and their runs, and the element of each event. `end(p)`
+/// gives the point as the element kernel sees it and, in a body system,
+/// which attachment it is (its coordinates are then not dofs).
+fn lower_elements(
+    g: &mut Graph,
+    system: &System,
+    dim: usize,
+    end: impl Fn(usize) -> (tros_spec::Point, Option<usize>),
+) -> (Vec<ElementKernel>, Vec<usize>) {
+    let mut elements: Vec<ElementKernel> = Vec::new();
+    let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
+    let mut event_elements = Vec::new();
+    for (ei, e) in system.elements.iter().enumerate() {
+        let ((pa, att_a), (pb, att_b)) = (end(e.a), end(e.b));
+        let law_tag = match e.law {
+            Law::Bilateral => 0,
+            Law::TensionOnly => 1,
+        };
+        let tag = |a: Option<usize>| a.map_or(u64::MAX, |k| k as u64);
+        let mut key = vec![law_tag, e.ea.to_bits(), e.rest_length.to_bits()];
+        key.extend(kind_key(&pa.kind, &pa.position));
+        key.extend([tag(att_a), u64::MAX]);
+        key.extend(kind_key(&pb.kind, &pb.position));
+        key.push(tag(att_b));
+        let next = elements.len();
+        let ki = *element_kinds.entry(key).or_insert(next);
+        if ki == next {
+            let mut k = element_kernel(g, e.law, e.ea, e.rest_length, &pa, &pb, dim);
+            k.attached = [att_a, att_b];
+            elements.push(k);
+        }
+        let event = if e.law == Law::TensionOnly {
+            event_elements.push(ei);
+            event_elements.len() - 1
+        } else {
+            0
+        };
+        let k = &mut elements[ki];
+        // An end with dofs of its own: instance k of a run has it at
+        // `dof + k·stride`; a fixed or attached end stays at 0. An element
+        // without such an end never runs more than once.
+        let own = |n: usize, att: Option<usize>| n > 0 && att.is_none();
+        let (own_a, own_b) = (own(k.n_a, att_a), own(k.n_b, att_b));
+        let (da, db) = (
+            if own_a { pa.dof_offset } else { 0 },
+            if own_b { pb.dof_offset } else { 0 },
+        );
+        let (sa, sb) = (
+            if own_a { k.stride } else { 0 },
+            if own_b { k.stride } else { 0 },
+        );
+        match k.runs.last_mut() {
+            Some(r)
+                if (sa > 0 || sb > 0)
+                    && r.element + r.count == ei
+                    && r.dof_a + r.count * sa == da
+                    && r.dof_b + r.count * sb == db =>
+            {
+                r.count += 1
+            }
+            _ => k.runs.push(ElementRun {
+                element: ei,
+                dof_a: da,
+                dof_b: db,
+                event,
+                count: 1,
+            }),
+        }
+    }
+    (elements, event_elements)
 }
 
 fn point_kernel(

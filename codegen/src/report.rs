@@ -342,6 +342,33 @@ fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
         .collect()
 }
 
+/// `T`, `V_g`, `V_P` (when there is one) and the generalized forces `Q_i`
+/// of a point or node kind.
+fn energies_and_forces(p: &LatexPrinter, energies: [ExprId; 3], force: &[ExprId]) -> Vec<Eq> {
+    let [kinetic, gravity, external] = energies;
+    let mut eqs = vec![
+        Eq {
+            lhs: "T".into(),
+            rhs: p.latex(kinetic),
+        },
+        Eq {
+            lhs: "V_g".into(),
+            rhs: p.latex(gravity),
+        },
+    ];
+    if external != Graph::ZERO {
+        eqs.push(Eq {
+            lhs: "V_P".into(),
+            rhs: p.latex(external),
+        });
+    }
+    eqs.extend(force.iter().enumerate().map(|(i, &f)| Eq {
+        lhs: format!("Q_{{{}}}", i + 1),
+        rhs: p.latex(f),
+    }));
+    eqs
+}
+
 fn point_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
     let g = &ir.graph;
     ir.points
@@ -367,26 +394,11 @@ fn point_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
                 })
                 .collect();
             if n > 0 {
-                eqs.push(Eq {
-                    lhs: "T".into(),
-                    rhs: p.latex(k.kinetic),
-                });
-                eqs.push(Eq {
-                    lhs: "V_g".into(),
-                    rhs: p.latex(k.gravity),
-                });
-                if k.external != Graph::ZERO {
-                    eqs.push(Eq {
-                        lhs: "V_P".into(),
-                        rhs: p.latex(k.external),
-                    });
-                }
-                for i in 0..n {
-                    eqs.push(Eq {
-                        lhs: format!("Q_{{{}}}", i + 1),
-                        rhs: p.latex(k.force[i]),
-                    });
-                }
+                eqs.extend(energies_and_forces(
+                    &p,
+                    [k.kinetic, k.gravity, k.external],
+                    &k.force,
+                ));
                 for (r, c, e) in &jac {
                     eqs.push(Eq {
                         lhs: format!(
@@ -501,26 +513,11 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
                 rhs: p.latex(x),
             })
             .collect();
-        eqs.push(Eq {
-            lhs: "T".into(),
-            rhs: p.latex(k.kinetic),
-        });
-        eqs.push(Eq {
-            lhs: "V_g".into(),
-            rhs: p.latex(k.gravity),
-        });
-        if k.external != Graph::ZERO {
-            eqs.push(Eq {
-                lhs: "V_P".into(),
-                rhs: p.latex(k.external),
-            });
-        }
-        for i in 0..3 {
-            eqs.push(Eq {
-                lhs: format!("Q_{{{}}}", i + 1),
-                rhs: p.latex(k.force[i]),
-            });
-        }
+        eqs.extend(energies_and_forces(
+            &p,
+            [k.kinetic, k.gravity, k.external],
+            &k.force,
+        ));
         for i in 0..3 {
             eqs.push(Eq {
                 lhs: format!("\\ddot q_{{{}}}", i + 1),
