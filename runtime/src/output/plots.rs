@@ -166,6 +166,21 @@ type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoor
 
 /// A panel in the house style: margins, label areas, light grid, tick labels
 /// and axis titles, optionally a caption.
+/// The house-style legend of a panel, in `corner`.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    corner: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .label_font(font(LEGEND))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .msg()
+}
+
 fn axes<'a, DB: DrawingBackend>(
     panel: &'a DrawingArea<DB, Shift>,
     caption: Option<&str>,
@@ -528,14 +543,7 @@ impl Figure for Coordinates<'_> {
                     (t0, t1),
                     (lo, hi),
                 );
-                chart
-                    .configure_series_labels()
-                    .position(corner)
-                    .label_font(font(LEGEND))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .msg()?;
+                legend(&mut chart, corner)?;
             }
         }
         Ok(())
@@ -621,14 +629,7 @@ impl Figure for Shapes<'_> {
                     (x0, x1),
                     (y0, y1),
                 );
-                chart
-                    .configure_series_labels()
-                    .position(corner)
-                    .label_font(font(LEGEND))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .msg()?;
+                legend(&mut chart, corner)?;
             }
         }
         Ok(())
@@ -710,14 +711,7 @@ impl Figure for EnergyPlot<'_> {
                 Some(name.to_string()),
             )?;
         }
-        chart
-            .configure_series_labels()
-            .position(corner)
-            .label_font(font(LEGEND))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .msg()?;
+        legend(&mut chart, corner)?;
         Ok(())
     }
 }
@@ -831,14 +825,7 @@ impl Figure for OrbitalShape<'_> {
                 .label("O")
                 .legend(move |(x, y)| Cross::new((x + 12, y), 6, origin));
             let corner = legend_corner(all(), (x0, x1), (y0, y1));
-            chart
-                .configure_series_labels()
-                .position(corner)
-                .label_font(font(LEGEND))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .msg()?;
+            legend(&mut chart, corner)?;
         }
         Ok(())
     }
@@ -948,14 +935,7 @@ impl Figure for LibrationPlot<'_> {
                 (t0, t1),
                 (lo, hi),
             );
-            chart
-                .configure_series_labels()
-                .position(corner)
-                .label_font(font(LEGEND))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .msg()?;
+            legend(&mut chart, corner)?;
         }
         Ok(())
     }
