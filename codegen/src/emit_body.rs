@@ -12,10 +12,6 @@ use crate::emit::{element_loop, index, point_loop, store, usize_lit, Body, Need,
 use crate::ir::{ExprId, Graph};
 use crate::lower::{BodyIr, ElementKernel, ModelIr, NodeKernel};
 
-/// Below this `|cos θ₃|` the Euler-angle rates (`∝ 1/cos θ₃`) are treated as
-/// singular and a run stops.
-pub(crate) const GIMBAL_LIMIT: f64 = 1e-3;
-
 fn sym_index(name: &str, prefix: &str) -> Option<usize> {
     name.strip_prefix(prefix)?.parse().ok()
 }
@@ -499,14 +495,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             let th3 = usize_lit(cb + 5);
             quote! {
                 #check
-                if cos_theta3.abs() < #GIMBAL_LIMIT {
-                    Some(format!(
-                        "gimbal lock of body '{}': cos θ3 = {:.2e} (θ3 = {:.4} rad); the Euler-angle rates are singular there — use attitude = \"quaternion\", which has no singularity",
-                        #body_name, cos_theta3, q[#th3]
-                    ))
-                } else {
-                    None
-                }
+                ::tros_runtime::gimbal_lock(#body_name, cos_theta3, q[#th3])
             }
         }
         None => quote!(None),

@@ -297,10 +297,10 @@ impl BodyInterpreter {
                     ];
                     for (attached, d, s) in ends {
                         let x = match attached {
-                            Some(a) => att[3 * a..3 * a + 3].to_vec(),
-                            None => q[d..d + 3].to_vec(),
+                            Some(a) => &att[3 * a..3 * a + 3],
+                            None => &q[d..d + 3],
                         };
-                        set(env, s, &x);
+                        set(env, s, x);
                     }
                     f(k, env, r.element + i, da, db, r.event + i);
                 }
@@ -506,14 +506,7 @@ impl BodyInterpreter {
         let t = self.gimbal.as_ref()?;
         let (env, _) = self.env(q, None);
         let c = t.eval(&env)[0];
-        (c.abs() < crate::emit_body::GIMBAL_LIMIT).then(|| {
-            format!(
-                "gimbal lock of body '{}': cos θ3 = {:.2e} (θ3 = {:.4} rad); the Euler-angle rates are singular there — use attitude = \"quaternion\", which has no singularity",
-                self.body_name,
-                c,
-                q[self.cb + 5]
-            )
-        })
+        tros_spec::attitude::gimbal_lock(&self.body_name, c, q[self.cb + 5])
     }
 
     /// Position (3), velocity (3) of `O`, `Λ` (9), `ω` (3).

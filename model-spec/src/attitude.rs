@@ -271,6 +271,20 @@ pub fn transpose(m: &Mat3) -> Mat3 {
     t
 }
 
+/// Below this `|cos θ₃|` the Euler-angle rates (`∝ 1/cos θ₃`) are treated as
+/// singular (gimbal lock) and a run stops.
+pub const GIMBAL_LIMIT: f64 = 1e-3;
+
+/// `Some(message)` when Euler angles with `cos θ₃ = cos_theta3` are at gimbal
+/// lock: what a run that stops there says.
+pub fn gimbal_lock(body: &str, cos_theta3: f64, theta3: f64) -> Option<String> {
+    (cos_theta3.abs() < GIMBAL_LIMIT).then(|| {
+        format!(
+            "gimbal lock of body '{body}': cos θ3 = {cos_theta3:.2e} (θ3 = {theta3:.4} rad); the Euler-angle rates are singular there — use attitude = \"quaternion\", which has no singularity"
+        )
+    })
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)]
 mod tests {

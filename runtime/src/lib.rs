@@ -15,3 +15,5 @@ pub mod statics;
 
 pub use model::*;
 pub use record::*;
+/// For generated kernels: the gimbal-lock check of Euler angles.
+pub use tros_spec::attitude::gimbal_lock;
