@@ -438,6 +438,15 @@ pub(crate) fn store(f: impl Fn(TokenStream) -> TokenStream + 'static) -> Store {
     Box::new(f)
 }
 
+/// `target += e`, or `target -= x` for `e = −x`: the same value (IEEE
+/// `a + (−x)` is `a − x` exactly), so the interpreter's `+= e` agrees.
+pub(crate) fn accumulate(g: &Graph, e: ExprId, target: TokenStream) -> (ExprId, Store) {
+    match g.op(e) {
+        Op::Neg(x) => (x, store(move |v| quote!(#target -= #v;))),
+        _ => (e, store(move |v| quote!(#target += #v;))),
+    }
+}
+
 /// The items `pub struct Kernels;` and its `Model` implementation.
 pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     if let Some(body) = &ir.body {
@@ -460,14 +469,34 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     // forces
     let el_forces = for_elements(ir, no, |k| {
         (0..k.n_local())
-            .filter(|&i| not_zero(k.force[i]))
+            .filter(|&i| not_zero(k.eval_force[i]))
             .map(|i| {
                 let ix = element_dof(k, i);
-                (k.force[i], store(move |e| quote!(f[#ix] += #e;)))
+                accumulate(g, k.eval_force[i], quote!(f[#ix]))
+            })
+            .collect()
+    });
+    // Points with a constant force set theirs first (all of `f` when they
+    // own every dof, else over a zero fill); the others add after the
+    // elements.
+    let cover = ir.loads_cover_dofs();
+    let fill = (!cover).then(|| quote!(f[..#n_dof].fill(0.0);));
+    let pt_loads = for_points(ir, false, |k| {
+        if !k.constant_force(g) {
+            return Vec::new();
+        }
+        (0..k.n_dof)
+            .filter(|&i| cover || not_zero(k.force[i]))
+            .map(|i| {
+                let ix = index(quote!(d), i);
+                (k.force[i], store(move |e| quote!(f[#ix] = #e;)))
             })
             .collect()
     });
     let pt_forces = for_points(ir, false, |k| {
+        if k.constant_force(g) {
+            return Vec::new();
+        }
         (0..k.n_dof)
             .filter(|&i| not_zero(k.force[i]))
             .map(|i| {
@@ -490,7 +519,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     // jacobian
     let el_jac = for_elements(ir, no, |k| {
         let n = k.n_local();
-        nonzero_block(&k.jacobian, n)
+        nonzero_block(&k.eval_jacobian, n)
             .into_iter()
             .map(|(r, c, e)| {
                 let (ri, ci) = (element_dof(k, r), element_dof(k, c));
@@ -663,7 +692,8 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
             fn n_elements(&self) -> usize { #n_elements }
             fn n_events(&self) -> usize { #n_events }
             fn forces(&self, q: &[f64], f: &mut [f64]) {
-                f[..#n_dof].fill(0.0);
+                #fill
+                #pt_loads
                 #el_forces
                 #pt_forces
             }

@@ -8,7 +8,9 @@
 use proc_macro2::TokenStream;
 use quote::quote;
 
-use crate::emit::{element_loop, index, point_loop, store, usize_lit, Body, Need, Store};
+use crate::emit::{
+    accumulate, element_loop, index, point_loop, store, usize_lit, Body, Need, Store,
+};
 use crate::ir::{ExprId, Graph};
 use crate::lower::{BodyIr, ElementKernel, ModelIr, NodeKernel};
 
@@ -217,15 +219,11 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     // Element forces on nodes (`f`) and attachments (`fa`).
     let el_forces = elements_code(ir, no, |k| {
         (0..k.n_local())
-            .filter(|&i| k.force[i] != Graph::ZERO)
+            .filter(|&i| k.eval_force[i] != Graph::ZERO)
             .map(|i| {
                 let (att, ix) = element_target(k, i);
-                let st: Store = if att {
-                    store(move |e| quote!(fa[#ix] += #e;))
-                } else {
-                    store(move |e| quote!(f[#ix] += #e;))
-                };
-                (k.force[i], st)
+                let target = if att { quote!(fa[#ix]) } else { quote!(f[#ix]) };
+                accumulate(&ir.graph, k.eval_force[i], target)
             })
             .collect()
     });
@@ -280,14 +278,14 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     let el_jac = elements_code(ir, no, |k| {
         let n = k.n_local();
         (0..n * n)
-            .filter(|&e| k.jacobian[e] != Graph::ZERO)
+            .filter(|&e| k.eval_jacobian[e] != Graph::ZERO)
             .filter_map(|e| {
                 let (r, c) = (e / n, e % n);
                 let (ra, ri) = element_target(k, r);
                 let (ca, ci) = element_target(k, c);
                 (!ra && !ca).then(|| {
                     (
-                        k.jacobian[e],
+                        k.eval_jacobian[e],
                         store(move |x| quote!(jac.push(#ri, #ci, #x);)),
                     )
                 })

@@ -91,6 +91,8 @@ impl ElementAt {
 
 struct PointTapes {
     n: usize,
+    /// The force is a constant: set before the elements add theirs.
+    constant_force: bool,
     position: KTape,
     velocity: KTape,
     force: KTape,
@@ -136,6 +138,8 @@ pub struct Interpreter {
     n_points: usize,
     n_elements: usize,
     event_elements: Vec<usize>,
+    /// Constant point forces initialise every dof (no zero fill).
+    loads_cover_dofs: bool,
     elements: Vec<ElementTapes>,
     points: Vec<PointTapes>,
     scratch: Mutex<Scratch>,
@@ -169,13 +173,13 @@ impl Interpreter {
                         .position(|&x| x == s)
                         .expect("element input is a coordinate")
                 };
-                let jac = nonzero_block(&k.jacobian, n);
+                let jac = nonzero_block(&k.eval_jacobian, n);
                 let jac_exprs: Vec<ExprId> = jac.iter().map(|e| e.2).collect();
                 ElementTapes {
                     n_a: k.n_a,
                     n_b: k.n_b,
                     stride: k.stride,
-                    force: KTape::new(g, &k.force, &local_of),
+                    force: KTape::new(g, &k.eval_force, &local_of),
                     jacobian: KTape::new(g, &jac_exprs, &local_of),
                     jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
                     states: KTape::new(g, &[k.tension, k.length, k.strain], &local_of),
@@ -205,6 +209,7 @@ impl Interpreter {
                     |b: &[(usize, usize, ExprId)]| b.iter().map(|e| e.2).collect::<Vec<_>>();
                 PointTapes {
                     n,
+                    constant_force: k.constant_force(g),
                     position: KTape::new(g, &k.position, &local_of),
                     velocity: KTape::new(g, &k.velocity, &local_of),
                     force: KTape::new(g, &k.force, &local_of),
@@ -226,6 +231,7 @@ impl Interpreter {
             n_points: ir.n_points,
             n_elements: ir.n_elements,
             event_elements: ir.event_elements.clone(),
+            loads_cover_dofs: ir.loads_cover_dofs(),
             elements,
             points,
             scratch: Mutex::new(Scratch {
@@ -336,10 +342,24 @@ impl Interpreter {
         }
     }
 
-    /// Generalized forces `F(q)` (overwrites `f`).
+    /// Generalized forces `F(q)` (overwrites `f`), in the emitted order:
+    /// constant point forces, elements, the other point forces.
     pub fn forces(&self, q: &[f64], f: &mut [f64]) {
-        f[..self.n_dof].fill(0.0);
+        if !self.loads_cover_dofs {
+            f[..self.n_dof].fill(0.0);
+        }
         self.with_scratch(|s| {
+            let src = Sources { q, v: &[], f: &[] };
+            self.points_eval(
+                &mut s.slots,
+                &src,
+                |t| t.constant_force.then_some(&t.force),
+                |t, out, dof, _| {
+                    for i in 0..t.n {
+                        f[dof + i] = out(i);
+                    }
+                },
+            );
             self.elements_eval(
                 &mut s.slots,
                 q,
@@ -350,11 +370,10 @@ impl Interpreter {
                     }
                 },
             );
-            let src = Sources { q, v: &[], f: &[] };
             self.points_eval(
                 &mut s.slots,
                 &src,
-                |t| (t.n > 0).then_some(&t.force),
+                |t| (t.n > 0 && !t.constant_force).then_some(&t.force),
                 |t, out, dof, _| {
                     for i in 0..t.n {
                         f[dof + i] += out(i);

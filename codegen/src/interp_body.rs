@@ -118,11 +118,11 @@ impl BodyInterpreter {
             .iter()
             .map(|k| {
                 let n = k.n_local();
-                let jac = nonzero_block(&k.jacobian, n);
+                let jac = nonzero_block(&k.eval_jacobian, n);
                 ElementT {
                     attached: k.attached,
                     stride: k.stride,
-                    force: T::new(g, &k.force),
+                    force: T::new(g, &k.eval_force),
                     jacobian: T::new(g, &jac.iter().map(|e| e.2).collect::<Vec<_>>()),
                     jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
                     states: T::new(g, &[k.tension, k.length, k.strain]),

@@ -425,6 +425,19 @@ impl Graph {
         }
     }
 
+    /// The product `a·b` as one node, unsimplified (operands in canonical
+    /// order): for the evaluation forms of [`crate::factor`], which choose
+    /// their association on purpose. Not meant for differentiation.
+    pub fn mul_as_is(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let (a, b) = self.order(a, b);
+        self.intern(Node::Mul(a, b))
+    }
+
+    /// `−a` as one node, unsimplified (see [`Graph::mul_as_is`]).
+    pub fn neg_as_is(&mut self, a: ExprId) -> ExprId {
+        self.intern(Node::Neg(a))
+    }
+
     pub fn div(&mut self, a: ExprId, b: ExprId) -> ExprId {
         let r = self.recip(b);
         self.mul(a, r)

@@ -27,6 +27,7 @@ use std::collections::HashMap;
 use tros_spec::{Gravity, Law, PointKind, System};
 
 pub use crate::body::{AttachmentIr, BodyIr, NodeKernel};
+use crate::factor::factor_outputs;
 use crate::ir::{ExprId, Graph};
 
 /// The lowered model: kernels per kind and where their instances sit.
@@ -99,12 +100,40 @@ pub struct ElementKernel {
     pub force: Vec<ExprId>,
     /// `∂force_i/∂q_j`, row-major `(n_a+n_b)²`.
     pub jacobian: Vec<ExprId>,
+    /// `force` and `jacobian` as evaluated (emitted and interpreted): the
+    /// same expressions with their common factors taken out once
+    /// ([`crate::factor`]); the derivation and the report use the above.
+    pub eval_force: Vec<ExprId>,
+    pub eval_jacobian: Vec<ExprId>,
     pub runs: Vec<ElementRun>,
 }
 
 impl ElementKernel {
     pub fn n_local(&self) -> usize {
         self.n_a + self.n_b
+    }
+}
+
+impl PointKernel {
+    /// Whether the point's force is a constant (uniform gravity, constant
+    /// loads): such points initialise the force vector instead of adding to
+    /// it after the elements.
+    pub fn constant_force(&self, g: &Graph) -> bool {
+        self.n_dof > 0 && self.force.iter().all(|&e| g.as_const(e).is_some())
+    }
+}
+
+impl ModelIr {
+    /// Whether the points with a constant force own every dof, so their
+    /// loads initialise the whole force vector (no zero fill first).
+    pub fn loads_cover_dofs(&self) -> bool {
+        let covered: usize = self
+            .points
+            .iter()
+            .filter(|k| k.constant_force(&self.graph))
+            .flat_map(|k| k.runs.iter().map(|r| r.count * k.n_dof))
+            .sum();
+        self.body.is_none() && covered == self.n_dof
     }
 }
 
@@ -589,6 +618,8 @@ fn element_kernel(
         })
         .collect();
     let jac = jacobian(g, &force, &coords, true);
+    let eval_force = factor_outputs(g, &force);
+    let eval_jacobian = factor_outputs(g, &jac);
     ElementKernel {
         law,
         ea,
@@ -607,6 +638,8 @@ fn element_kernel(
         event: (law == Law::TensionOnly).then_some(ext),
         force,
         jacobian: jac,
+        eval_force,
+        eval_jacobian,
         runs: Vec::new(),
     }
 }
