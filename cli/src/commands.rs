@@ -41,6 +41,8 @@ pub struct SolverOverrides {
     pub atol: Option<f64>,
     pub rtol: Option<f64>,
     pub t_end: Option<f64>,
+    pub error_norm: Option<tros_spec::ErrorNorm>,
+    pub kinks: Option<tros_spec::Kinks>,
 }
 
 impl SolverOverrides {
@@ -49,6 +51,12 @@ impl SolverOverrides {
         let s = &mut system.solver;
         if let Some(m) = self.method {
             s.method = m;
+        }
+        if let Some(n) = self.error_norm {
+            s.error_norm = n;
+        }
+        if let Some(k) = self.kinks {
+            s.kinks = k;
         }
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {

@@ -18,7 +18,7 @@ pub struct InterpretedModel {
 
 /// The interpreter of a point system or of a system with a body.
 enum Kernels {
-    Points(Interpreter),
+    Points(Box<Interpreter>),
     Body(Box<BodyInterpreter>),
 }
 
@@ -45,7 +45,7 @@ impl InterpretedModel {
                 if ir.body.is_some() {
                     Kernels::Body(Box::new(BodyInterpreter::from_ir(&ir)))
                 } else {
-                    Kernels::Points(Interpreter::from_ir(&ir))
+                    Kernels::Points(Box::new(Interpreter::from_ir(&ir)))
                 }
             },
         }

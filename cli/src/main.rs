@@ -74,6 +74,24 @@ struct SolverArgs {
     /// End time in s (overrides solver.t_end).
     #[arg(long)]
     t_end: Option<f64>,
+    /// How per-component errors combine (overrides solver.error_norm).
+    #[arg(long, value_enum)]
+    error_norm: Option<ErrorNormArg>,
+    /// Slack/taut switches of tension-only elements (overrides solver.kinks).
+    #[arg(long, value_enum)]
+    kinks: Option<KinksArg>,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ErrorNormArg {
+    Max,
+    Rms,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum KinksArg {
+    Locate,
+    StepAcross,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -109,6 +127,14 @@ fn main() -> ExitCode {
                     atol: solver.atol,
                     rtol: solver.rtol,
                     t_end: solver.t_end,
+                    error_norm: solver.error_norm.map(|n| match n {
+                        ErrorNormArg::Max => tros_spec::ErrorNorm::Max,
+                        ErrorNormArg::Rms => tros_spec::ErrorNorm::Rms,
+                    }),
+                    kinks: solver.kinks.map(|k| match k {
+                        KinksArg::Locate => tros_spec::Kinks::Locate,
+                        KinksArg::StepAcross => tros_spec::Kinks::StepAcross,
+                    }),
                 },
             },
         ),

@@ -49,6 +49,8 @@ const FORCE_KEYS: &[&str] = &["node", "value"];
 const INITIAL_KEYS: &[&str] = &["state", "held"];
 const SOLVER_KEYS: &[&str] = &[
     "method",
+    "error_norm",
+    "kinks",
     "t_end",
     "atol",
     "rtol",
@@ -1177,6 +1179,18 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                         Some("dop853") => Method::Dop853,
                         _ => Method::Rkf45,
                     });
+                let error_norm = ctx
+                    .choice(&t, "error_norm", &["max", "rms"])
+                    .map(|m| match m {
+                        Some("rms") => ErrorNorm::Rms,
+                        _ => ErrorNorm::Max,
+                    });
+                let kinks = ctx
+                    .choice(&t, "kinks", &["locate", "step-across"])
+                    .map(|m| match m {
+                        Some("step-across") => Kinks::StepAcross,
+                        _ => Kinks::Locate,
+                    });
                 t_end = ctx.number(&t, "t_end", true, Bound::Positive);
                 let atol = default(
                     &t,
@@ -1223,6 +1237,8 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 }
                 if let (
                     Some(method),
+                    Some(error_norm),
+                    Some(kinks),
                     Some(t_end),
                     Some(atol),
                     Some(rtol),
@@ -1232,6 +1248,8 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                     Some(max_steps),
                 ) = (
                     method,
+                    error_norm,
+                    kinks,
                     t_end,
                     atol,
                     rtol,
@@ -1242,6 +1260,8 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 ) {
                     solver = Some(Solver {
                         method,
+                        error_norm,
+                        kinks,
                         t_end,
                         atol,
                         rtol,

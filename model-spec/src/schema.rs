@@ -309,6 +309,11 @@ enum StateWord {
 struct Solver {
     /// "rkf45" (default), "dopri5" or "dop853".
     method: Option<MethodWord>,
+    /// How per-component errors combine: "max" (default) or "rms".
+    error_norm: Option<ErrorNormWord>,
+    /// Slack/taut switches of tension-only elements: "locate" (default) or
+    /// "step-across".
+    kinks: Option<KinksWord>,
     /// End time (s), > 0.
     t_end: f64,
     /// Default 1e-12, > 0.
@@ -325,6 +330,20 @@ struct Solver {
     /// Default 1e8.
     #[schemars(range(min = 1))]
     max_steps: Option<u64>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum ErrorNormWord {
+    Max,
+    Rms,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum KinksWord {
+    Locate,
+    StepAcross,
 }
 
 #[derive(JsonSchema)]

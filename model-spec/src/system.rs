@@ -351,9 +351,35 @@ pub enum Method {
     Dop853,
 }
 
+/// How the step-size controller combines the per-component scaled errors
+/// (`solver.error_norm`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub enum ErrorNorm {
+    /// `max_i |e_i|/sc_i`, `"max"` (the default): every component within
+    /// its tolerance.
+    #[default]
+    Max,
+    /// `sqrt(mean_i (e_i/sc_i)²)`, `"rms"`: Hairer's and SciPy's norm.
+    Rms,
+}
+
+/// What the integrator does at the slack/taut switches of tension-only
+/// elements (`solver.kinks`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Kinks {
+    /// Locate each switch as an event and step onto it, `"locate"` (the
+    /// default).
+    #[default]
+    Locate,
+    /// Step across them; the error controller alone copes, `"step-across"`.
+    StepAcross,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solver {
     pub method: Method,
+    pub error_norm: ErrorNorm,
+    pub kinks: Kinks,
     pub t_end: f64,
     pub atol: f64,
     pub rtol: f64,

@@ -557,12 +557,16 @@ law = "elastic"
 state = "relaxed"
 [solver]
 method = "euler"
+error_norm = "l2"
+kinks = "ignore"
 t_end = 1.0
 "#,
         errors: &[
             "unknown-words.toml:19:7: tether.rope.law: unknown law \"elastic\"; expected one of: \"bilateral\", \"tension-only\"",
             "unknown-words.toml:21:9: initial.state: unknown state \"relaxed\"; expected one of: \"as-given\", \"static\", \"relative-equilibrium\"",
             "unknown-words.toml:23:10: solver.method: unknown method \"euler\"; expected one of: \"rkf45\", \"dopri5\", \"dop853\"",
+            "unknown-words.toml:24:14: solver.error_norm: unknown error_norm \"l2\"; expected one of: \"max\", \"rms\"",
+            "unknown-words.toml:25:9: solver.kinks: unknown kinks \"ignore\"; expected one of: \"locate\", \"step-across\"",
         ],
     },
     Case {

@@ -333,6 +333,21 @@ fn solver_method_names() {
             Err(e) => panic!("{word}: {e}"),
         }
     }
+    // Error norm and kinks: defaults and both words.
+    let s = parse(&text, "falling-5kg.toml").unwrap();
+    assert_eq!(
+        (s.solver.error_norm, s.solver.kinks),
+        (ErrorNorm::Max, Kinks::Locate)
+    );
+    let edited = text.replace(
+        "method = \"rkf45\"",
+        "method = \"rkf45\"\nerror_norm = \"rms\"\nkinks = \"step-across\"",
+    );
+    let s = parse(&edited, "falling-5kg.toml").unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        (s.solver.error_norm, s.solver.kinks),
+        (ErrorNorm::Rms, Kinks::StepAcross)
+    );
     // Left out, it is RKF45.
     let without = text.replace("method = \"rkf45\"", "");
     assert_eq!(

@@ -243,14 +243,9 @@ impl Interpolant {
 pub struct NoObserver;
 impl Observer for NoObserver {}
 
-/// How the per-component scaled errors are combined.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-pub enum ErrorNorm {
-    /// `max_i |e_i|/sc_i`.
-    Max,
-    /// `sqrt(mean_i (e_i/sc_i)²)`.
-    Rms,
-}
+/// How the per-component scaled errors are combined (the spec's
+/// `solver.error_norm`).
+pub use tros_spec::ErrorNorm;
 
 /// Integrator settings.
 #[derive(Debug, Clone, PartialEq)]

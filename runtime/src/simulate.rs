@@ -13,7 +13,7 @@ use std::fmt;
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-use tros_spec::{Initial, System};
+use tros_spec::{Initial, Kinks, System};
 
 use crate::integrate::{self, Divergence, Observer, OdeSystem, Options, Termination};
 use crate::model::{ElementState, Model};
@@ -408,6 +408,8 @@ pub fn integrator_options(system: &System) -> Options {
         // drift of falling-120kg (5.3e-8 → 2.0e-8 J) for the same steps.
         local_extrapolation: true,
         method: s.method,
+        norm: s.error_norm,
+        locate_events: s.kinks == Kinks::Locate,
         ..Options::default()
     }
 }

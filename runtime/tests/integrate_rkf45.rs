@@ -410,3 +410,39 @@ fn invalid_settings_are_errors() {
     )
     .is_err());
 }
+
+/// The RMS error norm on an oscillator padded with 30 components that stay
+/// zero: the norm is `sqrt((e₀² + e₁²)/32)`, between `max/√32` and `max/4`,
+/// so at the controller's equilibrium (`err ∝ h⁵`) its steps are longer than
+/// the max-norm's by `(max/rms)^(1/5)`, between `4^0.2 = 1.32` and
+/// `32^0.1 = 1.41`; the count of steps falls by that ratio.
+#[test]
+fn rms_norm_takes_the_predicted_longer_steps() {
+    use tros_runtime::integrate::ErrorNorm;
+    let padded = || {
+        FnSystem::new(32, |_t, y: &[f64], dy: &mut [f64]| {
+            dy.fill(0.0);
+            dy[0] = y[1];
+            dy[1] = -y[0];
+        })
+    };
+    let mut y0 = vec![0.0; 32];
+    y0[0] = 1.0;
+    let steps = |norm: ErrorNorm| {
+        let opts = Options {
+            norm,
+            ..Options::with_tolerances(1e-10, 1e-10)
+        };
+        let sol = integrate(&mut padded(), 0.0, &y0, 200.0, &[], &opts, &mut NoObserver).unwrap();
+        assert_eq!(sol.termination, Termination::Completed);
+        let err = (sol.y[0] - 200f64.cos()).abs();
+        (sol.stats.accepted_steps as f64, err)
+    };
+    let (n_max, e_max) = steps(ErrorNorm::Max);
+    let (n_rms, e_rms) = steps(ErrorNorm::Rms);
+    let ratio = n_max / n_rms;
+    eprintln!("max norm {n_max} steps (error {e_max:.2e}), rms {n_rms} steps (error {e_rms:.2e}), ratio {ratio:.3}");
+    assert!((1.28..=1.45).contains(&ratio), "step ratio {ratio}");
+    // Longer steps, larger error: at 5th order, about ratio⁵ ≈ 4–5.7 times.
+    assert!(e_rms > e_max, "rms error {e_rms:e} vs max {e_max:e}");
+}

@@ -88,27 +88,31 @@ fn tension_only_agrees_with_bilateral_until_first_slack_and_conserves_energy() {
         "no slack/taut switch was located"
     );
 
-    // The same run integrating straight across the kinks.
-    let mut across = tros_runtime::simulate::integrator_options(&ten);
-    across.locate_events = false;
-    let ra = tros_runtime::simulate::run_with(
-        &ten,
+    // The same run integrating straight across the kinks (`kinks =
+    // "step-across"`): no events, and the same conservation bound below.
+    let mut across = ten.clone();
+    across.solver.kinks = tros_spec::Kinks::StepAcross;
+    let ra = run(
+        &across,
         compiled(&ten).as_ref(),
         &RunOptions { progress: false },
-        &across,
     )
     .unwrap();
     eprintln!(
         "without event location: drift {:.3e} J, {} accepted / {} rejected steps",
         ra.audit.max_abs_drift, ra.stats.accepted_steps, ra.stats.rejected_steps
     );
+    assert_eq!(ra.outcome, Outcome::Completed);
+    assert_eq!(ra.stats.events_located, 0);
     // After the first slack the motion is chaotic, so the drift of one run
     // is itself a random variable: bound it relative to the motion's energy.
     // rtol = 1e-11 per step; 1e-10 of the peak kinetic energy over 12 s.
-    let rel = rt.audit.max_abs_drift / rt.audit.peak_kinetic;
-    assert!(
-        rel < 1e-10,
-        "tension-only drift {:.3e} J ({rel:.2e} of peak kinetic)",
-        rt.audit.max_abs_drift
-    );
+    for (what, r) in [("located", &rt), ("stepped across", &ra)] {
+        let rel = r.audit.max_abs_drift / r.audit.peak_kinetic;
+        assert!(
+            rel < 1e-10,
+            "tension-only drift, kinks {what}: {:.3e} J ({rel:.2e} of peak kinetic)",
+            r.audit.max_abs_drift
+        );
+    }
 }

@@ -45,6 +45,8 @@ fn point(
 fn solver() -> Solver {
     Solver {
         method: Method::Rkf45,
+        error_norm: ErrorNorm::Max,
+        kinks: Kinks::Locate,
         t_end: 12.0,
         atol: 1e-12,
         rtol: 1e-11,

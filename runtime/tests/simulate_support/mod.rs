@@ -6,8 +6,8 @@
 
 use tros_runtime::{ElementState, Energy, Model, Triplets};
 use tros_spec::{
-    Element, ExternalForce, Gravity, Initial, Law, Method, Output, Point, PointKind, PointOrigin,
-    Solver, System, Tether,
+    Element, ErrorNorm, ExternalForce, Gravity, Initial, Kinks, Law, Method, Output, Point,
+    PointKind, PointOrigin, Solver, System, Tether,
 };
 
 #[derive(Debug, Clone)]
@@ -150,6 +150,8 @@ impl SpringNet {
             initial: Initial::AsGiven,
             solver: Solver {
                 method: Method::Rkf45,
+                error_norm: ErrorNorm::Max,
+                kinks: Kinks::Locate,
                 t_end: 1.0,
                 atol: 1e-10,
                 rtol: 1e-10,
