@@ -78,6 +78,31 @@ ERROR_NODES = {"falling-5kg": "named", "towing": "all", "falling-5kg-tension-onl
 REF = dict(method="dop853", rtol=1e-13, atol=1e-13)
 PAPER = dict(rtol=1e-11, atol=1e-12)
 TENSION_ONLY = ("falling-5kg-tension-only", "falling-5kg-tension-only-to-4.6s")
+# tros's settings beyond the method: "<method>[-rms][-step-across]" (solver.error_norm = "rms",
+# solver.kinks = "step-across")
+SUFFIX_FLAGS = {"rms": ["--error-norm", "rms"], "step-across": ["--kinks", "step-across"]}
+
+
+def tros_methods(problem):
+    """The tros settings swept on a problem: the three methods, RKF45 with SciPy's RMS norm where
+    SciPy is the peer, and stepping across the kinks where there are some."""
+    ms = ["rkf45", "dopri5", "dop853"]
+    if problem not in TENSION_ONLY:
+        ms.append("rkf45-rms")
+    elif problem == "falling-5kg-tension-only":
+        ms += ["rkf45-step-across", "dopri5-step-across"]
+    return ms
+
+
+def tros_flags(label):
+    method, _, rest = label.partition("-")
+    flags = []
+    for suffix, f in SUFFIX_FLAGS.items():
+        if suffix in rest:
+            flags += f
+    return method, flags
+
+
 ENV1 = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
 
 
@@ -139,8 +164,9 @@ def tros_run(problem, method, rtol, atol, checkpoints, keep=None):
     spec = MODELS / f"{name}.toml"
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / "out"
-        cmd = [str(TROS), "run", str(spec), "--method", method, "--rtol", repr(rtol), "--atol", repr(atol),
-               "--out", str(out), "--quiet", "--no-plots"] + (["--t-end", repr(t_end)] if t_end else [])
+        base, flags = tros_flags(method)
+        cmd = [str(TROS), "run", str(spec), "--method", base, "--rtol", repr(rtol), "--atol", repr(atol),
+               "--out", str(out), "--quiet", "--no-plots"] + flags + (["--t-end", repr(t_end)] if t_end else [])
         _, pwall, rss, rc = run_child(cmd)
         if rc != 0 or not (out / "summary.json").exists():
             return dict(status=f"exit {rc}", wall_s=None, rss=rss)
@@ -406,7 +432,7 @@ def summarize():
             continue
         g = out.setdefault(problem, {})
         g["scipy_RK45_paper"] = srk
-        for m in ("rkf45", "dopri5", "dop853"):
+        for m in tros_methods(problem):
             t = at(tros, problem, m, PAPER["rtol"], PAPER["atol"])
             if t:
                 g[f"tros_{m}_paper"] = dict(t, speedup_vs_scipy_RK45=fnum(srk["wall_s"]) / fnum(t["wall_s"]),
@@ -456,7 +482,7 @@ def head_to_head(rounds):
         rt, at = PAPER["rtol"], PAPER["atol"]
         sides = [("tros", m, (lambda m=m, p=problem, rt=rt, at=at:
                                tros_run(p, m, rt, at, CHECKPOINTS[p], keep=ERROR_NODES[p])))
-                 for m in ("rkf45", "dop853")]
+                 for m in ("rkf45", "rkf45-rms", "dop853")]
         sides += [("scipy", m, (lambda m=m, p=problem, rt=rt, at=at:
                                 scipy_run(p, m, rt, at, CHECKPOINTS[p], all_nodes=ERROR_NODES[p] == "all")))
                   for m in ("RK45", "DOP853")]
@@ -472,9 +498,20 @@ def head_to_head(rounds):
             dt = float(r["step"])
             sides.append(("moordyn", f"RK4 dt {dt:g}",
                           lambda dt=dt, p=problem: moordyn_run(p, "RK4", dt, CHECKPOINTS[p], blowup=0.1)))
-            if c:
+            picks = [c]
+            if problem == "falling-5kg-tension-only" and r["energy_drift_J"]:
+                # the whole run is also matched on its energy error
+                okd = [t for t in prt if t["energy_drift_J"] and t["wall_s"]
+                       and float(t["energy_drift_J"]) <= float(r["energy_drift_J"])]
+                picks.append(min(okd, key=lambda t: float(t["wall_s"])) if okd else None)
+            for c in picks:
+                if not c:
+                    continue
                 m, rt, at = c["method"], float(c["rtol"]), float(c["atol"])
-                sides.append(("tros", f"{m} rtol {rt:g}",
+                label = f"{m} rtol {rt:g}"
+                if any(x[:2] == ("tros", label) for x in sides):
+                    continue
+                sides.append(("tros", label,
                               lambda m=m, rt=rt, at=at, p=problem: tros_run(p, m, rt, at, CHECKPOINTS[p])))
         if sides:
             pairs.append((problem, sides))
@@ -598,7 +635,7 @@ def main():
     if "tros" in tools:
         rows = []
         for problem in problems:
-            for method in ("rkf45", "dopri5", "dop853"):
+            for method in tros_methods(problem):
                 for r in rtols:
                     rt, at = tol(r)
                     res = repeated(lambda: tros_run(problem, method, rt, at, CHECKPOINTS[problem],
