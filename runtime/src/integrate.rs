@@ -64,7 +64,12 @@
 //! is the integrator's own solution, not an interpolant): one at the
 //! interpolated root and a Newton correction, usually, or Illinois regula
 //! falsi when those do not land within `1e-10·h` past the root. The accepted
-//! step is replaced by the step from `t_n` onto that point just past the root. The kink then
+//! step is replaced by the step from `t_n` onto that point just past the root.
+//! A trial step that the controller would reject and that crossed a root is
+//! located the same way first: the error usually came from the kink, the part
+//! before it is smooth, and the step onto the kink is kept if its own error
+//! passes (without this, each kink cost one or two rejected steps). Why
+//! `1e-10·h` is ample, and when stepping across is as good: `docs/kinks.md`. The kink then
 //! lies on a step boundary and the next step starts on the new side; the
 //! signs are recorded there, so the integration can never loop at a root.
 
