@@ -480,7 +480,13 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     // own every dof, else over a zero fill); the others add after the
     // elements.
     let cover = ir.loads_cover_dofs();
-    let fill = (!cover).then(|| quote!(f[..#n_dof].fill(0.0);));
+    // Without the fill, a reslice still proves `f`'s length once, so the
+    // indexing below needs no bounds check each (it is ~1.6× slower without).
+    let fill = if cover {
+        quote!(let f = &mut f[..#n_dof];)
+    } else {
+        quote!(f[..#n_dof].fill(0.0);)
+    };
     let pt_loads = for_points(ir, false, |k| {
         if !k.constant_force(g) {
             return Vec::new();
