@@ -103,7 +103,7 @@ impl<'g> Body<'g> {
     }
 
     /// Render with at least precedence `min` (parenthesized otherwise).
-    fn operand(&self, id: ExprId, min: u8) -> TokenStream {
+    pub(crate) fn operand(&self, id: ExprId, min: u8) -> TokenStream {
         let (e, p) = self.render(id);
         if p >= min {
             e
@@ -273,6 +273,17 @@ fn element_dof(k: &ElementKernel, i: usize) -> TokenStream {
 
 /// Wrap `body` in the loop over an element kind's instances.
 pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> TokenStream {
+    element_loop_with(k, need, body, None)
+}
+
+/// [`element_loop`], with for a chain `(before, after)`: statements before
+/// each run's loop and after it (with `b` bound to the run's last b end).
+fn element_loop_with(
+    k: &ElementKernel,
+    need: Need,
+    body: TokenStream,
+    chain: Option<(TokenStream, TokenStream)>,
+) -> TokenStream {
     let bindings =
         |a: TokenStream, b: TokenStream, e: TokenStream, ev: TokenStream, single: bool| {
             let step = |x: TokenStream, s: usize| if single { x } else { advance(x, s) };
@@ -309,7 +320,18 @@ pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> 
         } else {
             let n = usize_lit(r.count);
             let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), false);
-            quote!(for k in 0..#n { #bd #body })
+            match chain {
+                Some((before, after)) => {
+                    let last = usize_lit(r.dof_b + (r.count - 1) * k.stride);
+                    quote!({
+                        #before
+                        for k in 0..#n { #bd #body }
+                        let b = #last;
+                        #after
+                    })
+                }
+                None => quote!(for k in 0..#n { #bd #body }),
+            }
         }
     } else {
         let rows = k.runs.iter().map(|r| {
@@ -323,12 +345,126 @@ pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> 
             quote!((#a, #b, #e, #ev, #n))
         });
         let bd = bindings(quote!(a0), quote!(b0), quote!(e0), quote!(ev0), false);
+        let (before, after) = match chain {
+            Some((before, after)) => {
+                let last = if k.stride == 1 {
+                    quote!(b0 + (n - 1))
+                } else {
+                    let s = usize_lit(k.stride);
+                    quote!(b0 + (n - 1) * #s)
+                };
+                (before, quote!(let b = #last; #after))
+            }
+            None => (TokenStream::new(), TokenStream::new()),
+        };
         quote! {
             for &(a0, b0, e0, ev0, n) in [#(#rows),*].iter() {
+                #before
                 for k in 0..n { #bd #body }
+                #after
             }
         }
     }
+}
+
+/// Whether an element kind's runs are chains worth carrying: both ends own
+/// dofs, and in every run element `k`'s b end is element `k + 1`'s a end
+/// (a run of one trivially), with at least one run longer than one.
+fn is_chain(k: &ElementKernel) -> bool {
+    k.n_a > 0
+        && k.n_a == k.n_b
+        && k.stride == k.n_a
+        && k.runs.iter().any(|r| r.count > 1)
+        && k.runs
+            .iter()
+            .all(|r| r.count == 1 || r.dof_b == r.dof_a + k.stride)
+}
+
+/// The force loop of an element kind whose runs are chains ([`is_chain`]),
+/// `f[..] += force` element by element but with the shared node's b-end
+/// contribution carried in registers (`fb<i>`) to the next element, which
+/// writes the node once: `f[a] = f[a] - fb0 + t4;`. Nothing is read back
+/// from a store of the previous iteration, so iterations overlap instead of
+/// serialising on store-to-load forwarding. Each node still receives the
+/// same additions in the same order (`(f + F_b(k−1)) + F_a(k)`), so the
+/// result is bit for bit the element-by-element one the interpreter
+/// computes; the first element adds `∓0.0` (exact: `x − 0.0` and
+/// `x + (−0.0)` are `x`), the run's last b end is written after its loop.
+pub(crate) fn chain_forces(
+    g: &Graph,
+    k: &ElementKernel,
+    load: &dyn Fn(&str) -> TokenStream,
+) -> Option<TokenStream> {
+    if !is_chain(k) {
+        return None;
+    }
+    let n = k.n_a;
+    // Per component: the a and b outputs as (value, negated).
+    let term = |e: ExprId| {
+        (e != Graph::ZERO).then(|| match g.op(e) {
+            Op::Neg(x) => (x, true),
+            _ => (e, false),
+        })
+    };
+    let terms: Vec<_> = (0..n)
+        .map(|i| (term(k.eval_force[i]), term(k.eval_force[n + i])))
+        .collect();
+    let ids: Vec<ExprId> = terms
+        .iter()
+        .flat_map(|(ta, tb)| ta.iter().chain(tb.iter()).map(|t| t.0))
+        .collect();
+    if ids.is_empty() {
+        return Some(TokenStream::new());
+    }
+    let body = Body::new(g, &ids, load);
+    let mut stmts = body.stmts.clone();
+    let (mut before, mut carry, mut after) =
+        (TokenStream::new(), TokenStream::new(), TokenStream::new());
+    for (i, (ta, tb)) in terms.iter().enumerate() {
+        let ix = index(quote!(a), i);
+        let ib = index(quote!(b), i);
+        let fb = format_ident!("fb{}", i);
+        let op = |neg: bool| if neg { quote!(-) } else { quote!(+) };
+        match (ta, tb) {
+            (Some((xa, na)), Some((xb, nb))) => {
+                let (oa, ob) = (op(*na), op(*nb));
+                let va = body.operand(*xa, P_MUL);
+                stmts.push(quote!(f[#ix] = f[#ix] #ob #fb #oa #va;));
+                let vb = body.expr(*xb);
+                carry.extend(quote!(#fb = #vb;));
+                let zero = if *nb { quote!(0.0) } else { quote!(-0.0) };
+                before.extend(quote!(let mut #fb = #zero;));
+                let ob2 = if *nb { quote!(-=) } else { quote!(+=) };
+                after.extend(quote!(f[#ib] #ob2 #fb;));
+            }
+            (Some((xa, na)), None) => {
+                let oa = if *na { quote!(-=) } else { quote!(+=) };
+                let va = body.expr(*xa);
+                stmts.push(quote!(f[#ix] #oa #va;));
+            }
+            (None, Some((xb, nb))) => {
+                let ob = if *nb { quote!(-=) } else { quote!(+=) };
+                stmts.push(quote!(f[#ix] #ob #fb;));
+                let vb = body.expr(*xb);
+                carry.extend(quote!(#fb = #vb;));
+                let zero = if *nb { quote!(0.0) } else { quote!(-0.0) };
+                before.extend(quote!(let mut #fb = #zero;));
+                after.extend(quote!(f[#ib] #ob #fb;));
+            }
+            (None, None) => {}
+        }
+    }
+    stmts.push(carry);
+    let no = Need {
+        element: false,
+        event: false,
+    };
+    Some(element_loop_with(
+        k,
+        no,
+        quote!(#(#stmts)*),
+        Some((before, after)),
+    ))
 }
 
 fn point_load(name: &str) -> TokenStream {
@@ -388,13 +524,20 @@ pub(crate) fn point_loop(
 
 /// Per-kind element code for one method: the body's outputs and how each is
 /// stored.
+/// With `chain` (the forces, their symbols loaded so), a kind whose runs are
+/// chains gets [`chain_forces`]'s loop instead.
 fn for_elements(
     ir: &ModelIr,
     need: Need,
+    chain: Option<&dyn Fn(&str) -> TokenStream>,
     outputs: impl Fn(&ElementKernel) -> Vec<(ExprId, Box<dyn Fn(TokenStream) -> TokenStream>)>,
 ) -> TokenStream {
     let mut code = TokenStream::new();
     for k in &ir.elements {
+        if let Some(c) = chain.and_then(|load| chain_forces(&ir.graph, k, load)) {
+            code.extend(c);
+            continue;
+        }
         let outs = outputs(k);
         if outs.is_empty() {
             continue;
@@ -467,7 +610,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     };
 
     // forces
-    let el_forces = for_elements(ir, no, |k| {
+    let el_forces = for_elements(ir, no, Some(&element_load), |k| {
         (0..k.n_local())
             .filter(|&i| not_zero(k.eval_force[i]))
             .map(|i| {
@@ -523,7 +666,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     });
 
     // jacobian
-    let el_jac = for_elements(ir, no, |k| {
+    let el_jac = for_elements(ir, no, None, |k| {
         let n = k.n_local();
         nonzero_block(&k.eval_jacobian, n)
             .into_iter()
@@ -571,7 +714,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
         decl("gravity", has_gravity),
         decl("external", has_external),
     ];
-    let el_energy = for_elements(ir, no, |k| {
+    let el_energy = for_elements(ir, no, None, |k| {
         if not_zero(k.energy) {
             vec![(k.energy, store(|e| quote!(elastic += #e;)))]
         } else {

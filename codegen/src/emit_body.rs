@@ -9,7 +9,7 @@ use proc_macro2::TokenStream;
 use quote::quote;
 
 use crate::emit::{
-    accumulate, element_loop, index, point_loop, store, usize_lit, Body, Need, Store,
+    accumulate, chain_forces, element_loop, index, point_loop, store, usize_lit, Body, Need, Store,
 };
 use crate::ir::{ExprId, Graph};
 use crate::lower::{BodyIr, ElementKernel, ModelIr, NodeKernel};
@@ -103,13 +103,29 @@ fn element_target(k: &ElementKernel, i: usize) -> (bool, TokenStream) {
 
 /// The loop over an element kind's instances, with attached ends bound to
 /// nothing (they are not dofs).
+/// With `chain` (the forces), a kind whose runs are chains gets
+/// [`chain_forces`]'s loop instead.
 fn elements_code(
     ir: &ModelIr,
     need: Need,
+    chain: bool,
     outputs: impl Fn(&ElementKernel) -> Vec<(ExprId, Store)>,
 ) -> TokenStream {
     let mut code = TokenStream::new();
     for k in &ir.elements {
+        let mut shape = k.clone();
+        if k.attached[0].is_some() {
+            shape.n_a = 0;
+        }
+        if k.attached[1].is_some() {
+            shape.n_b = 0;
+        }
+        if chain {
+            if let Some(c) = chain_forces(&ir.graph, &shape, &|n| element_symbol(k, n)) {
+                code.extend(c);
+                continue;
+            }
+        }
         let outs = outputs(k);
         if outs.is_empty() {
             continue;
@@ -119,13 +135,6 @@ fn elements_code(
         let mut stmts = body.stmts.clone();
         for (id, st) in &outs {
             stmts.push(st(body.expr(*id)));
-        }
-        let mut shape = k.clone();
-        if k.attached[0].is_some() {
-            shape.n_a = 0;
-        }
-        if k.attached[1].is_some() {
-            shape.n_b = 0;
         }
         code.extend(element_loop(&shape, need, quote!(#(#stmts)*)));
     }
@@ -217,7 +226,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     ));
 
     // Element forces on nodes (`f`) and attachments (`fa`).
-    let el_forces = elements_code(ir, no, |k| {
+    let el_forces = elements_code(ir, no, true, |k| {
         (0..k.n_local())
             .filter(|&i| k.eval_force[i] != Graph::ZERO)
             .map(|i| {
@@ -275,7 +284,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     ));
 
     // Jacobian: the node block at a fixed body state.
-    let el_jac = elements_code(ir, no, |k| {
+    let el_jac = elements_code(ir, no, false, |k| {
         let n = k.n_local();
         (0..n * n)
             .filter(|&e| k.eval_jacobian[e] != Graph::ZERO)
@@ -348,7 +357,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     };
 
     // Energy.
-    let el_energy = elements_code(ir, no, |k| {
+    let el_energy = elements_code(ir, no, false, |k| {
         if k.energy != Graph::ZERO {
             vec![(k.energy, store(|e| quote!(elastic += #e;)))]
         } else {
@@ -377,6 +386,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             element: true,
             event: false,
         },
+        false,
         |k| {
             vec![
                 (k.tension, store(|e| quote!(out[e].tension = #e;))),
@@ -391,6 +401,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             element: false,
             event: true,
         },
+        false,
         |k| match k.event {
             Some(ev) => vec![(ev, store(|e| quote!(g[ev] = #e;)))],
             None => vec![],
