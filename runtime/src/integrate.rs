@@ -1476,6 +1476,11 @@ pub fn integrate<S: OdeSystem, O: Observer>(
             termination,
         })
     };
+    let non_finite = |t: f64, i: usize| Termination::Diverged {
+        t,
+        component: Some(i),
+        divergence: Divergence::NonFinite,
+    };
     stats.smallest_step = f64::INFINITY;
     let mut clipped_min = f64::INFINITY;
     let mut clipped_max = 0.0f64;
@@ -1532,16 +1537,7 @@ pub fn integrate<S: OdeSystem, O: Observer>(
                 last_rejected = true;
                 if h < opts.min_step {
                     let st = fix_minmax(stats, clipped_min, clipped_max);
-                    return finish(
-                        t,
-                        y,
-                        st,
-                        Termination::Diverged {
-                            t,
-                            component: Some(i),
-                            divergence: Divergence::NonFinite,
-                        },
-                    );
+                    return finish(t, y, st, non_finite(t, i));
                 }
                 continue;
             }
@@ -1648,16 +1644,7 @@ pub fn integrate<S: OdeSystem, O: Observer>(
                 }
                 Some(Err(i)) => {
                     let st = fix_minmax(stats, clipped_min, clipped_max);
-                    return finish(
-                        t,
-                        y,
-                        st,
-                        Termination::Diverged {
-                            t,
-                            component: Some(i),
-                            divergence: Divergence::NonFinite,
-                        },
-                    );
+                    return finish(t, y, st, non_finite(t, i));
                 }
             }
             for k in 0..ne {
