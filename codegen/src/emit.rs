@@ -380,20 +380,31 @@ fn is_chain(k: &ElementKernel) -> bool {
             .all(|r| r.count == 1 || r.dof_b == r.dof_a + k.stride)
 }
 
+/// Elements per block of a chain run's force loop ([`chain_forces`]).
+const CHAIN_BLOCK: usize = 16;
+
 /// The force loop of an element kind whose runs are chains ([`is_chain`]),
 /// `f[..] += force` element by element but with the shared node's b-end
 /// contribution carried in registers (`fb<i>`) to the next element, which
-/// writes the node once: `f[a] = f[a] - fb0 + t4;`. Nothing is read back
+/// writes the node once: `f[a] = f[a] - fb0 + x0[j];`. Nothing is read back
 /// from a store of the previous iteration, so iterations overlap instead of
 /// serialising on store-to-load forwarding. Each node still receives the
 /// same additions in the same order (`(f + F_b(k−1)) + F_a(k)`), so the
 /// result is bit for bit the element-by-element one the interpreter
 /// computes; the first element adds `∓0.0` (exact: `x − 0.0` and
 /// `x + (−0.0)` are `x`), the run's last b end is written after its loop.
+///
+/// A run is walked in blocks of up to [`CHAIN_BLOCK`] elements, each in two
+/// passes: the element outputs (the same expressions as element by element)
+/// into a small array `x` over chunks `qa`/`qb` of `q` (no bounds checks and
+/// no stores to `f` between elements), a loop LLVM vectorises across
+/// elements (`sqrtpd`/`divpd`); then the chain accumulation into `f`. A chain
+/// has no attached end, so every symbol is read from a chunk (`_load`, the
+/// caller's symbol loads, is not needed).
 pub(crate) fn chain_forces(
     g: &Graph,
     k: &ElementKernel,
-    load: &dyn Fn(&str) -> TokenStream,
+    _load: &dyn Fn(&str) -> TokenStream,
 ) -> Option<TokenStream> {
     if !is_chain(k) {
         return None;
@@ -416,55 +427,121 @@ pub(crate) fn chain_forces(
     if ids.is_empty() {
         return Some(TokenStream::new());
     }
-    let body = Body::new(g, &ids, load);
-    let mut stmts = body.stmts.clone();
-    let (mut before, mut carry, mut after) =
-        (TokenStream::new(), TokenStream::new(), TokenStream::new());
-    for (i, (ta, tb)) in terms.iter().enumerate() {
-        let ix = index(quote!(a), i);
-        let ib = index(quote!(b), i);
-        let fb = format_ident!("fb{}", i);
-        let op = |neg: bool| if neg { quote!(-) } else { quote!(+) };
-        match (ta, tb) {
-            (Some((xa, na)), Some((xb, nb))) => {
-                let (oa, ob) = (op(*na), op(*nb));
-                let va = body.operand(*xa, P_MUL);
-                stmts.push(quote!(f[#ix] = f[#ix] #ob #fb #oa #va;));
-                let vb = body.expr(*xb);
-                carry.extend(quote!(#fb = #vb;));
-                let zero = if *nb { quote!(0.0) } else { quote!(-0.0) };
-                before.extend(quote!(let mut #fb = #zero;));
-                let ob2 = if *nb { quote!(-=) } else { quote!(+=) };
-                after.extend(quote!(f[#ib] #ob2 #fb;));
-            }
-            (Some((xa, na)), None) => {
-                let oa = if *na { quote!(-=) } else { quote!(+=) };
-                let va = body.expr(*xa);
-                stmts.push(quote!(f[#ix] #oa #va;));
-            }
-            (None, Some((xb, nb))) => {
-                let ob = if *nb { quote!(-=) } else { quote!(+=) };
-                stmts.push(quote!(f[#ix] #ob #fb;));
-                let vb = body.expr(*xb);
-                carry.extend(quote!(#fb = #vb;));
-                let zero = if *nb { quote!(0.0) } else { quote!(-0.0) };
-                before.extend(quote!(let mut #fb = #zero;));
-                after.extend(quote!(f[#ib] #ob #fb;));
-            }
-            (None, None) => {}
+    // The distinct output values, each kept in array `x<i>` by a block.
+    let mut uniq: Vec<ExprId> = Vec::new();
+    for &id in &ids {
+        if !uniq.contains(&id) {
+            uniq.push(id);
         }
     }
-    stmts.push(carry);
-    let no = Need {
-        element: false,
-        event: false,
+    let slot = |id: ExprId| {
+        let i = usize_lit(uniq.iter().position(|&u| u == id).expect("output"));
+        quote!(x[#i])
     };
-    Some(element_loop_with(
-        k,
-        no,
-        quote!(#(#stmts)*),
-        Some((before, after)),
-    ))
+    // The writes to `f` and the carries, with `val(id, operand)` an output's
+    // value (as an operand of `+`/`-` when `operand`).
+    let accumulate = |val: &dyn Fn(ExprId, bool) -> TokenStream| {
+        let (mut writes, mut carry) = (TokenStream::new(), TokenStream::new());
+        for (i, (ta, tb)) in terms.iter().enumerate() {
+            let ix = index(quote!(a), i);
+            let fb = format_ident!("fb{}", i);
+            let op = |neg: bool| if neg { quote!(-) } else { quote!(+) };
+            match (ta, tb) {
+                (Some((xa, na)), Some((xb, nb))) => {
+                    let (oa, ob) = (op(*na), op(*nb));
+                    let va = val(*xa, true);
+                    writes.extend(quote!(f[#ix] = f[#ix] #ob #fb #oa #va;));
+                    let vb = val(*xb, false);
+                    carry.extend(quote!(#fb = #vb;));
+                }
+                (Some((xa, na)), None) => {
+                    let oa = if *na { quote!(-=) } else { quote!(+=) };
+                    let va = val(*xa, false);
+                    writes.extend(quote!(f[#ix] #oa #va;));
+                }
+                (None, Some((xb, nb))) => {
+                    let ob = if *nb { quote!(-=) } else { quote!(+=) };
+                    writes.extend(quote!(f[#ix] #ob #fb;));
+                    let vb = val(*xb, false);
+                    carry.extend(quote!(#fb = #vb;));
+                }
+                (None, None) => {}
+            }
+        }
+        quote!(#writes #carry)
+    };
+    let (mut before, mut after) = (TokenStream::new(), TokenStream::new());
+    for (i, (_, tb)) in terms.iter().enumerate() {
+        if let Some((_, nb)) = tb {
+            let ib = index(quote!(b), i);
+            let fb = format_ident!("fb{}", i);
+            let zero = if *nb { quote!(0.0) } else { quote!(-0.0) };
+            before.extend(quote!(let mut #fb = #zero;));
+            let ob = if *nb { quote!(-=) } else { quote!(+=) };
+            after.extend(quote!(f[#ib] #ob #fb;));
+        }
+    }
+    // The block's pass over the elements reads chunks `qa`/`qb` of `q`.
+    let chunk_load = |name: &str| {
+        let (end, i): (&str, usize) = (&name[..2], name[2..].parse().expect("symbol index"));
+        let (c, i) = (format_ident!("{}", end), usize_lit(i));
+        quote!(#c[#i])
+    };
+    let body1 = Body::new(g, &ids, &chunk_load);
+    let stmts = &body1.stmts;
+    let block = accumulate(&|id, _| slot(id));
+    let stores = uniq.iter().enumerate().map(|(i, &id)| {
+        let i = usize_lit(i);
+        let v = body1.expr(id);
+        quote!(x[#i] = #v;)
+    });
+    let w = usize_lit(CHAIN_BLOCK);
+    let nx = usize_lit(uniq.len());
+    let stride = usize_lit(k.stride);
+    let ka = advance(quote!(a0), k.stride);
+    let kb = advance(quote!(b0), k.stride);
+    let (mlen, last) = if k.stride == 1 {
+        (quote!(m), quote!(b0 + (n - 1)))
+    } else {
+        (quote!(m * #stride), quote!(b0 + (n - 1) * #stride))
+    };
+    let run = quote! {
+        #before
+        for k in (0..n).step_by(#w) {
+            let m = (n - k).min(#w);
+            let mut x = [[0.0; #nx]; #w];
+            let qa = &q[#ka..][..#mlen];
+            let qb = &q[#kb..][..#mlen];
+            for (x, (qa, qb)) in x.iter_mut().zip(qa.chunks_exact(#stride).zip(qb.chunks_exact(#stride))) {
+                #(#stmts)*
+                #(#stores)*
+            }
+            let f = &mut f[#ka..][..#mlen];
+            for (x, f) in x.iter().zip(f.chunks_exact_mut(#stride)) {
+                let a = 0;
+                #block
+            }
+        }
+        let b = #last;
+        #after
+    };
+    let rows = k.runs.iter().map(|r| {
+        let (a, b, n) = (usize_lit(r.dof_a), usize_lit(r.dof_b), usize_lit(r.count));
+        quote!((#a, #b, #n))
+    });
+    Some(if k.runs.len() == 1 {
+        let row = rows.into_iter().next().expect("one run");
+        quote!({
+            let (a0, b0, n) = #row;
+            #run
+        })
+    } else {
+        quote! {
+            for &(a0, b0, n) in [#(#rows),*].iter() {
+                #run
+            }
+        }
+    })
 }
 
 fn point_load(name: &str) -> TokenStream {
