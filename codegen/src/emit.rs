@@ -273,17 +273,6 @@ fn element_dof(k: &ElementKernel, i: usize) -> TokenStream {
 
 /// Wrap `body` in the loop over an element kind's instances.
 pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> TokenStream {
-    element_loop_with(k, need, body, None)
-}
-
-/// [`element_loop`], with for a chain `(before, after)`: statements before
-/// each run's loop and after it (with `b` bound to the run's last b end).
-fn element_loop_with(
-    k: &ElementKernel,
-    need: Need,
-    body: TokenStream,
-    chain: Option<(TokenStream, TokenStream)>,
-) -> TokenStream {
     let bindings =
         |a: TokenStream, b: TokenStream, e: TokenStream, ev: TokenStream, single: bool| {
             let step = |x: TokenStream, s: usize| if single { x } else { advance(x, s) };
@@ -320,18 +309,7 @@ fn element_loop_with(
         } else {
             let n = usize_lit(r.count);
             let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), false);
-            match chain {
-                Some((before, after)) => {
-                    let last = usize_lit(r.dof_b + (r.count - 1) * k.stride);
-                    quote!({
-                        #before
-                        for k in 0..#n { #bd #body }
-                        let b = #last;
-                        #after
-                    })
-                }
-                None => quote!(for k in 0..#n { #bd #body }),
-            }
+            quote!(for k in 0..#n { #bd #body })
         }
     } else {
         let rows = k.runs.iter().map(|r| {
@@ -345,23 +323,9 @@ fn element_loop_with(
             quote!((#a, #b, #e, #ev, #n))
         });
         let bd = bindings(quote!(a0), quote!(b0), quote!(e0), quote!(ev0), false);
-        let (before, after) = match chain {
-            Some((before, after)) => {
-                let last = if k.stride == 1 {
-                    quote!(b0 + (n - 1))
-                } else {
-                    let s = usize_lit(k.stride);
-                    quote!(b0 + (n - 1) * #s)
-                };
-                (before, quote!(let b = #last; #after))
-            }
-            None => (TokenStream::new(), TokenStream::new()),
-        };
         quote! {
             for &(a0, b0, e0, ev0, n) in [#(#rows),*].iter() {
-                #before
                 for k in 0..n { #bd #body }
-                #after
             }
         }
     }
@@ -399,13 +363,8 @@ const CHAIN_BLOCK: usize = 16;
 /// into a small array `x` over chunks `qa`/`qb` of `q` (no bounds checks and
 /// no stores to `f` between elements), a loop LLVM vectorises across
 /// elements (`sqrtpd`/`divpd`); then the chain accumulation into `f`. A chain
-/// has no attached end, so every symbol is read from a chunk (`_load`, the
-/// caller's symbol loads, is not needed).
-pub(crate) fn chain_forces(
-    g: &Graph,
-    k: &ElementKernel,
-    _load: &dyn Fn(&str) -> TokenStream,
-) -> Option<TokenStream> {
+/// has no attached end, so every symbol is read from a chunk.
+pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> {
     if !is_chain(k) {
         return None;
     }
@@ -601,17 +560,17 @@ pub(crate) fn point_loop(
 
 /// Per-kind element code for one method: the body's outputs and how each is
 /// stored.
-/// With `chain` (the forces, their symbols loaded so), a kind whose runs are
-/// chains gets [`chain_forces`]'s loop instead.
+/// With `chain` (the forces), a kind whose runs are chains gets
+/// [`chain_forces`]'s loop instead.
 fn for_elements(
     ir: &ModelIr,
     need: Need,
-    chain: Option<&dyn Fn(&str) -> TokenStream>,
+    chain: bool,
     outputs: impl Fn(&ElementKernel) -> Vec<(ExprId, Box<dyn Fn(TokenStream) -> TokenStream>)>,
 ) -> TokenStream {
     let mut code = TokenStream::new();
     for k in &ir.elements {
-        if let Some(c) = chain.and_then(|load| chain_forces(&ir.graph, k, load)) {
+        if let Some(c) = chain.then(|| chain_forces(&ir.graph, k)).flatten() {
             code.extend(c);
             continue;
         }
@@ -687,7 +646,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     };
 
     // forces
-    let el_forces = for_elements(ir, no, Some(&element_load), |k| {
+    let el_forces = for_elements(ir, no, true, |k| {
         (0..k.n_local())
             .filter(|&i| not_zero(k.eval_force[i]))
             .map(|i| {
@@ -743,7 +702,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     });
 
     // jacobian
-    let el_jac = for_elements(ir, no, None, |k| {
+    let el_jac = for_elements(ir, no, false, |k| {
         let n = k.n_local();
         nonzero_block(&k.eval_jacobian, n)
             .into_iter()
@@ -791,7 +750,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
         decl("gravity", has_gravity),
         decl("external", has_external),
     ];
-    let el_energy = for_elements(ir, no, None, |k| {
+    let el_energy = for_elements(ir, no, false, |k| {
         if not_zero(k.energy) {
             vec![(k.energy, store(|e| quote!(elastic += #e;)))]
         } else {

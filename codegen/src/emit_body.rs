@@ -121,7 +121,7 @@ fn elements_code(
             shape.n_b = 0;
         }
         if chain {
-            if let Some(c) = chain_forces(&ir.graph, &shape, &|n| element_symbol(k, n)) {
+            if let Some(c) = chain_forces(&ir.graph, &shape) {
                 code.extend(c);
                 continue;
             }
