@@ -3,7 +3,9 @@
 //!
 //! In `fn forces` the element kernel is the body of the inner `for k in 0..n`
 //! loop inside `for &(a0, b0, e0, ev0, n) in [...]` (one copy per element
-//! kind); the point loops are `for k in 0..COUNT` bodies. `fn accelerations`
+//! kind), or for a chain run in blocks the bodies of the per-element loops
+//! inside its `for k in (0..n).step_by(W)` (the block's own slicing is
+//! bookkeeping, not counted); the point loops are `for k in 0..COUNT` bodies. `fn accelerations`
 //! adds the mass solve per point. Counted: `+ - * /` and their compound
 //! assignments on floats, `.sqrt()`, `.powi(2)` (one multiplication),
 //! `.powi(k)` otherwise as `|k|−1` multiplications (plus a division for
@@ -115,12 +117,7 @@ impl<'ast> Visit<'ast> for Counter {
                 let k: i64 = m
                     .args
                     .first()
-                    .map(|a| {
-                        quote_expr(a)
-                            .replace(' ', "")
-                            .parse()
-                            .unwrap_or(2)
-                    })
+                    .map(|a| quote_expr(a).replace(' ', "").parse().unwrap_or(2))
                     .unwrap_or(2);
                 let muls = (k.unsigned_abs() as usize).saturating_sub(1);
                 self.ops.mul += muls;
@@ -140,13 +137,17 @@ fn quote_expr(e: &syn::Expr) -> String {
             syn::Lit::Int(i) => i.base10_digits().to_string(),
             _ => String::new(),
         },
-        syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Neg(_)) => format!("-{}", quote_expr(&u.expr)),
+        syn::Expr::Unary(u) if matches!(u.op, syn::UnOp::Neg(_)) => {
+            format!("-{}", quote_expr(&u.expr))
+        }
         _ => String::new(),
     }
 }
 
 fn count_block(b: &syn::Block) -> Ops {
-    let mut c = Counter { ops: Ops::default() };
+    let mut c = Counter {
+        ops: Ops::default(),
+    };
     c.visit_block(b);
     c.ops
 }
@@ -215,7 +216,26 @@ fn kernels_of(body: &syn::Block) -> FnKernels {
                     let total = run_table_total(&f.expr);
                     for s in &f.body.stmts {
                         if let syn::Stmt::Expr(syn::Expr::ForLoop(inner), _) = s {
-                            k.element_loops.push((count_block(&inner.body), total));
+                            // A chain run in blocks (`for k in (0..n).step_by(W)`)
+                            // does its per-element work in loops over the block:
+                            // count those bodies, not the block's bookkeeping.
+                            let per_element: Vec<Ops> = inner
+                                .body
+                                .stmts
+                                .iter()
+                                .filter_map(|s| match s {
+                                    syn::Stmt::Expr(syn::Expr::ForLoop(l), _) => {
+                                        Some(count_block(&l.body))
+                                    }
+                                    _ => None,
+                                })
+                                .collect();
+                            let ops = if per_element.is_empty() {
+                                count_block(&inner.body)
+                            } else {
+                                per_element.into_iter().fold(Ops::default(), Ops::plus)
+                            };
+                            k.element_loops.push((ops, total));
                         }
                     }
                 }
