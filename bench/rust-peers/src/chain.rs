@@ -152,7 +152,11 @@ pub struct Audit<'a> {
 }
 
 impl<'a> Audit<'a> {
-    pub fn new<const S: usize>(chain: &'a Chain, y0: &SVector<f64, S>, checkpoints: Vec<f64>) -> Self {
+    pub fn new<const S: usize>(
+        chain: &'a Chain,
+        y0: &SVector<f64, S>,
+        checkpoints: Vec<f64>,
+    ) -> Self {
         Audit {
             chain,
             e0: chain.energy(y0),
@@ -185,7 +189,8 @@ impl<const S: usize> Solout<f64, SVector<f64, S>> for Audit<'_> {
         self.max_drift = self.max_drift.max(drift);
         while self.next < self.checkpoints.len() {
             let tc = self.checkpoints[self.next];
-            let inside = tc == t_curr || (tc > t_prev && tc < t_curr) || (tc == t_prev && self.next == 0);
+            let inside =
+                tc == t_curr || (tc > t_prev && tc < t_curr) || (tc == t_prev && self.next == 0);
             if !inside {
                 break;
             }

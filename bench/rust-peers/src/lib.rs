@@ -246,4 +246,3 @@ pub fn time_per_call(f: &mut dyn FnMut()) -> f64 {
         })
         .fold(f64::INFINITY, f64::min)
 }
-

@@ -62,15 +62,24 @@ fn peer_run(chain: &Chain, method: &str, rtol: f64, atol: f64) -> PeerRun {
     match method {
         "rkf45" => peer_solve(
             chain,
-            ExplicitRungeKutta::rkf45().rtol(rtol).atol(atol).max_steps(max_steps),
+            ExplicitRungeKutta::rkf45()
+                .rtol(rtol)
+                .atol(atol)
+                .max_steps(max_steps),
         ),
         "dop853" => peer_solve(
             chain,
-            ExplicitRungeKutta::dop853().rtol(rtol).atol(atol).max_steps(max_steps),
+            ExplicitRungeKutta::dop853()
+                .rtol(rtol)
+                .atol(atol)
+                .max_steps(max_steps),
         ),
         "dopri5" => peer_solve(
             chain,
-            ExplicitRungeKutta::dopri5().rtol(rtol).atol(atol).max_steps(max_steps),
+            ExplicitRungeKutta::dopri5()
+                .rtol(rtol)
+                .atol(atol)
+                .max_steps(max_steps),
         ),
         m => panic!("unknown method {m}"),
     }
@@ -136,7 +145,11 @@ fn main() {
     checkpoints_every(&mut system, 1.0);
     let payload = system.point_index("payload").expect("payload point");
     let chain = Chain::falling_5kg();
-    println!("falling-5kg, {} — {}", machine_line(), env!("CARGO_PKG_NAME"));
+    println!(
+        "falling-5kg, {} — {}",
+        machine_line(),
+        env!("CARGO_PKG_NAME")
+    );
 
     // The two right-hand sides agree (the peer is the same physics).
     {
@@ -213,7 +226,14 @@ fn main() {
         let what = args.get(i + 1).map(String::as_str).unwrap_or("tros");
         let method = args.get(i + 2).map(String::as_str).unwrap_or("rkf45");
         let (w, ev) = if what == "tros" {
-            let r = tros_once(&system, model.as_ref(), method_of(method), 1e-11, 1e-12, payload);
+            let r = tros_once(
+                &system,
+                model.as_ref(),
+                method_of(method),
+                1e-11,
+                1e-12,
+                payload,
+            );
             (r.wall, r.evals)
         } else {
             let r = peer_run(&chain, method, 1e-11, 1e-12);
@@ -228,8 +248,22 @@ fn main() {
     // round-off: with atol 1e-15 the velocity components' tolerance is below
     // their round-off and the step collapses to 3e-6 s, 4.4 million steps;
     // 1e-13 and 3e-14 agree to 1.8e-11 m, `tros run --rtol 3e-14 --atol 3e-14`).
-    let reference = tros_once(&system, model.as_ref(), Method::Dop853, 1e-13, 1e-13, payload);
-    let coarser = tros_once(&system, model.as_ref(), Method::Dop853, 1e-12, 1e-13, payload);
+    let reference = tros_once(
+        &system,
+        model.as_ref(),
+        Method::Dop853,
+        1e-13,
+        1e-13,
+        payload,
+    );
+    let coarser = tros_once(
+        &system,
+        model.as_ref(),
+        Method::Dop853,
+        1e-12,
+        1e-13,
+        payload,
+    );
     let ref_check = max_distance(&reference.payload, &coarser.payload);
     println!(
         "reference: tros dop853 rtol 1e-13 atol 1e-13, {} steps, {:.2} s; against rtol 1e-12: {ref_check:.2e} m",
@@ -240,7 +274,12 @@ fn main() {
     let mut rows: Vec<Row> = Vec::new();
     let mut checkpoints = String::from("tool,method,t,payload_x,payload_y,error_m\n");
     for (t, p) in &ref_track {
-        writeln!(checkpoints, "reference,dop853-rtol1e-13,{t},{:.15e},{:.15e},0", p[0], p[1]).unwrap();
+        writeln!(
+            checkpoints,
+            "reference,dop853-rtol1e-13,{t},{:.15e},{:.15e},0",
+            p[0], p[1]
+        )
+        .unwrap();
     }
 
     // The paper's tolerances, interleaved tros/peer, `reps` times each.
@@ -248,7 +287,14 @@ fn main() {
     println!("\npaper tolerances rtol {rtol:e} atol {atol:e}, median of {reps}:");
     println!(
         "{:<34} {:>9} {:>9} {:>9} {:>10} {:>10} {:>11} {:>10}",
-        "tool/method", "wall s", "accepted", "rejected", "RHS evals", "max err m", "drift J", "rss kB"
+        "tool/method",
+        "wall s",
+        "accepted",
+        "rejected",
+        "RHS evals",
+        "max err m",
+        "drift J",
+        "rss kB"
     );
     let mut ratio_lines = Vec::new();
     for method in ["rkf45", "dop853"] {
@@ -257,7 +303,14 @@ fn main() {
         let mut last_t = None;
         let mut last_p = None;
         for _ in 0..reps {
-            let t = tros_once(&system, model.as_ref(), method_of(method), rtol, atol, payload);
+            let t = tros_once(
+                &system,
+                model.as_ref(),
+                method_of(method),
+                rtol,
+                atol,
+                payload,
+            );
             let p = peer_run(&chain, method, rtol, atol);
             tw.push(t.wall);
             pw.push(p.wall);
@@ -269,8 +322,19 @@ fn main() {
         let te = max_distance(&t.payload, &ref_track);
         let pe = max_distance(&p.payload, &ref_track);
         for (name, wall, acc, rej, ev, err, drift, rss) in [
-            ("tros", tm, t.accepted, t.rejected, t.evals, te, t.drift, t.rss),
-            ("nalgebra+differential-equations", pm, p.accepted, p.rejected, p.evals, pe, p.drift, p.rss),
+            (
+                "tros", tm, t.accepted, t.rejected, t.evals, te, t.drift, t.rss,
+            ),
+            (
+                "nalgebra+differential-equations",
+                pm,
+                p.accepted,
+                p.rejected,
+                p.evals,
+                pe,
+                p.drift,
+                p.rss,
+            ),
         ] {
             println!(
                 "{:<34} {:>9.4} {:>9} {:>9} {:>10} {:>10.2e} {:>11.2e} {:>10}",
@@ -299,9 +363,20 @@ fn main() {
             });
         }
         for ((tt, tp), (_, pp)) in t.payload.iter().zip(&p.payload) {
-            let r = ref_track.iter().find(|(u, _)| (u - tt).abs() < 1e-9).unwrap().1;
+            let r = ref_track
+                .iter()
+                .find(|(u, _)| (u - tt).abs() < 1e-9)
+                .unwrap()
+                .1;
             let d = |a: &[f64; 2]| ((a[0] - r[0]).powi(2) + (a[1] - r[1]).powi(2)).sqrt();
-            writeln!(checkpoints, "tros,{method},{tt},{:.15e},{:.15e},{:.6e}", tp[0], tp[1], d(tp)).unwrap();
+            writeln!(
+                checkpoints,
+                "tros,{method},{tt},{:.15e},{:.15e},{:.6e}",
+                tp[0],
+                tp[1],
+                d(tp)
+            )
+            .unwrap();
             writeln!(
                 checkpoints,
                 "nalgebra+differential-equations,{method},{tt},{:.15e},{:.15e},{:.6e}",
@@ -332,7 +407,14 @@ fn main() {
             let mut pw = Vec::new();
             let mut last = None;
             for _ in 0..sweep_reps {
-                let t = tros_once(&system, model.as_ref(), method_of(method), rtol, atol, payload);
+                let t = tros_once(
+                    &system,
+                    model.as_ref(),
+                    method_of(method),
+                    rtol,
+                    atol,
+                    payload,
+                );
                 let p = peer_run(&chain, method, rtol, atol);
                 tw.push(t.wall);
                 pw.push(p.wall);
@@ -352,8 +434,19 @@ fn main() {
                 continue; // already in the table above, with more repetitions
             }
             for (name, wall, acc, rej, ev, err, drift, rss) in [
-                ("tros", tm, t.accepted, t.rejected, t.evals, te, t.drift, t.rss),
-                ("nalgebra+differential-equations", pm, p.accepted, p.rejected, p.evals, pe, p.drift, p.rss),
+                (
+                    "tros", tm, t.accepted, t.rejected, t.evals, te, t.drift, t.rss,
+                ),
+                (
+                    "nalgebra+differential-equations",
+                    pm,
+                    p.accepted,
+                    p.rejected,
+                    p.evals,
+                    pe,
+                    p.drift,
+                    p.rss,
+                ),
             ] {
                 rows.push(Row {
                     problem: "falling-5kg".into(),

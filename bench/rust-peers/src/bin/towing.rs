@@ -33,7 +33,14 @@ struct Run {
     rss: Option<u64>,
 }
 
-fn tros_once(system: &tros_spec::System, model: &dyn Model, method: Method, rtol: f64, atol: f64, cargo: usize) -> Run {
+fn tros_once(
+    system: &tros_spec::System,
+    model: &dyn Model,
+    method: Method,
+    rtol: f64,
+    atol: f64,
+    cargo: usize,
+) -> Run {
     let opts = options(system, method, rtol, atol);
     reset_peak_rss();
     let (wall, rec) = tros_run(system, model, &opts);
@@ -44,7 +51,10 @@ fn tros_once(system: &tros_spec::System, model: &dyn Model, method: Method, rtol
         steps: rec.stats.accepted_steps,
         rejected: rec.stats.rejected_steps,
         extra: String::new(),
-        track: point_track(&rec, cargo).into_iter().filter(|(t, _)| *t > 0.0).collect(),
+        track: point_track(&rec, cargo)
+            .into_iter()
+            .filter(|(t, _)| *t > 0.0)
+            .collect(),
         drift: rec.audit.max_abs_drift,
         rss: peak_rss_kb(),
     }
@@ -75,8 +85,13 @@ fn diffsol_once(
     let rhs_calls = Cell::new(0usize);
     let jvp_calls = Cell::new(0usize);
     // (q the Jacobian was taken at, its triplets)
-    let jac_cache: RefCell<(Vec<f64>, Triplets)> = RefCell::new((vec![f64::NAN; n], Triplets::new(n)));
-    let y0: Vec<f64> = q0.iter().copied().chain(std::iter::repeat_n(0.0, n)).collect();
+    let jac_cache: RefCell<(Vec<f64>, Triplets)> =
+        RefCell::new((vec![f64::NAN; n], Triplets::new(n)));
+    let y0: Vec<f64> = q0
+        .iter()
+        .copied()
+        .chain(std::iter::repeat_n(0.0, n))
+        .collect();
 
     let mut problem = OdeBuilder::<M>::new()
         .rtol(rtol)
@@ -109,7 +124,10 @@ fn diffsol_once(
                 }
             },
         )
-        .init(move |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(&y0), 2 * n)
+        .init(
+            move |_p: &[f64], _t: f64, y: &mut [f64]| y.copy_from_slice(&y0),
+            2 * n,
+        )
         .build()
         .map_err(|e| e.to_string())?;
     problem.ode_options.max_number_timesteps = 50_000_000;
@@ -132,7 +150,9 @@ fn diffsol_once(
             for &tc in &checks {
                 s.set_stop_time(tc).map_err(|e| e.to_string())?;
                 loop {
-                    let r = s.step().map_err(|e| format!("{method} at t = {}: {e}", s.state().t))?;
+                    let r = s
+                        .step()
+                        .map_err(|e| format!("{method} at t = {}: {e}", s.state().t))?;
                     let y = s.state().y;
                     for (i, b) in ybuf.iter_mut().enumerate() {
                         *b = y.get_index(i);
@@ -180,7 +200,10 @@ fn diffsol_once(
 }
 
 fn problem_y0(q0: &[f64], n: usize) -> Vec<f64> {
-    q0.iter().copied().chain(std::iter::repeat_n(0.0, n)).collect()
+    q0.iter()
+        .copied()
+        .chain(std::iter::repeat_n(0.0, n))
+        .collect()
 }
 
 fn main() {
@@ -194,7 +217,8 @@ fn main() {
     let (mut system, model) = bundled("towing");
     checkpoints_every(&mut system, CHECK_DT);
     let cargo = system.point_index("cargo").expect("cargo point");
-    let (q0, _v0, _) = tros_runtime::simulate::initial_state(&system, model.as_ref()).expect("statics");
+    let (q0, _v0, _) =
+        tros_runtime::simulate::initial_state(&system, model.as_ref()).expect("statics");
     println!("towing, {}", machine_line());
 
     let reference = tros_once(&system, model.as_ref(), Method::Dop853, 1e-13, 1e-13, cargo);
@@ -238,7 +262,11 @@ fn main() {
             let mut failed = None;
             for _ in 0..r {
                 let run = if tool == "tros" {
-                    let m = if method == "rkf45" { Method::Rkf45 } else { Method::Dop853 };
+                    let m = if method == "rkf45" {
+                        Method::Rkf45
+                    } else {
+                        Method::Dop853
+                    };
                     Ok(tros_once(&system, model.as_ref(), m, rtol, atol, cargo))
                 } else {
                     diffsol_once(&system, model.as_ref(), &q0, method, rtol, atol, cargo)
@@ -260,7 +288,11 @@ fn main() {
                 }
             }
             let Some(run) = last else {
-                println!("{rtol:<8.0e} {:<16} failed: {}", format!("{tool} {method}"), failed.unwrap_or_default());
+                println!(
+                    "{rtol:<8.0e} {:<16} failed: {}",
+                    format!("{tool} {method}"),
+                    failed.unwrap_or_default()
+                );
                 continue;
             };
             let wall = median(&mut walls);
