@@ -397,38 +397,31 @@ pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> 
         let i = usize_lit(uniq.iter().position(|&u| u == id).expect("output"));
         quote!(x[#i])
     };
-    // The writes to `f` and the carries, with `val(id, operand)` an output's
-    // value (as an operand of `+`/`-` when `operand`).
-    let accumulate = |val: &dyn Fn(ExprId, bool) -> TokenStream| {
-        let (mut writes, mut carry) = (TokenStream::new(), TokenStream::new());
-        for (i, (ta, tb)) in terms.iter().enumerate() {
-            let ix = index(quote!(a), i);
-            let fb = format_ident!("fb{}", i);
-            let op = |neg: bool| if neg { quote!(-) } else { quote!(+) };
-            match (ta, tb) {
-                (Some((xa, na)), Some((xb, nb))) => {
-                    let (oa, ob) = (op(*na), op(*nb));
-                    let va = val(*xa, true);
-                    writes.extend(quote!(f[#ix] = f[#ix] #ob #fb #oa #va;));
-                    let vb = val(*xb, false);
-                    carry.extend(quote!(#fb = #vb;));
-                }
-                (Some((xa, na)), None) => {
-                    let oa = if *na { quote!(-=) } else { quote!(+=) };
-                    let va = val(*xa, false);
-                    writes.extend(quote!(f[#ix] #oa #va;));
-                }
-                (None, Some((xb, nb))) => {
-                    let ob = if *nb { quote!(-=) } else { quote!(+=) };
-                    writes.extend(quote!(f[#ix] #ob #fb;));
-                    let vb = val(*xb, false);
-                    carry.extend(quote!(#fb = #vb;));
-                }
-                (None, None) => {}
+    // The writes to `f` and the carries, from the block's array `x`.
+    let (mut writes, mut carry) = (TokenStream::new(), TokenStream::new());
+    for (i, (ta, tb)) in terms.iter().enumerate() {
+        let ix = index(quote!(a), i);
+        let fb = format_ident!("fb{}", i);
+        let op = |neg: bool| if neg { quote!(-) } else { quote!(+) };
+        let op_assign = |neg: bool| if neg { quote!(-=) } else { quote!(+=) };
+        match (ta, tb) {
+            (Some((xa, na)), Some((xb, nb))) => {
+                let (oa, ob, va, vb) = (op(*na), op(*nb), slot(*xa), slot(*xb));
+                writes.extend(quote!(f[#ix] = f[#ix] #ob #fb #oa #va;));
+                carry.extend(quote!(#fb = #vb;));
             }
+            (Some((xa, na)), None) => {
+                let (oa, va) = (op_assign(*na), slot(*xa));
+                writes.extend(quote!(f[#ix] #oa #va;));
+            }
+            (None, Some((xb, nb))) => {
+                let (ob, vb) = (op_assign(*nb), slot(*xb));
+                writes.extend(quote!(f[#ix] #ob #fb;));
+                carry.extend(quote!(#fb = #vb;));
+            }
+            (None, None) => {}
         }
-        quote!(#writes #carry)
-    };
+    }
     let (mut before, mut after) = (TokenStream::new(), TokenStream::new());
     for (i, (_, tb)) in terms.iter().enumerate() {
         if let Some((_, nb)) = tb {
@@ -448,7 +441,6 @@ pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> 
     };
     let body1 = Body::new(g, &ids, &chunk_load);
     let stmts = &body1.stmts;
-    let block = accumulate(&|id, _| slot(id));
     let stores = uniq.iter().enumerate().map(|(i, &id)| {
         let i = usize_lit(i);
         let v = body1.expr(id);
@@ -478,7 +470,8 @@ pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> 
             let f = &mut f[#ka..][..#mlen];
             for (x, f) in x.iter().zip(f.chunks_exact_mut(#stride)) {
                 let a = 0;
-                #block
+                #writes
+                #carry
             }
         }
         let b = #last;

@@ -342,22 +342,31 @@ pub fn compile(system: &System) -> ModelIr {
     }
 
     // ---- elements
-    let (elements, event_elements) =
-        lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
+    let elements = lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
+    model_ir(system, g, elements, points, None)
+}
 
+/// The lowered model of `system` from its kernels.
+fn model_ir(
+    system: &System,
+    graph: Graph,
+    (elements, event_elements): (Vec<ElementKernel>, Vec<usize>),
+    points: Vec<PointKernel>,
+    body: Option<BodyIr>,
+) -> ModelIr {
     ModelIr {
         name: system.name.clone(),
         source: system.source.clone(),
         spec_hash: system.spec_hash.clone(),
-        dimensions: dim,
+        dimensions: system.dimensions,
         n_dof: system.n_dof,
         n_points: system.points.len(),
         n_elements: system.elements.len(),
         event_elements,
-        graph: g,
+        graph,
         elements,
         points,
-        body: None,
+        body,
     }
 }
 
@@ -368,7 +377,7 @@ fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
     let attachment_of = |pi: usize| body.attachments.iter().position(|a| a.point == pi);
     // Both ends read frame coordinates (three each); an attachment's are its
     // position, computed from the body's state.
-    let (elements, event_elements) = lower_elements(&mut g, system, 3, |pi| {
+    let elements = lower_elements(&mut g, system, 3, |pi| {
         let p = &system.points[pi];
         let free = tros_spec::Point {
             kind: PointKind::Free,
@@ -376,20 +385,7 @@ fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
         };
         (free, attachment_of(pi))
     });
-    ModelIr {
-        name: system.name.clone(),
-        source: system.source.clone(),
-        spec_hash: system.spec_hash.clone(),
-        dimensions: system.dimensions,
-        n_dof: system.n_dof,
-        n_points: system.points.len(),
-        n_elements: system.elements.len(),
-        event_elements,
-        graph: g,
-        elements,
-        points: Vec::new(),
-        body: Some(body),
-    }
+    model_ir(system, g, elements, Vec::new(), Some(body))
 }
 
 /// Element kinds and their runs, and the element of each event. `end(p)`
