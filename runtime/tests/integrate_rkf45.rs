@@ -415,7 +415,9 @@ fn invalid_settings_are_errors() {
 /// zero: the norm is `sqrt((e₀² + e₁²)/32)`, between `max/√32` and `max/4`,
 /// so at the controller's equilibrium (`err ∝ h⁵`) its steps are longer than
 /// the max-norm's by `(max/rms)^(1/5)`, between `4^0.2 = 1.32` and
-/// `32^0.1 = 1.41`; the count of steps falls by that ratio.
+/// `32^0.1 = 1.41`; the count of steps falls by that ratio (asserted within
+/// 1.28–1.45: the start-up steps and the landing on `t_end` are off the
+/// equilibrium).
 #[test]
 fn rms_norm_takes_the_predicted_longer_steps() {
     use tros_runtime::integrate::ErrorNorm;
