@@ -4,7 +4,8 @@
 use std::path::{Path, PathBuf};
 
 use miette::{miette, IntoDiagnostic, Result};
-use tros_runtime::output::{momentum_audit, write_run, OutputOptions};
+use tros_runtime::checkpoint::{Checkpoint, CheckpointMeta, StreamSink, CHECKPOINT_FILE};
+use tros_runtime::output::{OutputOptions, RunWriter};
 use tros_runtime::simulate::{self, RunOptions};
 use tros_runtime::Outcome;
 use tros_spec::attitude::norm;
@@ -95,64 +96,349 @@ pub struct RunArgs {
     pub interpret: bool,
     pub quiet: bool,
     pub solver: SolverOverrides,
+    /// Refuse a run whose tables would take more than this many bytes
+    /// (default [`DEFAULT_MAX_OUTPUT`]).
+    pub max_output: Option<u64>,
+    /// Write a checkpoint every this many simulated seconds.
+    pub checkpoint_every: Option<f64>,
 }
 
-/// `tros run`: simulate and write results atomically into the output folder.
+/// The output a run may write without `--max-output`: 2 GB.
+pub const DEFAULT_MAX_OUTPUT: u64 = 2_000_000_000;
+
+/// `2GB`, `500 MB`, `1.5e9`, `64k`: a byte count (decimal units; `KiB`,
+/// `MiB`, `GiB` binary).
+pub fn parse_bytes(text: &str) -> std::result::Result<u64, String> {
+    let t = text.trim();
+    let split = t
+        .find(|c: char| c.is_ascii_alphabetic() && c != 'e' && c != 'E')
+        .unwrap_or(t.len());
+    let (num, unit) = t.split_at(split);
+    let x: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a size such as 2GB or 500MB, found `{text}`"))?;
+    let scale = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 1.0,
+        "k" | "kb" => 1e3,
+        "m" | "mb" => 1e6,
+        "g" | "gb" => 1e9,
+        "t" | "tb" => 1e12,
+        "kib" => 1024.0,
+        "mib" => 1024.0 * 1024.0,
+        "gib" => 1024.0 * 1024.0 * 1024.0,
+        u => {
+            return Err(format!(
+                "unknown size unit `{u}` in `{text}` (use B, kB, MB, GB, TB)"
+            ))
+        }
+    };
+    let bytes = x * scale;
+    if !(bytes.is_finite() && bytes >= 0.0) {
+        return Err(format!("expected a non-negative size, found `{text}`"));
+    }
+    Ok(bytes.min(u64::MAX as f64) as u64)
+}
+
+/// What a checkpoint keeps of the command line, to resume with the same
+/// settings.
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+struct StoredArgs {
+    method: Option<String>,
+    atol: Option<f64>,
+    rtol: Option<f64>,
+    t_end: Option<f64>,
+    error_norm: Option<String>,
+    kinks: Option<String>,
+    plots: bool,
+    interpret: bool,
+    checkpoint_every: Option<f64>,
+}
+
+impl StoredArgs {
+    fn of(a: &RunArgs) -> Self {
+        let s = &a.solver;
+        StoredArgs {
+            method: s.method.map(|m| {
+                match m {
+                    tros_spec::Method::Rkf45 => "rkf45",
+                    tros_spec::Method::Dopri5 => "dopri5",
+                    tros_spec::Method::Dop853 => "dop853",
+                }
+                .to_string()
+            }),
+            atol: s.atol,
+            rtol: s.rtol,
+            t_end: s.t_end,
+            error_norm: s.error_norm.map(|n| {
+                match n {
+                    tros_spec::ErrorNorm::Max => "max",
+                    tros_spec::ErrorNorm::Rms => "rms",
+                }
+                .to_string()
+            }),
+            kinks: s.kinks.map(|k| {
+                match k {
+                    tros_spec::Kinks::Locate => "locate",
+                    tros_spec::Kinks::StepAcross => "step-across",
+                }
+                .to_string()
+            }),
+            plots: a.plots,
+            interpret: a.interpret,
+            checkpoint_every: a.checkpoint_every,
+        }
+    }
+    fn to_args(&self, quiet: bool) -> RunArgs {
+        RunArgs {
+            out: None,
+            plots: self.plots,
+            interpret: self.interpret,
+            quiet,
+            solver: SolverOverrides {
+                method: self.method.as_deref().map(|m| match m {
+                    "dopri5" => tros_spec::Method::Dopri5,
+                    "dop853" => tros_spec::Method::Dop853,
+                    _ => tros_spec::Method::Rkf45,
+                }),
+                atol: self.atol,
+                rtol: self.rtol,
+                t_end: self.t_end,
+                error_norm: self.error_norm.as_deref().map(|n| match n {
+                    "rms" => tros_spec::ErrorNorm::Rms,
+                    _ => tros_spec::ErrorNorm::Max,
+                }),
+                kinks: self.kinks.as_deref().map(|k| match k {
+                    "step-across" => tros_spec::Kinks::StepAcross,
+                    _ => tros_spec::Kinks::Locate,
+                }),
+            },
+            max_output: None,
+            checkpoint_every: self.checkpoint_every,
+        }
+    }
+}
+
+/// Signals: the first SIGINT/SIGTERM asks the run to stop after its
+/// current step (it then checkpoints, writes its last sample and summary
+/// and puts its folder in place); a second one aborts at once, leaving the
+/// tables as far as they were written (whole rows) without plots.
+mod signals {
+    use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+    use std::sync::{Arc, Mutex, OnceLock};
+
+    use tros_runtime::output::AbortHandle;
+
+    pub struct Run {
+        pub stop: Arc<AtomicBool>,
+        pub t_reached: Arc<AtomicU64>,
+    }
+
+    static COUNT: AtomicUsize = AtomicUsize::new(0);
+    static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+    static T_REACHED: OnceLock<Arc<AtomicU64>> = OnceLock::new();
+    static ABORT: Mutex<Option<AbortHandle>> = Mutex::new(None);
+
+    /// Installs the handler (once per process) and arms it for a run
+    /// writing through `abort`.
+    pub fn arm(abort: AbortHandle) -> Run {
+        let stop = STOP
+            .get_or_init(|| Arc::new(AtomicBool::new(false)))
+            .clone();
+        let t_reached = T_REACHED
+            .get_or_init(|| Arc::new(AtomicU64::new(0)))
+            .clone();
+        stop.store(false, Ordering::SeqCst);
+        COUNT.store(0, Ordering::SeqCst);
+        *ABORT.lock().unwrap_or_else(|e| e.into_inner()) = Some(abort);
+        static INSTALLED: OnceLock<bool> = OnceLock::new();
+        INSTALLED.get_or_init(|| ctrlc::set_handler(handle).is_ok());
+        Run { stop, t_reached }
+    }
+
+    /// The run's folder is in place (or gone): nothing to abort any more.
+    pub fn disarm() {
+        *ABORT.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+
+    fn handle() {
+        let n = COUNT.fetch_add(1, Ordering::SeqCst) + 1;
+        if n == 1 {
+            if let Some(s) = STOP.get() {
+                s.store(true, Ordering::SeqCst);
+            }
+            eprintln!("\ntros: stopping after the current step (a second signal aborts at once)");
+            return;
+        }
+        let t = T_REACHED
+            .get()
+            .map(|t| f64::from_bits(t.load(Ordering::SeqCst)))
+            .unwrap_or(0.0);
+        let handle = ABORT.lock().ok().and_then(|mut a| a.take());
+        if let Some(h) = handle {
+            match h.abort(t) {
+                Ok(dir) => eprintln!(
+                    "tros: aborted at t = {t} s; the tables written so far are in {}",
+                    dir.display()
+                ),
+                Err(e) => eprintln!("tros: aborted at t = {t} s; {e}"),
+            }
+        }
+        std::process::exit(130);
+    }
+}
+
+/// Refuses a run whose outputs would not fit: above `limit` or above the
+/// free space of the folder's disk. Nothing is created.
+fn check_output_size(system: &System, dir: &Path, limit: u64) -> Result<()> {
+    use tros_runtime::output::estimate::{available_space, estimate, human_bytes};
+    let grid = simulate::OutputGrid::new(system);
+    let e = estimate(system, grid.len_total());
+    let how = format!(
+        "{} samples at [output] interval = {} s, about {} each, {} of it nodes.csv ({} points)",
+        e.samples,
+        system.output.interval,
+        human_bytes(e.bytes_per_sample),
+        human_bytes(e.node_bytes),
+        system.points.len()
+    );
+    let coarsen =
+        "coarsen the output: a larger `[output] interval` in the spec (or a shorter --t-end)";
+    if e.bytes > limit {
+        return Err(miette!(
+            "the outputs would take about {} ({how}), above the limit of {}: {coarsen}, or raise the limit with --max-output {}",
+            human_bytes(e.bytes),
+            human_bytes(limit),
+            human_bytes(e.bytes.saturating_mul(2)).replace(' ', "")
+        ));
+    }
+    if let Some(free) = available_space(dir) {
+        if e.bytes > free {
+            return Err(miette!(
+                "the outputs would take about {} ({how}), but the disk of {} has only {} free: {coarsen}, or write elsewhere with --out",
+                human_bytes(e.bytes),
+                dir.display(),
+                human_bytes(free)
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// `tros run`: simulate, streaming the results into the output folder (put
+/// in place when the run ends).
 pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
-    let (plots, interpret, quiet) = (args.plots, args.interpret, args.quiet);
     let mut system = load(spec)?;
     args.solver.apply(&mut system)?;
-    let (model, backend) = kernels_for(&system, interpret);
-    if !quiet {
-        say_backend(&backend);
-    }
-    let record = simulate::run(&system, model.as_ref(), &RunOptions { progress: !quiet })
-        .map_err(|e| miette!("{}: {e}", spec.display()))?;
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&system.name));
-    let written = write_run(
-        &record,
+    check_output_size(&system, &dir, args.max_output.unwrap_or(DEFAULT_MAX_OUTPUT))?;
+    if let Some(every) = args.checkpoint_every {
+        if !(every.is_finite() && every > 0.0) {
+            return Err(miette!(
+                "--checkpoint-every: expected a number of seconds > 0, found {every}"
+            ));
+        }
+    }
+    let (model, backend) = kernels_for(&system, args.interpret);
+    if !args.quiet {
+        say_backend(&backend);
+    }
+    let meta = CheckpointMeta {
+        tros_version: env!("CARGO_PKG_VERSION").to_string(),
+        spec_path: spec.display().to_string(),
+        spec_hash: system.spec_hash.clone(),
+        model: system.name.clone(),
+        backend: backend_name(&backend).into(),
+        n_coords: system.n_coords,
+        n_dof: system.n_dof,
+        args: serde_json::to_string(&StoredArgs::of(args)).into_diagnostic()?,
+    };
+    let writer = RunWriter::create(
         &dir,
-        &OutputOptions {
-            plots: plots && system.output.plots,
-            shape_times: system.output.shape_times.clone(),
-        },
+        &simulate::record_header(&system),
+        &output_options(&system, args.plots),
     )
     .map_err(|e| miette!("writing {}: {e}", dir.display()))?;
-    if !quiet {
-        let s = &record.stats;
-        let a = &record.audit;
-        println!(
-            "{}: {} accepted / {} rejected steps, {} RHS evaluations, {:.3} s wall",
-            system.name, s.accepted_steps, s.rejected_steps, s.rhs_evaluations, s.wall_time_s
-        );
-        println!(
-            "energy: total {:.9e} J, max drift {:.3e} J at t = {:.4} s ({:.3e} of peak kinetic energy)",
-            a.initial_total, a.max_abs_drift, a.max_drift_time, a.relative_to_peak_kinetic
-        );
-        if let Some(m) = momentum_audit(&record) {
-            let (h, p) = (&m.angular, &m.linear);
-            // what gravity alone does to each (external forces aside)
-            let (h_note, p_note) = match system.gravity {
-                tros_spec::Gravity::None => ("", ""),
-                tros_spec::Gravity::Uniform(_) => (
-                    " (not conserved: uniform gravity)",
-                    " (not conserved: gravity)",
-                ),
-                tros_spec::Gravity::Central { .. } => ("", " (not conserved: gravity)"),
-            };
-            println!(
-                "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s{h_note}; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s{p_note}",
-                norm(h.initial), h.relative, h.max_change_time,
-                norm(p.initial), p.relative, p.max_change_time
-            );
+    let mut sink = StreamSink {
+        writer,
+        meta,
+        checkpoints: 0,
+    };
+    let armed = signals::arm(sink.writer.abort_handle());
+    let opts = RunOptions {
+        progress: !args.quiet,
+        stop: Some(armed.stop.clone()),
+        t_reached: Some(armed.t_reached.clone()),
+        checkpoint_every: args.checkpoint_every,
+    };
+    let result = simulate::run_to(
+        &system,
+        model.as_ref(),
+        &opts,
+        &simulate::integrator_options(&system),
+        &mut sink,
+    );
+    finish_run(spec, &system, sink, result, args.quiet)
+}
+
+fn backend_name(b: &Backend) -> &'static str {
+    match b {
+        Backend::Compiled => "compiled",
+        Backend::Interpreted { .. } => "interpreted",
+    }
+}
+
+fn output_options(system: &System, plots: bool) -> OutputOptions {
+    OutputOptions {
+        plots: plots && system.output.plots,
+        shape_times: system.output.shape_times.clone(),
+    }
+}
+
+/// Puts a finished, interrupted or diverged run's folder in place (a run
+/// that could not start leaves none) and reports it.
+fn finish_run(
+    spec: &Path,
+    system: &System,
+    sink: StreamSink,
+    result: std::result::Result<tros_runtime::RunRecord, simulate::RunError>,
+    quiet: bool,
+) -> Result<()> {
+    let record = match result {
+        Ok(r) => r,
+        Err(e) => {
+            signals::disarm();
+            sink.writer.discard();
+            return Err(miette!("{}: {e}", spec.display()));
         }
+    };
+    if matches!(record.outcome, Outcome::Completed) {
+        // A finished run has nothing to resume.
+        sink.writer
+            .remove_file(CHECKPOINT_FILE)
+            .map_err(|e| miette!("{e}"))?;
+    }
+    let dir = sink.writer.destination().to_path_buf();
+    let momentum = sink.writer.momentum_audit();
+    let written = sink
+        .writer
+        .finish(&record)
+        .map_err(|e| miette!("writing {}: {e}", dir.display()));
+    signals::disarm();
+    let written = written?;
+    if !quiet {
+        report(system, &record, momentum.as_ref());
     }
     println!("{}", written.dir.display());
     match &record.outcome {
         Outcome::Completed => Ok(()),
+        Outcome::Interrupted { t } => Err(miette!(
+            "the run was interrupted at t = {t} s; its output up to then is in {dir}; continue it with `tros resume {dir}`",
+            dir = written.dir.display()
+        )),
         Outcome::Diverged { t, point, reason } => Err(miette!(
             "the run stopped at t = {t} s{}: {reason} (output up to then is in {})",
             point
@@ -162,6 +448,131 @@ pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
             written.dir.display()
         )),
     }
+}
+
+/// What `tros run` prints about a run.
+fn report(
+    system: &System,
+    record: &tros_runtime::RunRecord,
+    momentum: Option<&tros_runtime::output::MomentumAudit>,
+) {
+    let s = &record.stats;
+    let a = &record.audit;
+    println!(
+        "{}: {} accepted / {} rejected steps, {} RHS evaluations, {:.3} s wall",
+        system.name, s.accepted_steps, s.rejected_steps, s.rhs_evaluations, s.wall_time_s
+    );
+    println!(
+        "energy: total {:.9e} J, max drift {:.3e} J at t = {:.4} s ({:.3e} of peak kinetic energy)",
+        a.initial_total, a.max_abs_drift, a.max_drift_time, a.relative_to_peak_kinetic
+    );
+    if let Some(m) = momentum {
+        let (h, p) = (&m.angular, &m.linear);
+        // what gravity alone does to each (external forces aside)
+        let (h_note, p_note) = match system.gravity {
+            tros_spec::Gravity::None => ("", ""),
+            tros_spec::Gravity::Uniform(_) => (
+                " (not conserved: uniform gravity)",
+                " (not conserved: gravity)",
+            ),
+            tros_spec::Gravity::Central { .. } => ("", " (not conserved: gravity)"),
+        };
+        println!(
+            "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s{h_note}; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s{p_note}",
+            norm(h.initial), h.relative, h.max_change_time,
+            norm(p.initial), p.relative, p.max_change_time
+        );
+    }
+}
+
+/// `tros resume DIR`: continue an interrupted or checkpointed run in its
+/// folder, appending to its tables.
+pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
+    let checkpoint =
+        Checkpoint::read(dir).map_err(|e| miette!("cannot resume {}: {e}", dir.display()))?;
+    let meta = &checkpoint.meta;
+    let refuse = |why: String| Err(miette!("cannot resume {}: {why}", dir.display()));
+    if meta.tros_version != env!("CARGO_PKG_VERSION") {
+        return refuse(format!(
+            "it was written by tros {}, this is tros {}",
+            meta.tros_version,
+            env!("CARGO_PKG_VERSION")
+        ));
+    }
+    let spec = PathBuf::from(&meta.spec_path);
+    let stored: StoredArgs = serde_json::from_str(&meta.args).into_diagnostic()?;
+    let args = stored.to_args(quiet);
+    let mut system = load(&spec)?;
+    if system.spec_hash != meta.spec_hash {
+        return refuse(format!(
+            "its spec {} changed since the run started (fingerprint {} then, {} now)",
+            spec.display(),
+            meta.spec_hash,
+            system.spec_hash
+        ));
+    }
+    args.solver.apply(&mut system)?;
+    let (model, backend) = kernels_for(&system, args.interpret);
+    if backend_name(&backend) != meta.backend {
+        return refuse(format!(
+            "it ran on {} kernels, this build has {} ones for it",
+            meta.backend,
+            backend_name(&backend)
+        ));
+    }
+    if (system.n_coords, system.n_dof) != (meta.n_coords, meta.n_dof) {
+        return refuse("its state does not match the model".into());
+    }
+    // The folder the run finishes into: the interrupted run's, or the one an
+    // unfinished (killed) run was writing to.
+    let name = dir
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let final_name = match name.rsplit_once(".tmp-") {
+        Some((base, pid)) if pid.bytes().all(|b| b.is_ascii_digit()) => base.to_string(),
+        _ => name.clone(),
+    };
+    let dest = dir.with_file_name(&final_name);
+    let tmp = tros_runtime::output::in_progress_dir(&dest).map_err(|e| miette!("{e}"))?;
+    if tmp != dir {
+        std::fs::rename(dir, &tmp).map_err(|e| {
+            miette!(
+                "cannot resume {}: moving it to {}: {e}",
+                dir.display(),
+                tmp.display()
+            )
+        })?;
+    }
+    let writer = RunWriter::resume(
+        &dest,
+        &tmp,
+        &simulate::record_header(&system),
+        &output_options(&system, args.plots),
+        checkpoint.writer.clone(),
+    )
+    .map_err(|e| miette!("cannot resume {}: {e}", dir.display()))?;
+    let mut sink = StreamSink {
+        writer,
+        meta: checkpoint.meta.clone(),
+        checkpoints: 0,
+    };
+    let armed = signals::arm(sink.writer.abort_handle());
+    let opts = RunOptions {
+        progress: !quiet,
+        stop: Some(armed.stop.clone()),
+        t_reached: Some(armed.t_reached.clone()),
+        checkpoint_every: args.checkpoint_every,
+    };
+    let result = simulate::resume_to(
+        &system,
+        model.as_ref(),
+        &opts,
+        &simulate::integrator_options(&system),
+        checkpoint.driver,
+        &mut sink,
+    );
+    finish_run(&spec, &system, sink, result, quiet)
 }
 
 /// `tros static`: the static equilibrium with the spec's held nodes held.

@@ -34,8 +34,24 @@ enum Command {
         /// No progress bar, no summary on stdout except the output folder.
         #[arg(long, short)]
         quiet: bool,
+        /// Refuse a run whose tables would take more than this (e.g. 10GB;
+        /// default 2GB).
+        #[arg(long, value_parser = parse_size)]
+        max_output: Option<u64>,
+        /// Write a checkpoint every this many simulated seconds (resume with
+        /// `tros resume DIR`).
+        #[arg(long)]
+        checkpoint_every: Option<f64>,
         #[command(flatten)]
         solver: SolverArgs,
+    },
+    /// Continue an interrupted or checkpointed run in its output folder,
+    /// appending to its tables.
+    Resume {
+        dir: PathBuf,
+        /// No progress bar, no summary on stdout except the output folder.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Solve the static equilibrium (the spec's held nodes held) and print it.
     Static {
@@ -101,6 +117,10 @@ enum MethodArg {
     Dop853,
 }
 
+fn parse_size(text: &str) -> Result<u64, String> {
+    tros::commands::parse_bytes(text)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -110,6 +130,8 @@ fn main() -> ExitCode {
             no_plots,
             interpret,
             quiet,
+            max_output,
+            checkpoint_every,
             solver,
         } => tros::commands::run(
             &spec,
@@ -118,6 +140,8 @@ fn main() -> ExitCode {
                 plots: !no_plots,
                 interpret,
                 quiet,
+                max_output,
+                checkpoint_every,
                 solver: tros::commands::SolverOverrides {
                     method: solver.method.map(|m| match m {
                         MethodArg::Rkf45 => tros_spec::Method::Rkf45,
@@ -138,6 +162,7 @@ fn main() -> ExitCode {
                 },
             },
         ),
+        Command::Resume { dir, quiet } => tros::commands::resume(&dir, quiet),
         Command::Static { spec, interpret } => tros::commands::statics(&spec, interpret),
         Command::Check { specs } => tros::commands::check(&specs),
         Command::List => tros::commands::list(),

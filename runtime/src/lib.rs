@@ -5,10 +5,12 @@
 //! energy audit, and the writers of results, plots and summaries. It knows
 //! nothing of any particular model.
 
+pub mod checkpoint;
 pub mod integrate;
 pub mod model;
 pub mod orbital;
 pub mod output;
+mod peaks_report;
 pub mod record;
 pub mod simulate;
 pub mod statics;

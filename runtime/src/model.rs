@@ -8,7 +8,7 @@
 /// Energy split of a state (J). `external` is the potential of the constant
 /// external forces, `−Σ P·x`; its negative is their work since `x = 0`, so
 /// `total = kinetic + elastic + gravity + external` is conserved.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Energy {
     pub kinetic: f64,
     pub elastic: f64,
@@ -23,7 +23,7 @@ impl Energy {
 }
 
 /// State of one element.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ElementState {
     /// Axial force `N` (N); negative is compression (bilateral law only).
     pub tension: f64,
@@ -35,14 +35,14 @@ pub struct ElementState {
 
 /// Total linear and angular momentum (inertial axes; angular about the
 /// inertial origin).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Momentum {
     pub linear: [f64; 3],
     pub angular: [f64; 3],
 }
 
 /// State of a rigid body in inertial terms.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BodyState {
     /// Position and velocity of its reference point `O`.
     pub position: [f64; 3],

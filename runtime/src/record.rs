@@ -3,7 +3,7 @@
 use crate::model::{BodyState, ElementState, Energy, Momentum};
 
 /// The state at one output time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Sample {
     pub t: f64,
     pub q: Vec<f64>,
@@ -30,7 +30,7 @@ impl Sample {
 }
 
 /// Integrator statistics.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Stats {
     pub accepted_steps: usize,
     pub rejected_steps: usize,
@@ -43,7 +43,7 @@ pub struct Stats {
 }
 
 /// Energy audit over every accepted step, not only the output samples.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EnergyAudit {
     pub initial_total: f64,
     /// max |E(t) − E(0)| over accepted steps (J).
@@ -58,10 +58,15 @@ pub struct EnergyAudit {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(tag = "status", rename_all = "kebab-case")]
 pub enum Outcome {
     Completed,
+    /// Stopped by a signal (SIGINT, SIGTERM) after the step that ended at
+    /// `t`; the samples so far and a checkpoint to resume from are kept.
+    Interrupted {
+        t: f64,
+    },
     /// The run stopped early; the samples so far are kept.
     Diverged {
         t: f64,
@@ -72,7 +77,7 @@ pub enum Outcome {
 }
 
 /// Result of the static solve that set up the initial state.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StaticReport {
     pub iterations: usize,
     /// Max-norm of the residual force at the solution (N).
@@ -103,4 +108,7 @@ pub struct RunRecord {
     pub audit: EnergyAudit,
     pub outcome: Outcome,
     pub statics: Option<StaticReport>,
+    /// Peaks located on every accepted step (tension, strain, speed,
+    /// libration), where the run tracked them.
+    pub peaks: Option<crate::peaks_report::PeaksReport>,
 }

@@ -1,31 +1,66 @@
-//! The run driver: initial state (as given, or static equilibrium), time
-//! integration of `y = [q, v]`, `y' = [q̇(q, v), a(q, v)]` with the spec's
-//! method (`q̇ = v` but for a body's kinematics),
-//! output samples, the energy audit on every accepted step, divergence
-//! reporting in the model's own words (point names), and the progress bar.
+//! The run driver: initial state (as given, or static equilibrium), then a
+//! loop over the accepted steps of a [`Stepper`] integrating `y = [q, v]`,
+//! `y' = [q̇(q, v), a(q, v)]` with the spec's method (`q̇ = v` but for a
+//! body's kinematics), feeding its observers: the output sampler on a lazy
+//! grid ([`OutputGrid`]) into a [`RunSink`], the gimbal-lock check, the
+//! energy audit on every step, peaks, progress, checkpoints and the stop
+//! flag. Divergence is reported in the model's own words (point names).
 //!
 //! Setup failures (a model that does not match its system, statics that do
 //! not converge, bad solver settings) are [`RunError`]s. A run that starts
 //! and then goes bad is still a [`RunRecord`], with
-//! [`Outcome::Diverged`] and the samples up to that point.
+//! [`Outcome::Diverged`] and the samples up to that point. A run stopped by
+//! [`RunOptions::stop`] ends [`Outcome::Interrupted`] after a checkpoint,
+//! from which [`resume_to`] continues bit for bit.
 
 use std::fmt;
 use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use serde::{Deserialize, Serialize};
 use tros_spec::{Initial, Kinks, System};
 
-use crate::integrate::{self, Divergence, Observer, OdeSystem, Options, Termination};
+use crate::integrate::{Divergence, OdeSystem, Options, StepResult, Stepper, StepperState};
 use crate::model::{ElementState, Model};
 use crate::record::{EnergyAudit, Outcome, RunRecord, Sample, StaticReport, Stats};
 use crate::statics::{self, StaticError, StaticOptions};
 
 /// Options of a run that are not part of the model.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default)]
 pub struct RunOptions {
-    /// Show a progress bar on stderr, if stderr is a terminal and the run
-    /// takes more than a second.
+    /// Show progress on stderr (simulated time, its rate, ETA, steps), if
+    /// stderr is a terminal and the run takes more than a second.
     pub progress: bool,
+    /// Checked after every accepted step: when set, the run takes a
+    /// checkpoint, writes the state reached as a last sample and ends
+    /// [`Outcome::Interrupted`].
+    pub stop: Option<Arc<AtomicBool>>,
+    /// Where the run is: the time of the last accepted step, as `f64` bits
+    /// (for a signal handler that must report it without the run's help).
+    pub t_reached: Option<Arc<AtomicU64>>,
+    /// Take a checkpoint every this many simulated seconds.
+    pub checkpoint_every: Option<f64>,
+}
+
+/// Receives what a run produces as it goes.
+pub trait RunSink {
+    /// Every output sample, in time order.
+    fn sample(&mut self, s: &Sample) -> Result<(), String>;
+    /// A checkpoint of the driver at the current step; the sink keeps it
+    /// with its own state (a sink that cannot resume ignores it).
+    fn checkpoint(&mut self, _driver: &DriverState) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// Collects the samples in memory (a [`RunRecord`]'s).
+impl RunSink for Vec<Sample> {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.push(s.clone());
+        Ok(())
+    }
 }
 
 /// Why a run could not start.
@@ -42,6 +77,8 @@ pub enum RunError {
     Statics(StaticError, Option<String>),
     /// The solver settings or initial state cannot be integrated.
     Setup(String),
+    /// The outputs could not be written (the run stopped there).
+    Output(String),
 }
 
 impl fmt::Display for RunError {
@@ -64,6 +101,7 @@ impl fmt::Display for RunError {
                 Ok(())
             }
             RunError::Setup(s) => write!(f, "cannot start the run: {s}"),
+            RunError::Output(s) => write!(f, "writing the outputs: {s}"),
         }
     }
 }
@@ -206,43 +244,173 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
     }
 }
 
-/// Output times: `0, interval, 2·interval, …, t_end` (t_end always
-/// included) and the shape times within `[0, t_end]`, sorted, with times
-/// closer than `1e-9·interval` merged (the shape time's value wins, except
-/// at 0 and t_end).
+/// The output times, generated one at a time: `0, interval, 2·interval, …,
+/// t_end` (t_end always included) and the shape times within `[0, t_end]`,
+/// sorted, with times closer than `1e-9·interval` merged (the shape time's
+/// value wins, except at 0 and t_end). Memory is the shape times', whatever
+/// the run's length.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OutputGrid {
+    dt: f64,
+    t_end: f64,
+    /// Grid multiples `k·dt`, `k = 1..=n` (those within eps of t_end are t_end).
+    n: u64,
+    /// The next multiple to give.
+    k: u64,
+    /// Grid multiples a shape time replaces: `(k, time)`, ascending.
+    replaced: Vec<(u64, f64)>,
+    /// Shape times between grid times, ascending.
+    extra: Vec<f64>,
+    extra_next: usize,
+    replaced_next: usize,
+    /// 0: t = 0 next; 1: grid and extras; 2: t_end next; 3: done.
+    phase: u8,
+    last: Option<f64>,
+}
+
+impl OutputGrid {
+    pub fn new(system: &System) -> Self {
+        let t_end = system.solver.t_end;
+        let dt = system.output.interval;
+        let eps = if dt > 0.0 {
+            1e-9 * dt
+        } else {
+            1e-12 * t_end.abs()
+        };
+        let gridded = dt > 0.0 && dt.is_finite();
+        let mut n = 0u64;
+        if gridded {
+            n = (t_end / dt + 1e-9).floor().max(0.0) as u64;
+            // A multiple of the interval within eps of t_end is t_end itself.
+            while n > 0 && t_end - n as f64 * dt <= eps {
+                n -= 1;
+            }
+        }
+        let mut replaced: Vec<(u64, f64)> = Vec::new();
+        let mut extra: Vec<f64> = Vec::new();
+        for &t in &system.output.shape_times {
+            if !(t.is_finite() && (0.0..=t_end).contains(&t)) {
+                continue;
+            }
+            // A shape time on the grid (up to rounding of k·interval)
+            // replaces that grid time, so the sample carries the time the
+            // user wrote; 0 and t_end stay exact.
+            if t.abs() <= eps || (t_end - t).abs() <= eps {
+                continue;
+            }
+            if gridded {
+                let k = (t / dt).round().max(0.0) as u64;
+                let hit = (k.saturating_sub(1)..=k + 1)
+                    .find(|&k| k >= 1 && k <= n && (k as f64 * dt - t).abs() <= eps);
+                if let Some(k) = hit {
+                    match replaced.iter_mut().find(|(j, _)| *j == k) {
+                        Some(r) => r.1 = t,
+                        None => replaced.push((k, t)),
+                    }
+                    continue;
+                }
+            }
+            if let Some(e) = extra.iter_mut().find(|u| (**u - t).abs() <= eps) {
+                *e = t;
+            } else {
+                extra.push(t);
+            }
+        }
+        replaced.sort_by_key(|r| r.0);
+        extra.sort_by(f64::total_cmp);
+        OutputGrid {
+            dt,
+            t_end,
+            n,
+            k: 1,
+            replaced,
+            extra,
+            extra_next: 0,
+            replaced_next: 0,
+            phase: 0,
+            last: None,
+        }
+    }
+
+    fn grid_time(&self, k: u64) -> f64 {
+        match self.replaced[self.replaced_next..].first() {
+            Some(&(j, t)) if j == k => t,
+            _ => k as f64 * self.dt,
+        }
+    }
+
+    /// How many times the grid gives in all (from where it started).
+    pub fn len_total(&self) -> u64 {
+        1 + self.n + self.extra.len() as u64 + u64::from(self.t_end > 0.0)
+    }
+
+    /// The next time without consuming it.
+    pub fn peek(&self) -> Option<f64> {
+        self.clone().next()
+    }
+}
+
+impl Iterator for OutputGrid {
+    type Item = f64;
+    fn next(&mut self) -> Option<f64> {
+        loop {
+            let t = match self.phase {
+                0 => {
+                    self.phase = 1;
+                    0.0
+                }
+                1 => {
+                    let g = (self.k <= self.n).then(|| self.grid_time(self.k));
+                    let e = self.extra.get(self.extra_next).copied();
+                    match (g, e) {
+                        (Some(g), Some(e)) if e < g => {
+                            self.extra_next += 1;
+                            e
+                        }
+                        (Some(g), _) => {
+                            if self
+                                .replaced
+                                .get(self.replaced_next)
+                                .is_some_and(|r| r.0 == self.k)
+                            {
+                                self.replaced_next += 1;
+                            }
+                            self.k += 1;
+                            g
+                        }
+                        (None, Some(e)) => {
+                            self.extra_next += 1;
+                            e
+                        }
+                        (None, None) => {
+                            self.phase = 2;
+                            continue;
+                        }
+                    }
+                }
+                2 => {
+                    self.phase = 3;
+                    if self.t_end > 0.0 {
+                        self.t_end
+                    } else {
+                        continue;
+                    }
+                }
+                _ => return None,
+            };
+            if self.last.is_some_and(|l| t <= l) {
+                continue; // merged duplicates
+            }
+            self.last = Some(t);
+            return Some(t);
+        }
+    }
+}
+
+/// All output times at once ([`OutputGrid`] collected; for short runs and
+/// tests).
 pub fn output_times(system: &System) -> Vec<f64> {
-    let t_end = system.solver.t_end;
-    let dt = system.output.interval;
-    let eps = if dt > 0.0 {
-        1e-9 * dt
-    } else {
-        1e-12 * t_end.abs()
-    };
-    let mut times = vec![0.0];
-    if dt > 0.0 && dt.is_finite() {
-        let n = (t_end / dt + 1e-9).floor() as usize;
-        // A multiple of the interval within eps of t_end is t_end itself.
-        times.extend((1..=n).map(|k| k as f64 * dt).filter(|&t| t_end - t > eps));
-    }
-    if t_end > 0.0 {
-        times.push(t_end);
-    }
-    for &t in &system.output.shape_times {
-        if !(t.is_finite() && (0.0..=t_end).contains(&t)) {
-            continue;
-        }
-        // A shape time on the grid (up to rounding of k·interval) replaces
-        // that grid time, so the sample carries the time the user wrote;
-        // 0 and t_end stay exact.
-        match times.iter().position(|&u| (u - t).abs() <= eps) {
-            Some(i) if times[i] != 0.0 && times[i] != t_end => times[i] = t,
-            Some(_) => {}
-            None => times.push(t),
-        }
-    }
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    times
+    OutputGrid::new(system).collect()
 }
 
 /// `y = [q, v]` (`nq` + `nv`), `y' = [q̇(q, v), a(q, v)]`; events from the
@@ -271,124 +439,6 @@ impl OdeSystem for Dynamics<'_> {
     }
 }
 
-/// Samples, energy audit and progress.
-struct Recorder<'a> {
-    model: &'a dyn Model,
-    /// Length of `q`.
-    n: usize,
-    external0: f64,
-    samples: Vec<Sample>,
-    audit: EnergyAudit,
-    last_total: f64,
-    n_points: usize,
-    n_elements: usize,
-    dims: usize,
-    t_end: f64,
-    start: Instant,
-    progress_wanted: bool,
-    bar: Option<indicatif::ProgressBar>,
-    steps: usize,
-}
-
-impl Recorder<'_> {
-    fn sample(&self, t: f64, y: &[f64]) -> Sample {
-        let (q, v) = y.split_at(self.n);
-        let mut positions = vec![0.0; self.n_points * self.dims];
-        let mut velocities = vec![0.0; self.n_points * self.dims];
-        self.model.positions(q, &mut positions);
-        self.model.velocities(q, v, &mut velocities);
-        let mut elements = vec![ElementState::default(); self.n_elements];
-        self.model.element_states(q, &mut elements);
-        let energy = self.model.energy(q, v);
-        Sample {
-            momentum: self.model.momentum(q, v),
-            body: self.model.body_state(q, v),
-            t,
-            q: q.to_vec(),
-            v: v.to_vec(),
-            positions,
-            velocities,
-            elements,
-            energy,
-            work: -(energy.external - self.external0),
-        }
-    }
-
-    fn audit_step(&mut self, t: f64, y: &[f64]) -> Result<(), String> {
-        let (q, v) = y.split_at(self.n);
-        let e = self.model.energy(q, v);
-        let total = e.total();
-        if !total.is_finite() {
-            return Err("the energy became NaN or infinite".into());
-        }
-        let drift = total - self.audit.initial_total;
-        if drift.abs() > self.audit.max_abs_drift {
-            self.audit.max_abs_drift = drift.abs();
-            self.audit.max_drift_time = t;
-        }
-        self.audit.peak_kinetic = self.audit.peak_kinetic.max(e.kinetic);
-        self.last_total = total;
-        Ok(())
-    }
-
-    fn progress_permille(&self, t: f64) -> u64 {
-        let frac = if self.t_end > 0.0 {
-            (t / self.t_end).clamp(0.0, 1.0)
-        } else {
-            1.0
-        };
-        (frac * 1000.0) as u64
-    }
-
-    fn progress(&mut self, t: f64) {
-        self.steps += 1;
-        if !self.progress_wanted {
-            return;
-        }
-        if self.bar.is_none() {
-            // Only look at the clock now and then; create the bar once the
-            // run has taken a second.
-            if !self.steps.is_multiple_of(64) || self.start.elapsed() < Duration::from_secs(1) {
-                return;
-            }
-            let bar = indicatif::ProgressBar::new(1000).with_elapsed(self.start.elapsed());
-            bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{elapsed_precise} [{wide_bar}] {msg} eta {eta}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-                .progress_chars("=> "),
-            );
-            // Start from where the run is, so the rate (and eta) only counts
-            // progress made while the bar is shown.
-            bar.set_position(self.progress_permille(t));
-            bar.reset_eta();
-            self.bar = Some(bar);
-        }
-        if let Some(bar) = &self.bar {
-            if self.steps.is_multiple_of(16) {
-                bar.set_position(self.progress_permille(t));
-                bar.set_message(format!("t = {t:.4}/{} s", self.t_end));
-            }
-        }
-    }
-}
-
-impl Observer for Recorder<'_> {
-    fn step(&mut self, t: f64, y: &[f64]) -> Result<(), String> {
-        if let Some(why) = self.model.singularity(&y[..self.n]) {
-            return Err(why);
-        }
-        self.audit_step(t, y)?;
-        self.progress(t);
-        Ok(())
-    }
-    fn output(&mut self, t: f64, y: &[f64]) {
-        let s = self.sample(t, y);
-        self.samples.push(s);
-    }
-}
-
 /// Integrator settings from the spec's `[solver]`: method, tolerances and
 /// step limits; for RKF45 the 5th-order solution propagated (local
 /// extrapolation; Dormand–Prince and DOP853 always propagate their higher
@@ -414,8 +464,23 @@ pub fn integrator_options(system: &System) -> Options {
     }
 }
 
+/// Everything the driver carries from step to step: with the sink's own
+/// state, a checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DriverState {
+    pub stepper: StepperState,
+    pub grid: OutputGrid,
+    pub audit: EnergyAudit,
+    pub last_total: f64,
+    pub external0: f64,
+    /// Statics report of the initial state (for the summary).
+    pub statics: Option<StaticReport>,
+    /// The next checkpoint time.
+    pub next_checkpoint: Option<f64>,
+}
+
 /// Integrates the system from its initial state to `solver.t_end` with
-/// [`integrator_options`].
+/// [`integrator_options`], keeping the samples in memory.
 pub fn run(system: &System, model: &dyn Model, opts: &RunOptions) -> Result<RunRecord, RunError> {
     run_with(system, model, opts, &integrator_options(system))
 }
@@ -427,6 +492,38 @@ pub fn run_with(
     model: &dyn Model,
     opts: &RunOptions,
     iopts: &Options,
+) -> Result<RunRecord, RunError> {
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut record = run_to(system, model, opts, iopts, &mut samples)?;
+    record.samples = samples;
+    Ok(record)
+}
+
+/// The header of a run's record: names and sizes, no samples.
+pub fn record_header(system: &System) -> RunRecord {
+    RunRecord {
+        model: system.name.clone(),
+        dimensions: system.dimensions,
+        point_names: system.points.iter().map(|p| p.name.clone()).collect(),
+        element_names: system.elements.iter().map(|e| e.name.clone()).collect(),
+        element_ends: system.elements.iter().map(|e| (e.a, e.b)).collect(),
+        samples: Vec::new(),
+        stats: Stats::default(),
+        audit: EnergyAudit::default(),
+        outcome: Outcome::Completed,
+        statics: None,
+        peaks: None,
+    }
+}
+
+/// Runs the system, handing every output sample to `sink` as it is made;
+/// returns the record without samples (statistics, audits, outcome).
+pub fn run_to(
+    system: &System,
+    model: &dyn Model,
+    opts: &RunOptions,
+    iopts: &Options,
+    sink: &mut dyn RunSink,
 ) -> Result<RunRecord, RunError> {
     let wall = Instant::now();
     let (q0, v0, statics) = initial_state(system, model)?;
@@ -449,106 +546,349 @@ pub fn run_with(
             "the initial state of point `{point}` is NaN or infinite"
         )));
     }
-
     let e0 = model.energy(&y0[..n], &y0[n..]);
-    let mut rec = Recorder {
+    if !e0.total().is_finite() {
+        return Err(RunError::Setup(
+            "the initial energy is NaN or infinite".into(),
+        ));
+    }
+    if let Some(why) = model.singularity(&y0[..n]) {
+        return Err(RunError::Setup(why));
+    }
+    let dynamics = Dynamics {
         model,
+        nq: n,
+        nv: system.n_dof,
+    };
+    let stepper = Stepper::new(dynamics, 0.0, &y0, s.t_end, iopts)
+        .map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut driver = Driver {
+        system,
+        model,
+        opts,
         n,
-        external0: e0.external,
-        samples: Vec::new(),
+        stepper,
+        grid: OutputGrid::new(system),
         audit: EnergyAudit {
             initial_total: e0.total(),
             peak_kinetic: e0.kinetic,
             ..EnergyAudit::default()
         },
         last_total: e0.total(),
-        n_points: system.points.len(),
-        n_elements: system.elements.len(),
-        dims: system.dimensions,
-        t_end: s.t_end,
-        start: wall,
-        progress_wanted: opts.progress && std::io::stderr().is_terminal(),
-        bar: None,
-        steps: 0,
+        external0: e0.external,
+        statics,
+        next_checkpoint: opts.checkpoint_every.filter(|d| *d > 0.0),
+        sample: Sample::default(),
+        wall,
+        last_sample_t: None,
     };
-    if !e0.total().is_finite() {
-        return Err(RunError::Setup(
-            "the initial energy is NaN or infinite".into(),
-        ));
+    if driver.grid.peek() == Some(0.0) {
+        driver.grid.next();
+        driver.write_sample(0.0, &y0, sink)?;
     }
+    driver.run(sink)
+}
 
-    let times = output_times(system);
-    if let Some(why) = model.singularity(&y0[..n]) {
-        return Err(RunError::Setup(why));
-    }
-    let mut dynamics = Dynamics {
+/// Continues a checkpointed run ([`RunSink::checkpoint`]) of the same
+/// system, model and integrator settings, handing the samples after the
+/// checkpoint to `sink`.
+pub fn resume_to(
+    system: &System,
+    model: &dyn Model,
+    opts: &RunOptions,
+    iopts: &Options,
+    state: DriverState,
+    sink: &mut dyn RunSink,
+) -> Result<RunRecord, RunError> {
+    check_model(system, model)?;
+    let dynamics = Dynamics {
         model,
-        nq: n,
+        nq: system.n_coords,
         nv: system.n_dof,
     };
-    let sol = integrate::integrate(&mut dynamics, 0.0, &y0, s.t_end, &times, iopts, &mut rec)
+    let stepper = Stepper::restore(dynamics, state.stepper, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
-    if let Some(bar) = rec.bar.take() {
-        bar.finish_and_clear();
+    let mut driver = Driver {
+        system,
+        model,
+        opts,
+        n: system.n_coords,
+        stepper,
+        grid: state.grid,
+        audit: state.audit,
+        last_total: state.last_total,
+        external0: state.external0,
+        statics: state.statics,
+        next_checkpoint: state.next_checkpoint,
+        sample: Sample::default(),
+        wall: Instant::now(),
+        last_sample_t: None,
+    };
+    driver.run(sink)
+}
+
+/// The loop over the steps and its observers.
+struct Driver<'a> {
+    system: &'a System,
+    model: &'a dyn Model,
+    opts: &'a RunOptions,
+    /// Length of `q`.
+    n: usize,
+    stepper: Stepper<Dynamics<'a>>,
+    grid: OutputGrid,
+    audit: EnergyAudit,
+    last_total: f64,
+    external0: f64,
+    statics: Option<StaticReport>,
+    next_checkpoint: Option<f64>,
+    /// Reused for every output sample.
+    sample: Sample,
+    wall: Instant,
+    last_sample_t: Option<f64>,
+}
+
+impl Driver<'_> {
+    fn write_sample(&mut self, t: f64, y: &[f64], sink: &mut dyn RunSink) -> Result<(), RunError> {
+        let (q, v) = y.split_at(self.n);
+        let s = &mut self.sample;
+        let (np, dims, ne) = (
+            self.system.points.len(),
+            self.system.dimensions,
+            self.system.elements.len(),
+        );
+        s.t = t;
+        s.q.clear();
+        s.q.extend_from_slice(q);
+        s.v.clear();
+        s.v.extend_from_slice(v);
+        s.positions.resize(np * dims, 0.0);
+        s.velocities.resize(np * dims, 0.0);
+        s.elements.resize(ne, ElementState::default());
+        self.model.positions(q, &mut s.positions);
+        self.model.velocities(q, v, &mut s.velocities);
+        self.model.element_states(q, &mut s.elements);
+        s.energy = self.model.energy(q, v);
+        s.work = -(s.energy.external - self.external0);
+        s.momentum = self.model.momentum(q, v);
+        s.body = self.model.body_state(q, v);
+        self.last_sample_t = Some(t);
+        sink.sample(&self.sample).map_err(RunError::Output)
     }
 
-    let outcome = match sol.termination {
-        Termination::Completed => Outcome::Completed,
-        Termination::Stopped { t, reason } => Outcome::Diverged {
-            t,
-            point: None,
-            reason,
-        },
-        Termination::Diverged {
-            t,
-            component,
-            divergence,
-        } => {
-            let point = component
-                .and_then(|i| owner_of_component(system, i))
-                .map(str::to_string);
-            let reason = match (&divergence, &point) {
-                (Divergence::NonFinite, Some(p)) => format!(
-                    "the state of point `{p}` became NaN or infinite (a force on it, or its \
-                     acceleration, evaluated to NaN or infinity)"
-                ),
-                (Divergence::StepTooSmall { .. }, Some(p)) => {
-                    format!("{divergence}; the largest error was at point `{p}`")
-                }
-                _ => divergence.to_string(),
-            };
-            Outcome::Diverged { t, point, reason }
+    fn state(&self) -> DriverState {
+        DriverState {
+            stepper: self.stepper.checkpoint(),
+            grid: self.grid.clone(),
+            audit: self.audit.clone(),
+            last_total: self.last_total,
+            external0: self.external0,
+            statics: self.statics.clone(),
+            next_checkpoint: self.next_checkpoint,
         }
-    };
+    }
 
-    let mut audit = rec.audit;
-    audit.final_drift = rec.last_total - audit.initial_total;
-    audit.relative_to_peak_kinetic = if audit.peak_kinetic > 0.0 {
-        audit.max_abs_drift / audit.peak_kinetic
-    } else {
-        0.0
-    };
+    fn audit_step(&mut self, t: f64) -> Result<(), String> {
+        let (q, v) = self.stepper.y().split_at(self.n);
+        let e = self.model.energy(q, v);
+        let total = e.total();
+        if !total.is_finite() {
+            return Err("the energy became NaN or infinite".into());
+        }
+        let drift = total - self.audit.initial_total;
+        if drift.abs() > self.audit.max_abs_drift {
+            self.audit.max_abs_drift = drift.abs();
+            self.audit.max_drift_time = t;
+        }
+        self.audit.peak_kinetic = self.audit.peak_kinetic.max(e.kinetic);
+        self.last_total = total;
+        Ok(())
+    }
 
-    let st = sol.stats;
-    let stats = Stats {
-        accepted_steps: st.accepted_steps,
-        rejected_steps: st.rejected_steps,
-        rhs_evaluations: st.rhs_evaluations,
-        events_located: st.events_located,
-        smallest_step: st.smallest_step,
-        largest_step: st.largest_step,
-        wall_time_s: wall.elapsed().as_secs_f64(),
-    };
-    Ok(RunRecord {
-        model: system.name.clone(),
-        dimensions: system.dimensions,
-        point_names: system.points.iter().map(|p| p.name.clone()).collect(),
-        element_names: system.elements.iter().map(|e| e.name.clone()).collect(),
-        element_ends: system.elements.iter().map(|e| (e.a, e.b)).collect(),
-        samples: rec.samples,
-        stats,
-        audit,
-        outcome,
-        statics,
-    })
+    fn run(&mut self, sink: &mut dyn RunSink) -> Result<RunRecord, RunError> {
+        if let Some(t) = self.grid.peek() {
+            self.stepper.set_stop_time(t);
+        }
+        let mut progress = Progress::new(self.opts.progress, self.system.solver.t_end);
+        let stop = self.opts.stop.clone();
+        let outcome = loop {
+            if stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+                // Resumable from here; the state reached is the last sample.
+                let t = self.stepper.t();
+                sink.checkpoint(&self.state()).map_err(RunError::Output)?;
+                if self.last_sample_t != Some(t) {
+                    let y = self.stepper.y().to_vec();
+                    self.write_sample(t, &y, sink)?;
+                }
+                break Outcome::Interrupted { t };
+            }
+            match self.stepper.step() {
+                StepResult::Accepted(info) => {
+                    let t = info.t;
+                    if let Some(tr) = &self.opts.t_reached {
+                        tr.store(t.to_bits(), Ordering::Relaxed);
+                    }
+                    if info.landed && self.grid.peek() == Some(t) {
+                        self.grid.next();
+                        let y = self.stepper.y().to_vec();
+                        self.write_sample(t, &y, sink)?;
+                        if let Some(next) = self.grid.peek() {
+                            self.stepper.set_stop_time(next);
+                        }
+                    }
+                    let reason = match self.model.singularity(&self.stepper.y()[..self.n]) {
+                        Some(why) => Some(why),
+                        None => self.audit_step(t).err(),
+                    };
+                    if let Some(reason) = reason {
+                        break Outcome::Diverged {
+                            t,
+                            point: None,
+                            reason,
+                        };
+                    }
+                    progress.update(t, &self.stepper);
+                    if let Some(tc) = self.next_checkpoint {
+                        if t >= tc && t < self.stepper.t_end() {
+                            let every = self.opts.checkpoint_every.unwrap_or(f64::INFINITY);
+                            self.next_checkpoint =
+                                Some(tc + every * ((t - tc) / every + 1.0).floor());
+                            sink.checkpoint(&self.state()).map_err(RunError::Output)?;
+                        }
+                    }
+                }
+                StepResult::Completed => break Outcome::Completed,
+                StepResult::Diverged {
+                    t,
+                    component,
+                    divergence,
+                } => break self.diverged(t, component, &divergence),
+            }
+        };
+        progress.finish();
+
+        let mut audit = self.audit.clone();
+        audit.final_drift = self.last_total - audit.initial_total;
+        audit.relative_to_peak_kinetic = if audit.peak_kinetic > 0.0 {
+            audit.max_abs_drift / audit.peak_kinetic
+        } else {
+            0.0
+        };
+        let st = self.stepper.stats();
+        let mut record = record_header(self.system);
+        record.stats = Stats {
+            accepted_steps: st.accepted_steps,
+            rejected_steps: st.rejected_steps,
+            rhs_evaluations: st.rhs_evaluations,
+            events_located: st.events_located,
+            smallest_step: st.smallest_step,
+            largest_step: st.largest_step,
+            wall_time_s: self.wall.elapsed().as_secs_f64(),
+        };
+        record.audit = audit;
+        record.outcome = outcome;
+        record.statics = self.statics.clone();
+        Ok(record)
+    }
+
+    fn diverged(&self, t: f64, component: Option<usize>, divergence: &Divergence) -> Outcome {
+        let point = component
+            .and_then(|i| owner_of_component(self.system, i))
+            .map(str::to_string);
+        let reason = match (divergence, &point) {
+            (Divergence::NonFinite, Some(p)) => format!(
+                "the state of point `{p}` became NaN or infinite (a force on it, or its \
+                 acceleration, evaluated to NaN or infinity)"
+            ),
+            (Divergence::StepTooSmall { .. }, Some(p)) => {
+                format!("{divergence}; the largest error was at point `{p}`")
+            }
+            _ => divergence.to_string(),
+        };
+        Outcome::Diverged { t, point, reason }
+    }
+}
+
+/// Progress on a terminal: simulated time, simulated seconds per wall
+/// second, ETA, accepted/rejected steps. Shown once a run has taken a
+/// second; the clock is read every 64 steps.
+struct Progress {
+    wanted: bool,
+    t_end: f64,
+    start: Instant,
+    bar: Option<indicatif::ProgressBar>,
+    steps: u64,
+    /// Simulated time and wall time when the bar appeared.
+    t0: f64,
+    w0: Duration,
+}
+
+impl Progress {
+    fn new(wanted: bool, t_end: f64) -> Self {
+        Progress {
+            wanted: wanted && std::io::stderr().is_terminal(),
+            t_end,
+            start: Instant::now(),
+            bar: None,
+            steps: 0,
+            t0: 0.0,
+            w0: Duration::ZERO,
+        }
+    }
+
+    fn permille(&self, t: f64) -> u64 {
+        let frac = if self.t_end > 0.0 {
+            (t / self.t_end).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        (frac * 1000.0) as u64
+    }
+
+    fn update<S: OdeSystem>(&mut self, t: f64, stepper: &Stepper<S>) {
+        self.steps += 1;
+        if !self.wanted || !self.steps.is_multiple_of(64) {
+            return;
+        }
+        let elapsed = self.start.elapsed();
+        if self.bar.is_none() {
+            if elapsed < Duration::from_secs(1) {
+                return;
+            }
+            let bar = indicatif::ProgressBar::new(1000).with_elapsed(elapsed);
+            bar.set_style(
+                indicatif::ProgressStyle::with_template(
+                    "{elapsed_precise} [{wide_bar}] {msg}, eta {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            // Start from where the run is, so the rate (and eta) only counts
+            // progress made while the bar is shown.
+            bar.set_position(self.permille(t));
+            bar.reset_eta();
+            self.t0 = t;
+            self.w0 = elapsed;
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            let st = stepper.stats();
+            let wall = (elapsed - self.w0).as_secs_f64();
+            let rate = if wall > 0.0 {
+                (t - self.t0) / wall
+            } else {
+                0.0
+            };
+            bar.set_position(self.permille(t));
+            bar.set_message(format!(
+                "t = {t:.4}/{} s, {rate:.3e} sim s/s, {} accepted / {} rejected steps",
+                self.t_end, st.accepted_steps, st.rejected_steps
+            ));
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(bar) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
 }

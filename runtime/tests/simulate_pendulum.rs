@@ -30,7 +30,7 @@ fn pendulum(tension_only: bool) -> (SpringNet, System) {
 }
 
 fn quiet() -> RunOptions {
-    RunOptions { progress: false }
+    RunOptions::default()
 }
 
 /// Energy is conserved over every accepted step to a level set by the

@@ -12,7 +12,7 @@ fn audit(name: &str) -> tros_runtime::RunRecord {
     assert_eq!(system.solver.atol, 1e-12);
     assert_eq!(system.solver.rtol, 1e-11);
     let model = compiled(&system);
-    let record = run(&system, model.as_ref(), &RunOptions { progress: false }).unwrap();
+    let record = run(&system, model.as_ref(), &RunOptions::default()).unwrap();
     assert_eq!(record.outcome, Outcome::Completed, "{name}");
     let last = record.samples.last().unwrap();
     assert!(

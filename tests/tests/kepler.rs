@@ -52,7 +52,7 @@ plots = false
     );
     let system = parse(&spec);
     let model = interpreted(&system);
-    let record = run(&system, model.as_ref(), &RunOptions { progress: false }).unwrap();
+    let record = run(&system, model.as_ref(), &RunOptions::default()).unwrap();
     assert_eq!(record.outcome, Outcome::Completed);
     assert_eq!(record.samples.len(), 11, "one sample per period");
     let s0 = &record.samples[0];

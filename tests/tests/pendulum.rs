@@ -83,7 +83,7 @@ plots = false
     );
     let system = parse(&spec);
     let model = interpreted(&system);
-    let record = run(&system, model.as_ref(), &RunOptions { progress: false }).unwrap();
+    let record = run(&system, model.as_ref(), &RunOptions::default()).unwrap();
     let bob = system.point_index("bob").unwrap();
 
     let r0 = (x0 * x0 + y0 * y0).sqrt();

@@ -36,13 +36,8 @@ fn tension_only_agrees_with_bilateral_until_first_slack_and_conserves_energy() {
         .iter()
         .all(|e| e.law == tros_spec::Law::TensionOnly));
     let kb = compiled(&bil);
-    let rb = run(&bil, kb.as_ref(), &RunOptions { progress: false }).unwrap();
-    let rt = run(
-        &ten,
-        compiled(&ten).as_ref(),
-        &RunOptions { progress: false },
-    )
-    .unwrap();
+    let rb = run(&bil, kb.as_ref(), &RunOptions::default()).unwrap();
+    let rt = run(&ten, compiled(&ten).as_ref(), &RunOptions::default()).unwrap();
     assert_eq!(rt.outcome, Outcome::Completed);
 
     // The straight start has strains of ±1e-16 from rounding the node
@@ -66,7 +61,7 @@ fn tension_only_agrees_with_bilateral_until_first_slack_and_conserves_energy() {
     tight.solver.rtol = 1e-13;
     tight.solver.t_end = first_slack;
     tight.output.shape_times.retain(|&t| t <= first_slack);
-    let rref = run(&tight, kb.as_ref(), &RunOptions { progress: false }).unwrap();
+    let rref = run(&tight, kb.as_ref(), &RunOptions::default()).unwrap();
     let (global_error, _) = max_diff_before(&rb, &rref, first_slack);
     let (worst, compared) = max_diff_before(&rb, &rt, first_slack);
     eprintln!(
@@ -92,12 +87,7 @@ fn tension_only_agrees_with_bilateral_until_first_slack_and_conserves_energy() {
     // "step-across"`): no events, and the same conservation bound below.
     let mut across = ten.clone();
     across.solver.kinks = tros_spec::Kinks::StepAcross;
-    let ra = run(
-        &across,
-        compiled(&ten).as_ref(),
-        &RunOptions { progress: false },
-    )
-    .unwrap();
+    let ra = run(&across, compiled(&ten).as_ref(), &RunOptions::default()).unwrap();
     eprintln!(
         "without event location: drift {:.3e} J, {} accepted / {} rejected steps",
         ra.audit.max_abs_drift, ra.stats.accepted_steps, ra.stats.rejected_steps

@@ -26,7 +26,7 @@
 //!   (along-track), unwrapped; the out-of-plane (roll) angle is
 //!   `atan2(d_n, hypot(d_r, d_t))` ∈ [−90°, 90°].
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use tros_spec::attitude::{self, Mat3};
 
 use crate::record::{RunRecord, Sample};
@@ -34,11 +34,6 @@ use crate::record::{RunRecord, Sample};
 /// Whether the record is of a model with a rigid body.
 pub(crate) fn has_body(r: &RunRecord) -> bool {
     r.samples.first().is_some_and(|s| s.body.is_some())
-}
-
-/// Whether the record has momentum in its samples.
-pub(crate) fn has_momentum(r: &RunRecord) -> bool {
-    r.samples.first().is_some_and(|s| s.momentum.is_some())
 }
 
 /// Whether the orbital frame is defined at the first sample (a body on an
@@ -112,7 +107,7 @@ fn unwrap_deg(prev: Option<f64>, a: f64) -> f64 {
 }
 
 /// The body's attitude at one sample, in the forms `body.csv` writes.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Attitude {
     /// Unit quaternion, scalar first, body → inertial.
     pub quaternion: [f64; 4],
@@ -124,12 +119,29 @@ pub(crate) struct Attitude {
 
 /// The attitude at every sample (empty without a body), continuous in time
 /// as the module docs say.
+#[cfg(test)]
 pub(crate) fn attitudes(r: &RunRecord) -> Vec<Attitude> {
-    let mut out: Vec<Attitude> = Vec::with_capacity(r.samples.len());
+    let mut track = AttitudeTrack::default();
+    let mut out = Vec::with_capacity(r.samples.len());
     for s in &r.samples {
-        let Some(b) = &s.body else {
-            return Vec::new();
-        };
+        match track.next(s) {
+            Some(a) => out.push(a),
+            None => return Vec::new(),
+        }
+    }
+    out
+}
+
+/// The attitude sample by sample: continuity needs only the previous one.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct AttitudeTrack {
+    prev: Option<Attitude>,
+}
+
+impl AttitudeTrack {
+    /// The attitude at `s` (None without a body).
+    pub(crate) fn next(&mut self, s: &Sample) -> Option<Attitude> {
+        let b = s.body.as_ref()?;
         let lambda = matrix(&b.rotation);
         let mut q = if lambda.iter().flatten().all(|x| x.is_finite()) {
             attitude::matrix_to_quaternion(&lambda)
@@ -145,7 +157,7 @@ pub(crate) fn attitudes(r: &RunRecord) -> Vec<Attitude> {
             ))),
             None => [f64::NAN; 3],
         };
-        if let Some(prev) = out.last() {
+        if let Some(prev) = &self.prev {
             let dot: f64 = q.iter().zip(prev.quaternion).map(|(a, b)| a * b).sum();
             if dot < 0.0 {
                 q = q.map(|x| -x);
@@ -155,18 +167,19 @@ pub(crate) fn attitudes(r: &RunRecord) -> Vec<Attitude> {
                 orbital[k] = unwrap_deg(Some(prev.orbital_euler_deg[k]), orbital[k]);
             }
         }
-        out.push(Attitude {
+        let a = Attitude {
             quaternion: q,
             euler_deg: euler,
             orbital_euler_deg: orbital,
-        });
+        };
+        self.prev = Some(a);
+        Some(a)
     }
-    out
 }
 
 /// A tether of the record: its elements (consecutive, named `<tether>#k`)
 /// and its end points.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Tether {
     pub name: String,
     /// Point index of its `from` end (the start of its first element).
@@ -215,39 +228,76 @@ pub(crate) fn librations(r: &RunRecord) -> Vec<Libration> {
     if !has_body(r) {
         return Vec::new();
     }
-    let frames: Vec<Frame> = r.samples.iter().map(frame).collect();
-    tethers(r)
-        .into_iter()
-        .map(|tether| {
-            let chord = |i: usize| {
-                let s = &r.samples[i];
-                sub(point(s, tether.to), point(s, tether.from))
-            };
-            let toward_earth = (0..r.samples.len())
-                .map(|i| frames[i].vector(chord(i))[0])
-                .find(|d_r| d_r.is_finite())
-                .is_none_or(|d_r| d_r <= 0.0);
-            let sign = if toward_earth { -1.0 } else { 1.0 };
-            let mut rows: Vec<[f64; 3]> = Vec::with_capacity(r.samples.len());
-            for (i, f) in frames.iter().enumerate() {
-                let d = chord(i);
-                let [d_r, d_t, d_n] = f.vector(d);
-                let in_plane = d_t.atan2(sign * d_r).to_degrees();
-                let in_plane = unwrap_deg(rows.last().map(|row| row[0]), in_plane);
-                let out_of_plane = d_n.atan2(d_r.hypot(d_t)).to_degrees();
-                rows.push([in_plane, out_of_plane, attitude::norm(d)]);
-            }
-            Libration {
-                tether,
-                toward_earth,
-                rows,
-            }
+    let mut track = LibrationTrack::new(tethers(r));
+    let mut rows: Vec<Vec<[f64; 3]>> = vec![Vec::with_capacity(r.samples.len()); track.len()];
+    for s in &r.samples {
+        for (out, row) in rows.iter_mut().zip(track.next(s)) {
+            out.push(*row);
+        }
+    }
+    track
+        .tethers
+        .iter()
+        .zip(rows)
+        .zip(&track.toward_earth)
+        .map(|((tether, rows), toward)| Libration {
+            tether: tether.clone(),
+            toward_earth: toward.unwrap_or(true),
+            rows,
         })
         .collect()
 }
 
+/// Libration angles sample by sample: the reference vertical of a tether is
+/// fixed at the first sample where its chord has a finite radial component,
+/// the in-plane angle unwrapped from the previous sample's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub(crate) struct LibrationTrack {
+    pub tethers: Vec<Tether>,
+    pub toward_earth: Vec<Option<bool>>,
+    prev_in_plane: Vec<Option<f64>>,
+    rows: Vec<[f64; 3]>,
+}
+
+impl LibrationTrack {
+    pub(crate) fn new(tethers: Vec<Tether>) -> Self {
+        let n = tethers.len();
+        LibrationTrack {
+            tethers,
+            toward_earth: vec![None; n],
+            prev_in_plane: vec![None; n],
+            rows: vec![[0.0; 3]; n],
+        }
+    }
+    pub(crate) fn len(&self) -> usize {
+        self.tethers.len()
+    }
+    /// `(in_plane_deg, out_of_plane_deg, chord length m)` of every tether at `s`.
+    pub(crate) fn next(&mut self, s: &Sample) -> &[[f64; 3]] {
+        let f = frame(s);
+        for (i, tether) in self.tethers.iter().enumerate() {
+            let d = sub(point(s, tether.to), point(s, tether.from));
+            let [d_r, d_t, d_n] = f.vector(d);
+            if self.toward_earth[i].is_none() && d_r.is_finite() {
+                self.toward_earth[i] = Some(d_r <= 0.0);
+            }
+            let sign = if self.toward_earth[i].unwrap_or(true) {
+                -1.0
+            } else {
+                1.0
+            };
+            let in_plane = d_t.atan2(sign * d_r).to_degrees();
+            let in_plane = unwrap_deg(self.prev_in_plane[i], in_plane);
+            self.prev_in_plane[i] = Some(in_plane);
+            let out_of_plane = d_n.atan2(d_r.hypot(d_t)).to_degrees();
+            self.rows[i] = [in_plane, out_of_plane, attitude::norm(d)];
+        }
+        &self.rows
+    }
+}
+
 /// Change of one momentum vector over the output samples.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct MomentumDrift {
     /// At the first sample.
     pub initial: [f64; 3],
@@ -264,7 +314,7 @@ pub struct MomentumDrift {
 /// Momentum audit of a run over its output samples. Angular momentum is about
 /// the inertial origin: conserved in a central field centred there or without
 /// gravity; linear momentum only without gravity.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct MomentumAudit {
     /// `p` (kg m/s).
     pub linear: MomentumDrift,
@@ -274,28 +324,53 @@ pub struct MomentumAudit {
 
 /// The momentum audit of `r`, if its samples carry momentum.
 pub fn momentum_audit(r: &RunRecord) -> Option<MomentumAudit> {
-    let first = r.samples.first()?.momentum?;
-    let drift = |initial: [f64; 3], pick: fn(&crate::Momentum) -> [f64; 3]| {
-        let mut d = MomentumDrift {
-            initial,
-            ..Default::default()
-        };
-        for s in &r.samples {
-            let Some(m) = &s.momentum else { continue };
-            let change = attitude::norm(sub(pick(m), initial));
+    let mut track = MomentumTrack::default();
+    for s in &r.samples {
+        track.next(s);
+    }
+    track.audit()
+}
+
+/// The momentum audit sample by sample (its reference is the first sample).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct MomentumTrack {
+    audit: Option<MomentumAudit>,
+}
+
+impl MomentumTrack {
+    pub(crate) fn next(&mut self, s: &Sample) {
+        let Some(m) = &s.momentum else { return };
+        let audit = self.audit.get_or_insert_with(|| MomentumAudit {
+            linear: MomentumDrift {
+                initial: m.linear,
+                ..Default::default()
+            },
+            angular: MomentumDrift {
+                initial: m.angular,
+                ..Default::default()
+            },
+        });
+        for (d, x) in [
+            (&mut audit.linear, m.linear),
+            (&mut audit.angular, m.angular),
+        ] {
+            let change = attitude::norm(sub(x, d.initial));
             if change > d.max_abs_change || (change.is_nan() && !d.max_abs_change.is_nan()) {
                 d.max_abs_change = change;
                 d.max_change_time = s.t;
             }
             d.final_change = change;
         }
-        d.relative = d.max_abs_change / attitude::norm(initial);
-        d
-    };
-    Some(MomentumAudit {
-        linear: drift(first.linear, |m| m.linear),
-        angular: drift(first.angular, |m| m.angular),
-    })
+    }
+    /// The audit so far (None before a sample with momentum).
+    pub(crate) fn audit(&self) -> Option<MomentumAudit> {
+        self.audit.map(|mut a| {
+            for d in [&mut a.linear, &mut a.angular] {
+                d.relative = d.max_abs_change / attitude::norm(d.initial);
+            }
+            a
+        })
+    }
 }
 
 #[cfg(test)]
@@ -409,6 +484,7 @@ pub(crate) mod tests {
             audit: EnergyAudit::default(),
             outcome: Outcome::Completed,
             statics: None,
+            peaks: None,
         }
     }
 

@@ -431,6 +431,7 @@ fn outcome_note(r: &RunRecord) -> String {
     match &r.outcome {
         Outcome::Completed => String::new(),
         Outcome::Diverged { t, .. } => format!(" (run diverged at t = {t} s)"),
+        Outcome::Interrupted { t } => format!(" (run interrupted at t = {t} s)"),
     }
 }
 

@@ -1,9 +1,13 @@
-//! `summary.json`: what a run was and how it went, in one small file.
+//! `summary.json`: what a run was and how it went, in one small file. The
+//! sample-dependent parts (counts, the momentum audit, libration ranges, the
+//! largest sampled tension) are accumulated sample by sample
+//! ([`SampleSummary`]), so a streamed run and a record give the same file.
 
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use super::body;
-use crate::record::RunRecord;
+use super::body::{LibrationTrack, MomentumTrack};
+use crate::record::{RunRecord, Sample};
 
 fn value<T: serde::Serialize>(x: &T) -> Value {
     // Non-finite numbers become `null`; the record types have no map keys
@@ -11,28 +15,88 @@ fn value<T: serde::Serialize>(x: &T) -> Value {
     serde_json::to_value(x).unwrap_or(Value::Null)
 }
 
-/// The largest tension over all samples and elements: `(tension, t, element)`.
-/// Earliest first on ties; non-finite tensions are skipped.
-pub(crate) fn max_tension(r: &RunRecord) -> Option<(f64, f64, usize)> {
-    let mut best: Option<(f64, f64, usize)> = None;
-    for s in &r.samples {
-        for (k, e) in s.elements.iter().enumerate() {
-            if e.tension.is_finite() && best.is_none_or(|(n, _, _)| e.tension > n) {
-                best = Some((e.tension, s.t, k));
-            }
-        }
-    }
-    best
+/// Initial value and finite range of one angle over the samples.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+struct Range {
+    initial: Option<f64>,
+    seen: bool,
+    min: Option<f64>,
+    max: Option<f64>,
 }
 
-/// The summary of a run: model, outcome, integrator statistics, energy
-/// audit, maximum tension, statics report; for a run with a rigid body also
-/// the momentum audit over the output samples (`momentum_audit`, see
-/// [`super::MomentumAudit`]) and, on an orbit, each tether's libration range
-/// (`libration`). [`super::write_run`] adds the
-/// list of files it wrote as `files`.
-pub fn summary_json(r: &RunRecord) -> Value {
-    let max_tension = match max_tension(r) {
+impl Range {
+    fn feed(&mut self, x: f64) {
+        if !self.seen {
+            self.seen = true;
+            self.initial = Some(x);
+        }
+        if x.is_finite() {
+            self.min = Some(self.min.map_or(x, |m| m.min(x)));
+            self.max = Some(self.max.map_or(x, |m| m.max(x)));
+        }
+    }
+    fn json(&self) -> Value {
+        json!({ "initial": self.initial, "min": self.min, "max": self.max })
+    }
+}
+
+/// What the summary needs of the samples, accumulated one at a time.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub(crate) struct SampleSummary {
+    n_samples: u64,
+    t_first: Option<f64>,
+    t_last: Option<f64>,
+    /// The largest tension at the samples: `(tension, t, element)`, earliest
+    /// on ties, non-finite ones skipped.
+    sampled_max_tension: Option<(f64, f64, usize)>,
+    pub momentum: MomentumTrack,
+    /// Per tether: in-plane and out-of-plane angle ranges.
+    libration: Vec<[Range; 2]>,
+}
+
+impl SampleSummary {
+    /// Adds a sample, with the libration rows written for it (empty without
+    /// an orbit).
+    pub(crate) fn feed(&mut self, s: &Sample, libration: &[[f64; 3]]) {
+        self.n_samples += 1;
+        self.t_first.get_or_insert(s.t);
+        self.t_last = Some(s.t);
+        for (k, e) in s.elements.iter().enumerate() {
+            if e.tension.is_finite()
+                && self
+                    .sampled_max_tension
+                    .is_none_or(|(n, _, _)| e.tension > n)
+            {
+                self.sampled_max_tension = Some((e.tension, s.t, k));
+            }
+        }
+        self.momentum.next(s);
+        if self.libration.len() < libration.len() {
+            self.libration.resize(libration.len(), Default::default());
+        }
+        for (r, row) in self.libration.iter_mut().zip(libration) {
+            r[0].feed(row[0]);
+            r[1].feed(row[1]);
+        }
+    }
+
+    pub(crate) fn n_samples(&self) -> u64 {
+        self.n_samples
+    }
+}
+
+/// The summary of a run from its header (`r`'s samples are not read) and
+/// the accumulated samples: model, outcome, integrator statistics, energy
+/// audit, maximum tension (the located peak when the run tracked peaks,
+/// else the largest at the samples), statics report; for a run with a rigid
+/// body the momentum audit over the output samples and, on an orbit, each
+/// tether's libration range.
+pub(crate) fn summary_value(
+    r: &RunRecord,
+    acc: &SampleSummary,
+    libration: Option<&LibrationTrack>,
+) -> Value {
+    let max_tension = match acc.sampled_max_tension {
         Some((tension, t, k)) => json!({
             "tension": tension,
             "t": t,
@@ -41,14 +105,19 @@ pub fn summary_json(r: &RunRecord) -> Value {
         }),
         None => Value::Null,
     };
+    let t_reached = match &r.outcome {
+        crate::Outcome::Completed => acc.t_last,
+        crate::Outcome::Interrupted { t } | crate::Outcome::Diverged { t, .. } => Some(*t),
+    };
     let mut summary = json!({
         "model": r.model,
         "dimensions": r.dimensions,
         "n_points": r.point_names.len(),
         "n_elements": r.element_names.len(),
-        "n_samples": r.samples.len(),
-        "t_first": r.samples.first().map(|s| s.t),
-        "t_last": r.samples.last().map(|s| s.t),
+        "n_samples": acc.n_samples,
+        "t_first": acc.t_first,
+        "t_last": acc.t_last,
+        "t_reached": t_reached,
         "outcome": value(&r.outcome),
         "integrator": value(&r.stats),
         "energy_audit": value(&r.audit),
@@ -56,39 +125,44 @@ pub fn summary_json(r: &RunRecord) -> Value {
         "statics": value(&r.statics),
     });
     if let Value::Object(map) = &mut summary {
-        if let Some(audit) = body::momentum_audit(r) {
+        if let Some(audit) = acc.momentum.audit() {
             map.insert("momentum_audit".into(), value(&audit));
         }
-        if body::has_body(r) && body::has_orbit(r) {
-            map.insert("libration".into(), libration(r));
+        if let Some(track) = libration {
+            let list: Vec<Value> = track
+                .tethers
+                .iter()
+                .enumerate()
+                .map(|(i, t)| {
+                    let ranges = acc.libration.get(i).cloned().unwrap_or_default();
+                    json!({
+                        "tether": t.name,
+                        "from": r.point_names.get(t.from),
+                        "to": r.point_names.get(t.to),
+                        "reference": if track.toward_earth[i].unwrap_or(true) { "nadir" } else { "zenith" },
+                        "in_plane_deg": ranges[0].json(),
+                        "out_of_plane_deg": ranges[1].json(),
+                    })
+                })
+                .collect();
+            map.insert("libration".into(), Value::Array(list));
         }
     }
     summary
 }
 
-/// Per tether: its reference vertical and the range of its libration angles
-/// over the samples (degrees).
-fn libration(r: &RunRecord) -> Value {
-    let range = |xs: &mut dyn Iterator<Item = f64>| {
-        let xs: Vec<f64> = xs.collect();
-        let finite = xs.iter().copied().filter(|x| x.is_finite());
-        json!({
-            "initial": xs.first(),
-            "min": finite.clone().reduce(f64::min),
-            "max": finite.reduce(f64::max),
-        })
-    };
-    body::librations(r)
-        .iter()
-        .map(|l| {
-            json!({
-                "tether": l.tether.name,
-                "from": r.point_names.get(l.tether.from),
-                "to": r.point_names.get(l.tether.to),
-                "reference": if l.toward_earth { "nadir" } else { "zenith" },
-                "in_plane_deg": range(&mut l.rows.iter().map(|row| row[0])),
-                "out_of_plane_deg": range(&mut l.rows.iter().map(|row| row[1])),
-            })
-        })
-        .collect()
+/// The summary of a record: [`summary_value`] over its samples.
+/// [`super::write_run`] adds the list of files it wrote as `files`.
+pub fn summary_json(r: &RunRecord) -> Value {
+    let layout = super::Layout::of(r);
+    let mut acc = SampleSummary::default();
+    let mut track = layout.libration_track();
+    for s in &r.samples {
+        let rows = track
+            .as_mut()
+            .map(|t| t.next(s).to_vec())
+            .unwrap_or_default();
+        acc.feed(s, &rows);
+    }
+    summary_value(r, &acc, track.as_ref())
 }

@@ -126,6 +126,7 @@ pub fn record(dims: usize) -> RunRecord {
             held: vec!["pin".into()],
             ..Default::default()
         }),
+        peaks: None,
     }
 }
 

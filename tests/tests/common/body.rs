@@ -21,13 +21,8 @@ pub fn run_spec_with(spec: &str, dense: bool) -> (System, RunRecord, f64) {
     let mut opts = integrator_options(&system);
     opts.dense_output = dense;
     let t0 = std::time::Instant::now();
-    let record = run_with(
-        &system,
-        model.as_ref(),
-        &RunOptions { progress: false },
-        &opts,
-    )
-    .unwrap_or_else(|e| panic!("{e}"));
+    let record = run_with(&system, model.as_ref(), &RunOptions::default(), &opts)
+        .unwrap_or_else(|e| panic!("{e}"));
     (system, record, t0.elapsed().as_secs_f64())
 }
 

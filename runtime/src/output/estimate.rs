@@ -1,0 +1,91 @@
+//! How much a run will write, before it starts: rows per output sample and
+//! table times the samples the output grid will give, at a generous width
+//! per number (the tables write shortest round-trip digits: at most 24
+//! characters, typically 17–20 for a moving coordinate).
+
+use std::path::Path;
+
+use tros_spec::System;
+
+/// The estimate of a run's outputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SizeEstimate {
+    /// Output samples the grid gives (0, every interval, the shape times,
+    /// t_end).
+    pub samples: u64,
+    /// Bytes of all tables together.
+    pub bytes: u64,
+    /// Bytes of one sample's rows.
+    pub bytes_per_sample: u64,
+    /// `nodes.csv`'s share of `bytes`.
+    pub node_bytes: u64,
+}
+
+/// Characters a number takes in the tables, with its comma: the estimate
+/// assumes 20 (shortest round-trip digits of a double with sign, point and
+/// at most 17 significant digits; exponents only for tiny or huge values).
+const NUMBER: u64 = 20;
+
+/// Estimates the tables of a run of `system` (`samples` from the output
+/// grid).
+pub fn estimate(system: &System, samples: u64) -> SizeEstimate {
+    let name_bytes =
+        |names: &mut dyn Iterator<Item = &str>| -> u64 { names.map(|n| n.len() as u64 + 1).sum() };
+    let n_points = system.points.len() as u64;
+    let n_elements = system.elements.len() as u64;
+    // t, name, 6 numbers, newline
+    let node_bytes = n_points * (7 * NUMBER + 1)
+        + name_bytes(&mut system.points.iter().map(|p| p.name.as_str()));
+    let element_bytes = n_elements * (4 * NUMBER + 1)
+        + name_bytes(&mut system.elements.iter().map(|e| e.name.as_str()));
+    let body = !system.bodies.is_empty();
+    let mut per = node_bytes + element_bytes + 13 * NUMBER;
+    if body {
+        // energy momentum columns, body.csv, orbital.csv, libration.csv
+        per += 6 * NUMBER + 21 * NUMBER;
+        per += n_points * (4 * NUMBER + 1)
+            + name_bytes(&mut system.points.iter().map(|p| p.name.as_str()));
+        per += system.tethers.len() as u64 * (5 * NUMBER + 16);
+    }
+    SizeEstimate {
+        samples,
+        bytes: per.saturating_mul(samples),
+        bytes_per_sample: per,
+        node_bytes: node_bytes.saturating_mul(samples),
+    }
+}
+
+/// Bytes available to this user on the file system that will hold `dir`
+/// (measured at its nearest existing ancestor), if that can be told.
+pub fn available_space(dir: &Path) -> Option<u64> {
+    let mut p = if dir.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        dir
+    };
+    loop {
+        if p.exists() {
+            return fs4::available_space(p).ok();
+        }
+        p = match p.parent() {
+            Some(q) if !q.as_os_str().is_empty() => q,
+            _ => Path::new("."),
+        };
+    }
+}
+
+/// `bytes` for people: 1.5 GB, 320 MB, 12 kB.
+pub fn human_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= 1e12 {
+        format!("{:.1} TB", b / 1e12)
+    } else if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else if b >= 1e6 {
+        format!("{:.0} MB", b / 1e6)
+    } else if b >= 1e3 {
+        format!("{:.0} kB", b / 1e3)
+    } else {
+        format!("{bytes} B")
+    }
+}

@@ -1,0 +1,3 @@
+//! Placeholder replaced when peaks land.
+/// Peaks of a run.
+pub type PeaksReport = serde_json::Value;
