@@ -262,13 +262,14 @@ impl PlotSamples {
     fn feed(&mut self, s: &Sample, shape: bool) {
         let i = self.seen;
         self.seen += 1;
-        if i % self.stride == 0 || shape {
+        if i.is_multiple_of(self.stride) || shape {
             self.kept.push((i, shape, s.clone()));
             self.last = None;
             if self.kept.len() > self.cap {
                 self.stride *= 2;
                 let stride = self.stride;
-                self.kept.retain(|(i, shape, _)| *shape || i % stride == 0);
+                self.kept
+                    .retain(|(i, shape, _)| *shape || i.is_multiple_of(stride));
             }
         } else {
             match &mut self.last {
