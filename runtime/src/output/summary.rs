@@ -151,7 +151,7 @@ pub(crate) fn summary_value(
     summary
 }
 
-/// The summary of a record: [`summary_value`] over its samples.
+/// The summary of a record, from its samples as a streamed run accumulates them.
 /// [`super::write_run`] adds the list of files it wrote as `files`.
 pub fn summary_json(r: &RunRecord) -> Value {
     let layout = super::Layout::of(r);
