@@ -1,7 +1,9 @@
 //! How much a run will write, before it starts: rows per output sample and
 //! table times the samples the output grid will give, at a generous width
 //! per number (the tables write shortest round-trip digits: at most 24
-//! characters, typically 17–20 for a moving coordinate).
+//! characters, typically 17–20 for a moving coordinate). On the bundled
+//! runs it is 1.24–1.26× what they write (falling-5kg: 4.9 kB estimated
+//! against 3.9 kB written per sample; `tests/tests/output_estimate.rs`).
 
 use std::path::Path;
 
@@ -33,8 +35,9 @@ pub fn estimate(system: &System, samples: u64) -> SizeEstimate {
         |names: &mut dyn Iterator<Item = &str>| -> u64 { names.map(|n| n.len() as u64 + 1).sum() };
     let n_points = system.points.len() as u64;
     let n_elements = system.elements.len() as u64;
-    // t, name, 6 numbers, newline
-    let node_bytes = n_points * (7 * NUMBER + 1)
+    // t, name, 2·dims numbers, the missing components as `0,`, newline
+    let dims = system.dimensions.min(3) as u64;
+    let node_bytes = n_points * (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1)
         + name_bytes(&mut system.points.iter().map(|p| p.name.as_str()));
     let element_bytes = n_elements * (4 * NUMBER + 1)
         + name_bytes(&mut system.elements.iter().map(|e| e.name.as_str()));
