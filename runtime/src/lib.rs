@@ -10,6 +10,7 @@ pub mod integrate;
 pub mod model;
 pub mod orbital;
 pub mod output;
+pub mod peaks;
 mod peaks_report;
 pub mod record;
 pub mod simulate;

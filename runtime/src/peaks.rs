@@ -1,0 +1,1660 @@
+//! True peaks of a run: extrema of scalar quantities of the state located
+//! inside every accepted step, not only at its ends or at the output times.
+//!
+//! [`PeakTracker`] follows `m` scalars `s_i(y)` given by a [`Quantities`]
+//! and keeps, per index, the running maximum (value and time), where asked
+//! the running minimum, and where asked the intervals on which `s_i < 0`
+//! (the slack intervals of tension-only elements, from their strains).
+//! [`ModelQuantities`] are the quantities of a [`Model`] run — tensions,
+//! strains, point speeds and, for a body on an orbit, libration angles — and
+//! [`Peaks`] the report built from them.
+//!
+//! # Per accepted step
+//! With the step `t₀ → t₁` (length `h`) and the state `y₁` at its end:
+//!
+//! 1. `s(y₁)` and the time derivative along the flow by a forward
+//!    difference, `ṡ(t₁) ≈ (s(y₁ + ε f) − s(y₁))/ε` with `f = f(t₁, y₁)`
+//!    from [`Stepper::derivative`] (the next step's first stage, so it
+//!    costs nothing): **two evaluations of the quantities per step**,
+//!    nothing else, no allocation. The derivative at `t₀` is the one of the
+//!    step before, carried. A step that ended on an event (a kink of the
+//!    force law) may see a quantity's derivative jump there: its own
+//!    derivative at `t₁` is then the backward difference
+//!    `(s(y₁) − s(y₁ − ε f))/ε` (a third evaluation, on event steps only;
+//!    the located state is only `10⁻¹⁰ h` past the kink, so `y₁ − εf` is on
+//!    the old side), and the forward one is carried into the next step.
+//!    After [`start`] and [`on_set_state`] nothing is carried: the next step
+//!    takes its start derivative from its own dense output (one evaluation).
+//! 2. The end values are candidates (a peak on a kink, at the start or at
+//!    `t_end`).
+//! 3. A maximum of `s_i` lies inside the step when `ṡ_i(t₀) > 0 > ṡ_i(t₁⁻)`
+//!    (a minimum when `ṡ_i(t₀) < 0 < ṡ_i(t₁⁻)`, for the indices that track
+//!    one). It is refined only if it could beat the running extremum of
+//!    that index: the bound is the intersection of the tangent lines at the
+//!    two ends, `U = s₀ + ṡ₀ τ` with `τ = (s₁ − s₀ − ṡ₁ h)/(ṡ₀ − ṡ₁)`. A
+//!    concave function lies below both its tangents, so `U` bounds the
+//!    maximum exactly when `s_i` is concave on the step; between a `+ → −`
+//!    sign change on a step that resolves the motion `s_i` is a parabola up
+//!    to `O(h³)`, and for a parabola `U` is twice as far above the larger
+//!    end value as the true maximum (the tangents meet at mid-step at the
+//!    height `s₀ + ṡ₀h/2`), so the cubic term would have to be as large as
+//!    the quadratic one to make the bound fail — the step would not resolve
+//!    `s_i` at all. When `τ ∉ [0, h]` the ends are inconsistent with a
+//!    concave arc (noise, or a kink inside) and the loose bound
+//!    `max(s₀, s₁) + max(|ṡ₀|, |ṡ₁|) h` is used. "Beat" means by more than
+//!    `resolution_i + 0.01·rtol·|running|` ([`Quantities::resolution`], the
+//!    integrator's `rtol`): a gain below 1 % of the integrator's own
+//!    relative accuracy is none, and a quantity that is rounding noise (an
+//!    out-of-plane angle of a planar motion) would otherwise bracket on
+//!    every other step. A skipped bracket leaves the running extremum at
+//!    most that margin short.
+//! 4. Refinement: the root of `ṡ_i` on the step's dense output
+//!    ([`Stepper::interpolate`]), `ṡ_i(t) ≈ (s_i(I(t+δ)) − s_i(I(t−δ)))/2δ`,
+//!    by Illinois (regula falsi halving a retained end) inside the bracket
+//!    `[t₀, t₁]` to `10⁻⁶ h`. Every derivative evaluated on the way narrows
+//!    the brackets of the other indices pending in the step (a tension and
+//!    its element's strain peak together: the second costs no search). The
+//!    value at the located time `t*` comes from [`Stepper::solve_at`] — a
+//!    real step of the method from `t₀` to `t*`, the integrator's own
+//!    solution and accuracy — and is a candidate for every index (the dense
+//!    output stands in if that step is not finite). `t*` itself is the
+//!    interpolant's: RKF45's cubic Hermite puts it `O(h³)` off (its
+//!    derivative error over `|s̈|`), which costs the value only `½|s̈|δt²`.
+//!
+//! # Choice of `ε` and `δ`
+//! `ε = 10⁻⁴ h_ref`, with `h_ref` the last step that was not shortened onto
+//! an event or a stop time (the controller's own step, which tracks the
+//! time scale `T` the solution is resolved on; an event step of 10⁻⁹ s
+//! would make `ε` meaninglessly small). The forward difference errs by
+//! `ε|s̈|/2` (truncation) plus `u·S/ε` (rounding, `u = 1.1·10⁻¹⁶`, `S` the
+//! size of what `s` is computed from). For a speed `S ≈ |s|`; a stiff
+//! element's tension `EA (L − l)/l` is a difference of lengths computed
+//! from coordinates of tens of metres, `S ≈ (EA/l)·|x| ≈ 5·10³` times the
+//! tension on falling-5kg. With `s̈ ~ Δs/T²` the optimum is
+//! `ε ≈ T·sqrt(2u S/Δs)`: `1.5·10⁻⁸ T` for speeds, `~10⁻⁶ T` for those
+//! tensions; with steps of `T/50 … T/200` the tensions want `ε ≈ 10⁻⁴ h`.
+//! Measured on falling-5kg (381 states, against a Richardson-extrapolated
+//! central difference), worst error over the run's largest `|ṡ|`:
+//!
+//! | `ε/h` | 10⁻⁶ | 10⁻⁵ | **10⁻⁴** | 10⁻³ |
+//! |---|---|---|---|---|
+//! | tensions | 2.4·10⁻³ | 2.4·10⁻⁴ | **2.1·10⁻⁵** | 5.9·10⁻⁵ |
+//! | speeds | 8.7·10⁻⁷ | 9.7·10⁻⁸ | **2.6·10⁻⁸** | 2.7·10⁻⁷ |
+//!
+//! The derivative only decides the bracket signs and the bound: a sign
+//! wrong where `|ṡ| < 2·10⁻⁵ max|ṡ|` puts the extremum within
+//! `~2·10⁻⁵ T` of a step end, where the end value (a candidate) or the next
+//! step's bracket gets it to `½|s̈|(2·10⁻⁵ T)² ≈ 2·10⁻¹⁰ Δs`.
+//! `δ = 10⁻² h` is a central difference on the dense output's polynomial:
+//! truncation `δ²|s⃛|/6`, rounding `u S/δ`, both ~`5·10⁻⁹ Δs/T` at `S/Δs ≈
+//! 5·10³` (the optimum `T·(3uS/Δs)^(1/3) ≈ 10⁻⁴ T`); the root moves by that
+//! over `|s̈|`, `~5·10⁻⁹ T`, below the `10⁻⁶ h` the search stops at, and
+//! the value by `½|s̈|δt²`, nothing. On the bundled point models the
+//! located peak tension agrees with the largest value over an exact output
+//! grid of `h/20000` laid over its step to 10⁻¹³–10⁻¹² relative.
+//!
+//! Limits: a step holding both a maximum and a minimum of the same index
+//! (two sign changes) shows none and is seen only through its ends — it
+//! does not resolve that quantity; two slack/taut switches of one element
+//! inside one step likewise. A quantity that is NaN is never a candidate.
+//!
+//! # Checkpoints
+//! [`PeakTracker`] is `Serialize + Deserialize` as a [`TrackerState`]
+//! (plain numbers and vectors, `None` where nothing was seen or a value was
+//! not finite; no scratch): saved beside a
+//! [`crate::integrate::StepperState`] and restored with it, the steps that
+//! follow give the same peaks bit for bit (postcard keeps every bit; a JSON
+//! text checkpoint needs `serde_json`'s `float_roundtrip`).
+//!
+//! [`start`]: PeakTracker::start
+//! [`on_set_state`]: PeakTracker::on_set_state
+
+use serde::{Deserialize, Serialize};
+use tros_spec::attitude;
+use tros_spec::{Law, PointKind, System};
+
+use crate::integrate::{OdeSystem, StepInfo, Stepper};
+use crate::model::{ElementState, Model};
+
+/// `ε / h_ref` of the forward difference along the flow (module docs).
+pub const FLOW_STEP: f64 = 1e-4;
+/// `δ / h` of the central difference on the dense output (module docs).
+pub const DENSE_STEP: f64 = 1e-2;
+/// Root tolerance of the refinement, relative to the step.
+const ROOT_TOL: f64 = 1e-6;
+/// Iterations of one root search at most.
+const MAX_ITERATIONS: usize = 40;
+/// An extremum inside a step is refined only if its bound beats the running
+/// one by more than this fraction of `rtol·|running|` (plus the quantity's
+/// resolution): a gain below 1 % of the integrator's own relative accuracy
+/// is not a gain.
+const GAIN_REL: f64 = 1e-2;
+
+/// Scalars of the state that a [`PeakTracker`] follows.
+pub trait Quantities {
+    /// Number of scalars `m`.
+    fn len(&self) -> usize;
+    /// Whether there are none.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Writes `s(y)` (length [`Quantities::len`]) into `out`.
+    fn eval(&mut self, y: &[f64], out: &mut [f64]);
+    /// The values at a nearby point of the solution (the start of the step
+    /// about to be examined), or `None` at the start of a run: quantities
+    /// that are continuous only up to a branch (unwrapped angles) take the
+    /// branch nearest to these. The tracker calls it before each step's
+    /// evaluations, so such quantities need no state of their own.
+    fn set_reference(&mut self, _values: Option<&[f64]>) {}
+    /// Per quantity, the absolute change below which locating an extremum
+    /// is not worth it (written into `out`, zero by default): a quantity
+    /// that is rounding noise about a constant (an out-of-plane angle of a
+    /// planar motion) has derivatives of random sign, and without a floor
+    /// every other step would look like it holds an extremum.
+    fn resolution(&self, out: &mut [f64]) {
+        out.iter_mut().for_each(|r| *r = 0.0);
+    }
+}
+
+/// A value and when it occurred.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Extremum {
+    pub value: f64,
+    pub t: f64,
+}
+
+/// The intervals on which a quantity was negative.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct Intervals {
+    /// Number of intervals (one open at the start or the end included).
+    pub count: usize,
+    /// Their total length (s).
+    pub total: f64,
+    /// The longest, and where it started and ended.
+    pub longest: f64,
+    pub longest_from: f64,
+    pub longest_to: f64,
+    /// Whether the quantity is negative now (an interval is open).
+    pub open: bool,
+    /// Start of the open interval.
+    pub since: f64,
+}
+
+impl Intervals {
+    fn open_at(&mut self, t: f64) {
+        if !self.open {
+            self.open = true;
+            self.since = t;
+            self.count += 1;
+        }
+    }
+    fn close_at(&mut self, t: f64) {
+        if self.open {
+            let d = t - self.since;
+            self.total += d;
+            if d > self.longest || self.count == 1 {
+                self.longest = d;
+                self.longest_from = self.since;
+                self.longest_to = t;
+            }
+            self.open = false;
+        }
+    }
+    /// These intervals with an open one counted up to `t` (`open` stays
+    /// set to say it had not ended).
+    pub fn up_to(&self, t: f64) -> Intervals {
+        let mut c = *self;
+        if c.open {
+            c.close_at(t);
+            c.open = true;
+        }
+        c
+    }
+}
+
+/// The work a tracker did.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct TrackerStats {
+    /// Accepted steps examined.
+    pub steps: u64,
+    /// Evaluations of the quantities (all of them).
+    pub evaluations: u64,
+    /// Brackets refined (root searches run).
+    pub refinements: u64,
+    /// Real steps of the method taken to value a located extremum.
+    pub solves: u64,
+    /// Sign changes of interval quantities located on the dense output
+    /// (those not marked by an event).
+    pub switches_located: u64,
+}
+
+/// A pending root search of one index's derivative in the current step:
+/// `fa`, `fb` of opposite signs at `a < b`.
+#[derive(Debug, Clone, Copy)]
+struct Bracket {
+    index: usize,
+    max: bool,
+    a: f64,
+    fa: f64,
+    b: f64,
+    fb: f64,
+    done: bool,
+}
+
+/// Buffers reused from step to step (no allocation per step).
+#[derive(Debug, Clone, Default)]
+struct Scratch {
+    y: Vec<f64>,
+    y2: Vec<f64>,
+    s1: Vec<f64>,
+    sp: Vec<f64>,
+    sm: Vec<f64>,
+    dl: Vec<f64>,
+    dr: Vec<f64>,
+    pending: Vec<Bracket>,
+    solved: Vec<f64>,
+}
+
+/// Scratch carries no state: every tracker's is equal to every other's.
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl Scratch {
+    fn ensure(&mut self, n: usize, m: usize) {
+        for v in [&mut self.y, &mut self.y2] {
+            if v.len() != n {
+                v.resize(n, 0.0);
+            }
+        }
+        for v in [
+            &mut self.s1,
+            &mut self.sp,
+            &mut self.sm,
+            &mut self.dl,
+            &mut self.dr,
+        ] {
+            if v.len() != m {
+                v.resize(m, 0.0);
+            }
+        }
+    }
+}
+
+/// Running extrema of `m` quantities over a run, located inside every
+/// accepted step (module docs). Serialised as a [`TrackerState`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(into = "TrackerState", try_from = "TrackerState")]
+pub struct PeakTracker {
+    m: usize,
+    track_min: Vec<bool>,
+    /// The indices with `track_min`, and as runs `a..b` of consecutive ones.
+    min_index: Vec<usize>,
+    min_runs: Vec<(usize, usize)>,
+    /// Running maxima and their times (`−∞` before any value), running
+    /// minima (`+∞`; only those of `min_index` are kept up to date).
+    hi: Vec<f64>,
+    hi_t: Vec<f64>,
+    lo: Vec<f64>,
+    lo_t: Vec<f64>,
+    /// [`Quantities::resolution`], taken at [`PeakTracker::start`].
+    resolution: Vec<f64>,
+    /// Quantity index of each interval slot, and its intervals.
+    interval_index: Vec<usize>,
+    intervals: Vec<Intervals>,
+    /// Slot of each quantity (`m` long).
+    interval_slot: Vec<Option<usize>>,
+    /// Quantity index whose sign event `k` marks.
+    event_index: Vec<Option<usize>>,
+    started: bool,
+    /// Time, values and (if `d_valid`) time derivatives at the last step end.
+    t: f64,
+    s: Vec<f64>,
+    d: Vec<f64>,
+    d_valid: bool,
+    /// The last step not shortened onto an event or a stop time.
+    h_ref: f64,
+    stats: TrackerStats,
+    w: Scratch,
+}
+
+/// The serialised form of a [`PeakTracker`]: finite numbers only where the
+/// quantities were finite (no sentinels), no scratch buffers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrackerState {
+    pub len: usize,
+    /// Indices whose minimum is tracked.
+    pub track_min: Vec<usize>,
+    pub max: Vec<Option<Extremum>>,
+    /// Minima of the `track_min` indices, in that order.
+    pub min: Vec<Option<Extremum>>,
+    /// Quantity index of each interval record, and the records.
+    pub interval_index: Vec<usize>,
+    pub intervals: Vec<Intervals>,
+    pub event_index: Vec<Option<usize>>,
+    pub resolution: Vec<f64>,
+    pub started: bool,
+    pub t: f64,
+    /// Values and time derivatives at `t` (`None` where not finite).
+    pub s: Vec<Option<f64>>,
+    pub d: Vec<Option<f64>>,
+    pub d_valid: bool,
+    pub h_ref: f64,
+    pub stats: TrackerStats,
+}
+
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+impl From<PeakTracker> for TrackerState {
+    fn from(p: PeakTracker) -> Self {
+        let ext = |v: f64, t: f64| v.is_finite().then_some(Extremum { value: v, t });
+        TrackerState {
+            len: p.m,
+            max: (0..p.m).map(|i| ext(p.hi[i], p.hi_t[i])).collect(),
+            min: p
+                .min_index
+                .iter()
+                .map(|&i| ext(p.lo[i], p.lo_t[i]))
+                .collect(),
+            track_min: p.min_index,
+            interval_index: p.interval_index,
+            intervals: p.intervals,
+            event_index: p.event_index,
+            resolution: p.resolution,
+            started: p.started,
+            t: p.t,
+            s: p.s.into_iter().map(finite).collect(),
+            d: p.d.into_iter().map(finite).collect(),
+            d_valid: p.d_valid,
+            h_ref: p.h_ref,
+            stats: p.stats,
+        }
+    }
+}
+
+impl TryFrom<TrackerState> for PeakTracker {
+    type Error = String;
+    fn try_from(st: TrackerState) -> Result<Self, String> {
+        let m = st.len;
+        let bad = |what: &str| Err(format!("peak tracker state: {what}"));
+        if st.max.len() != m || st.s.len() != m || st.d.len() != m || st.resolution.len() != m {
+            return bad("its vectors differ in length");
+        }
+        if st.track_min.len() != st.min.len() || st.track_min.iter().any(|&i| i >= m) {
+            return bad("its minima do not match their indices");
+        }
+        if st.interval_index.len() != st.intervals.len()
+            || st.interval_index.iter().any(|&i| i >= m)
+            || st.event_index.iter().flatten().any(|&i| i >= m)
+        {
+            return bad("its intervals do not match their indices");
+        }
+        let mut p = PeakTracker::new(m, &st.track_min);
+        for (i, e) in st.max.iter().enumerate() {
+            if let Some(e) = e {
+                (p.hi[i], p.hi_t[i]) = (e.value, e.t);
+            }
+        }
+        for (&i, e) in st.track_min.iter().zip(&st.min) {
+            if let Some(e) = e {
+                (p.lo[i], p.lo_t[i]) = (e.value, e.t);
+            }
+        }
+        p.track_negative_intervals(&st.interval_index, st.event_index);
+        p.intervals = st.intervals;
+        p.resolution = st.resolution;
+        p.started = st.started;
+        p.t = st.t;
+        p.s = st.s.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect();
+        p.d = st.d.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect();
+        p.d_valid = st.d_valid;
+        p.h_ref = st.h_ref;
+        p.stats = st.stats;
+        Ok(p)
+    }
+}
+
+/// Illinois' next point in `(a, b)`: the secant root, or the midpoint when
+/// that falls outside.
+fn secant(a: f64, fa: f64, b: f64, fb: f64) -> f64 {
+    let c = b - fb * (b - a) / (fb - fa);
+    if c > a && c < b {
+        c
+    } else {
+        0.5 * (a + b)
+    }
+}
+
+/// Whether an extremum inside a step could beat the running one, `current`,
+/// by more than `margin` (tangent bound, module docs). `max` for a maximum
+/// (`d0 > 0 > d1`), else a minimum.
+#[allow(clippy::too_many_arguments)]
+fn could_beat(
+    current: f64,
+    margin: f64,
+    max: bool,
+    s0: f64,
+    d0: f64,
+    s1: f64,
+    d1: f64,
+    h: f64,
+) -> bool {
+    if !current.is_finite() {
+        return true;
+    }
+    let tau = (s1 - s0 - d1 * h) / (d0 - d1);
+    let bound = if (0.0..=h).contains(&tau) {
+        s0 + d0 * tau
+    } else if max {
+        // Ends inconsistent with a concave arc: the loose bound of the
+        // steeper tangent over the whole step.
+        s0.max(s1) + d0.abs().max(d1.abs()) * h
+    } else {
+        s0.min(s1) - d0.abs().max(d1.abs()) * h
+    };
+    if max {
+        bound > current + margin
+    } else {
+        bound < current - margin
+    }
+}
+
+impl PeakTracker {
+    /// A tracker of `len` quantities, with minima for the indices in
+    /// `track_min` (maxima for all).
+    pub fn new(len: usize, track_min: &[usize]) -> Self {
+        let mut tm = vec![false; len];
+        for &i in track_min {
+            tm[i] = true;
+        }
+        let min_index: Vec<usize> = (0..len).filter(|&i| tm[i]).collect();
+        let mut min_runs: Vec<(usize, usize)> = Vec::new();
+        for &i in &min_index {
+            match min_runs.last_mut() {
+                Some(r) if r.1 == i => r.1 = i + 1,
+                _ => min_runs.push((i, i + 1)),
+            }
+        }
+        PeakTracker {
+            m: len,
+            min_index,
+            min_runs,
+            track_min: tm,
+            hi: vec![f64::NEG_INFINITY; len],
+            hi_t: vec![0.0; len],
+            lo: vec![f64::INFINITY; len],
+            lo_t: vec![0.0; len],
+            resolution: vec![0.0; len],
+            interval_index: Vec::new(),
+            intervals: Vec::new(),
+            interval_slot: vec![None; len],
+            event_index: Vec::new(),
+            started: false,
+            t: 0.0,
+            s: vec![0.0; len],
+            d: vec![0.0; len],
+            d_valid: false,
+            h_ref: 0.0,
+            stats: TrackerStats::default(),
+            w: Scratch::default(),
+        }
+    }
+
+    /// Also records the intervals on which each quantity in `indices` is
+    /// negative. `event_index[k]` is the quantity whose sign change event
+    /// `k` of the integrated system marks (`StepInfo::event`): such a switch
+    /// takes the event's time; a sign change without an event (events not
+    /// located, or two in one step) is located on the dense output.
+    pub fn track_negative_intervals(&mut self, indices: &[usize], event_index: Vec<Option<usize>>) {
+        for &i in indices {
+            if self.interval_slot[i].is_none() {
+                self.interval_slot[i] = Some(self.interval_index.len());
+                self.interval_index.push(i);
+                self.intervals.push(Intervals::default());
+            }
+        }
+        self.event_index = event_index;
+    }
+
+    /// Number of quantities.
+    pub fn len(&self) -> usize {
+        self.m
+    }
+    /// Whether it tracks no quantity.
+    pub fn is_empty(&self) -> bool {
+        self.m == 0
+    }
+    /// Time of the last state seen.
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+    /// The work done so far.
+    pub fn stats(&self) -> TrackerStats {
+        self.stats
+    }
+    /// Running maximum of quantity `i`.
+    pub fn max(&self, i: usize) -> Option<Extremum> {
+        (self.hi[i] > f64::NEG_INFINITY).then(|| Extremum {
+            value: self.hi[i],
+            t: self.hi_t[i],
+        })
+    }
+    /// Running minimum of quantity `i` (`None` unless asked for in
+    /// [`PeakTracker::new`]).
+    pub fn min(&self, i: usize) -> Option<Extremum> {
+        (self.track_min[i] && self.lo[i] < f64::INFINITY).then(|| Extremum {
+            value: self.lo[i],
+            t: self.lo_t[i],
+        })
+    }
+    /// The negative intervals of quantity `i` so far, an open one counted
+    /// up to the last state ([`PeakTracker::t`]); `None` if not tracked.
+    pub fn intervals(&self, i: usize) -> Option<Intervals> {
+        self.interval_slot[i].map(|k| self.intervals[k].up_to(self.t))
+    }
+
+    /// Starts (or restarts) tracking at `(t0, y0)`: the extrema and
+    /// intervals are reset, the values at `t0` are the first candidates.
+    pub fn start<Q: Quantities + ?Sized>(&mut self, t0: f64, y0: &[f64], quantities: &mut Q) {
+        assert_eq!(
+            quantities.len(),
+            self.m,
+            "quantities and tracker differ in length"
+        );
+        self.hi.iter_mut().for_each(|e| *e = f64::NEG_INFINITY);
+        self.lo.iter_mut().for_each(|e| *e = f64::INFINITY);
+        self.intervals
+            .iter_mut()
+            .for_each(|i| *i = Intervals::default());
+        self.stats = TrackerStats::default();
+        self.h_ref = 0.0;
+        self.started = false;
+        quantities.resolution(&mut self.resolution);
+        quantities.set_reference(None);
+        self.restart(t0, y0, quantities);
+    }
+
+    /// The state was replaced at `t` (an impulse, a changed system): the
+    /// extrema are kept, the new state's values are candidates, the
+    /// derivative history starts afresh.
+    pub fn on_set_state<Q: Quantities + ?Sized>(&mut self, t: f64, y: &[f64], quantities: &mut Q) {
+        if self.started {
+            quantities.set_reference(Some(&self.s));
+        }
+        self.restart(t, y, quantities);
+    }
+
+    fn restart<Q: Quantities + ?Sized>(&mut self, t: f64, y: &[f64], quantities: &mut Q) {
+        self.w.ensure(y.len(), self.m);
+        let mut s = std::mem::take(&mut self.s);
+        s.resize(self.m, 0.0);
+        quantities.eval(y, &mut s);
+        self.stats.evaluations += 1;
+        self.candidates(t, &s);
+        for (k, &i) in self.interval_index.iter().enumerate() {
+            let iv = &mut self.intervals[k];
+            let below = s[i] < 0.0;
+            if !self.started {
+                if below {
+                    iv.open_at(t);
+                }
+            } else if below && !iv.open {
+                iv.open_at(t);
+            } else if s[i] > 0.0 && iv.open {
+                iv.close_at(t);
+            }
+        }
+        self.s = s;
+        self.t = t;
+        self.d_valid = false;
+        self.started = true;
+    }
+
+    /// Offers `s` at `t` to every running extremum.
+    fn candidates(&mut self, t: f64, s: &[f64]) {
+        // NaN never compares greater or less: it is never a candidate.
+        for ((e, et), &v) in self.hi.iter_mut().zip(&mut self.hi_t).zip(s) {
+            if v > *e {
+                (*e, *et) = (v, t);
+            }
+        }
+        for &(a, b) in &self.min_runs {
+            let lo = self.lo[a..b].iter_mut().zip(&mut self.lo_t[a..b]);
+            for ((e, et), &v) in lo.zip(&s[a..b]) {
+                if v < *e {
+                    (*e, *et) = (v, t);
+                }
+            }
+        }
+    }
+
+    /// Examines the step `info` just accepted by `stepper` (module docs).
+    /// Call it after every accepted step, before anything else moves the
+    /// stepper (its dense output and [`Stepper::solve_at`] must still be
+    /// those of this step).
+    pub fn on_step<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        info: &StepInfo,
+        quantities: &mut Q,
+    ) {
+        assert_eq!(
+            quantities.len(),
+            self.m,
+            "quantities and tracker differ in length"
+        );
+        if !self.started {
+            let y = stepper.y().to_vec();
+            self.start(info.t, &y, quantities);
+            return;
+        }
+        let (t0, t1) = (info.t_start, info.t);
+        let span = t1 - t0;
+        let n = stepper.y().len();
+        self.w.ensure(n, self.m);
+        self.stats.steps += 1;
+        if span <= 0.0 || span.is_nan() {
+            // Nothing between the ends: the end is a candidate.
+            let mut s1 = std::mem::take(&mut self.w.s1);
+            quantities.set_reference(Some(&self.s));
+            quantities.eval(stepper.y(), &mut s1);
+            self.stats.evaluations += 1;
+            self.candidates(t1, &s1);
+            self.w.s1 = s1;
+            return;
+        }
+        if t0 != self.t {
+            // Not the step after the last one seen (a step was not shown to
+            // the tracker): restart from this step's start on its dense
+            // output.
+            if stepper.interpolate(t0, &mut self.w.y) {
+                let y = std::mem::take(&mut self.w.y);
+                self.on_set_state(t0, &y, quantities);
+                self.w.y = y;
+            }
+        }
+        if self.h_ref == 0.0 || (info.event.is_none() && !info.landed) {
+            self.h_ref = span;
+        }
+        let eps = FLOW_STEP * self.h_ref;
+        quantities.set_reference(Some(&self.s));
+        let w = &mut self.w;
+
+        // The start derivative, when none was carried: from the dense output.
+        if !self.d_valid {
+            let e0 = FLOW_STEP * span;
+            if stepper.interpolate(t0 + e0, &mut w.y) {
+                quantities.eval(&w.y, &mut w.sp);
+                self.stats.evaluations += 1;
+                for ((d, sp), s) in self.d.iter_mut().zip(&w.sp).zip(&self.s) {
+                    *d = (sp - s) / e0;
+                }
+            } else {
+                self.d.iter_mut().for_each(|d| *d = 0.0);
+            }
+            self.d_valid = true;
+        }
+
+        // The end: values, and derivatives along the flow.
+        w.y.copy_from_slice(stepper.y());
+        quantities.eval(&w.y, &mut w.s1);
+        let f = stepper.derivative();
+        for ((y2, y), f) in w.y2.iter_mut().zip(&w.y).zip(f) {
+            *y2 = y + eps * f;
+        }
+        quantities.eval(&w.y2, &mut w.sp);
+        self.stats.evaluations += 2;
+        let inv = 1.0 / eps;
+        for ((d, sp), s) in w.dr.iter_mut().zip(&w.sp).zip(&w.s1) {
+            *d = (sp - s) * inv;
+        }
+        if info.event.is_some() {
+            let f = stepper.derivative();
+            for ((y2, y), f) in w.y2.iter_mut().zip(&w.y).zip(f) {
+                *y2 = y - eps * f;
+            }
+            quantities.eval(&w.y2, &mut w.sm);
+            self.stats.evaluations += 1;
+            for ((d, sm), s) in w.dl.iter_mut().zip(&w.sm).zip(&w.s1) {
+                *d = (s - sm) * inv;
+            }
+        } else {
+            // One derivative at t₁: `dl` is it (swapped back below).
+            std::mem::swap(&mut w.dl, &mut w.dr);
+        }
+
+        let s1 = std::mem::take(&mut self.w.s1);
+        self.candidates(t1, &s1);
+        self.w.s1 = s1;
+        self.switches(stepper, info, quantities);
+        let rtol = stepper.options().rtol;
+        self.refine(stepper, t0, t1, rtol, quantities);
+
+        // Carry the end into the next step.
+        std::mem::swap(&mut self.s, &mut self.w.s1);
+        if info.event.is_some() {
+            std::mem::swap(&mut self.d, &mut self.w.dr);
+        } else {
+            std::mem::swap(&mut self.d, &mut self.w.dl);
+        }
+        self.t = t1;
+    }
+
+    /// Sign changes of the interval quantities over the step `t → t1`
+    /// (values `self.s` → `w.s1`).
+    fn switches<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        info: &StepInfo,
+        quantities: &mut Q,
+    ) {
+        let evented = info
+            .event
+            .and_then(|k| self.event_index.get(k).copied().flatten());
+        for k in 0..self.interval_index.len() {
+            let i = self.interval_index[k];
+            let (s0, s1) = (self.s[i], self.w.s1[i]);
+            let was = self.intervals[k].open;
+            let marked = evented == Some(i);
+            let now = if s1 < 0.0 {
+                true
+            } else if s1 > 0.0 {
+                false
+            } else if marked {
+                !was
+            } else {
+                was
+            };
+            if now == was {
+                continue;
+            }
+            let ts = if marked {
+                info.t
+            } else {
+                self.stats.switches_located += 1;
+                self.locate_zero(stepper, quantities, i, info.t_start, s0, info.t, s1)
+            };
+            let iv = &mut self.intervals[k];
+            if now {
+                iv.open_at(ts);
+            } else {
+                iv.close_at(ts);
+            }
+        }
+    }
+
+    /// The zero of `s_i` on the dense output between `(a, fa)` and `(b, fb)`
+    /// (Illinois), `b` if there is no dense output.
+    #[allow(clippy::too_many_arguments)]
+    fn locate_zero<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        quantities: &mut Q,
+        i: usize,
+        mut a: f64,
+        mut fa: f64,
+        mut b: f64,
+        mut fb: f64,
+    ) -> f64 {
+        if fa == 0.0 {
+            return a;
+        }
+        if fa * fb > 0.0 {
+            return b;
+        }
+        let tol = ROOT_TOL * (b - a);
+        let mut side = 0i8;
+        for _ in 0..MAX_ITERATIONS {
+            if b - a <= tol {
+                break;
+            }
+            let c = secant(a, fa, b, fb);
+            if !stepper.interpolate(c, &mut self.w.y) {
+                return b;
+            }
+            quantities.eval(&self.w.y, &mut self.w.sm);
+            self.stats.evaluations += 1;
+            let fc = self.w.sm[i];
+            if fc == 0.0 || fc.is_nan() {
+                return c;
+            }
+            if (fc < 0.0) == (fa < 0.0) {
+                a = c;
+                fa = fc;
+                if side == -1 {
+                    fb *= 0.5;
+                }
+                side = -1;
+            } else {
+                b = c;
+                fb = fc;
+                if side == 1 {
+                    fa *= 0.5;
+                }
+                side = 1;
+            }
+        }
+        secant(a, fa, b, fb)
+    }
+
+    /// `ṡ(c)` of all quantities by a central difference on the dense output
+    /// into `w.sp`; false without dense output.
+    fn dense_derivative<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        quantities: &mut Q,
+        c: f64,
+        delta: f64,
+    ) -> bool {
+        let w = &mut self.w;
+        if !stepper.interpolate(c + delta, &mut w.y) {
+            return false;
+        }
+        quantities.eval(&w.y, &mut w.sp);
+        stepper.interpolate(c - delta, &mut w.y);
+        quantities.eval(&w.y, &mut w.sm);
+        self.stats.evaluations += 2;
+        for (p, m) in w.sp.iter_mut().zip(&w.sm) {
+            *p = (*p - m) / (2.0 * delta);
+        }
+        true
+    }
+
+    /// Extrema inside the step `t0 → t1` (module docs, 3 and 4).
+    fn refine<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        t0: f64,
+        t1: f64,
+        rtol: f64,
+        quantities: &mut Q,
+    ) {
+        let h = t1 - t0;
+        let gain = GAIN_REL * rtol;
+        // Most steps hold no sign change of any derivative: one cheap pass.
+        let mut any = false;
+        for (a, b) in self.d.iter().zip(&self.w.dl) {
+            any |= a * b < 0.0;
+        }
+        if !any {
+            return;
+        }
+        let mut pending = std::mem::take(&mut self.w.pending);
+        pending.clear();
+        for i in 0..self.m {
+            let (d0, d1) = (self.d[i], self.w.dl[i]);
+            if d0 * d1 >= 0.0 {
+                continue;
+            }
+            let (s0, s1) = (self.s[i], self.w.s1[i]);
+            let max = if d0 > 0.0 && d1 < 0.0 {
+                true
+            } else if self.track_min[i] && d0 < 0.0 && d1 > 0.0 {
+                false
+            } else {
+                continue;
+            };
+            let current = if max { self.hi[i] } else { self.lo[i] };
+            let margin = self.resolution[i] + gain * current.abs();
+            if could_beat(current, margin, max, s0, d0, s1, d1, h) {
+                pending.push(Bracket {
+                    index: i,
+                    max,
+                    a: t0,
+                    fa: d0,
+                    b: t1,
+                    fb: d1,
+                    done: false,
+                });
+            }
+        }
+        if pending.is_empty() {
+            self.w.pending = pending;
+            return;
+        }
+        let tol = ROOT_TOL * h;
+        let delta = DENSE_STEP * h;
+        let mut solved = std::mem::take(&mut self.w.solved);
+        solved.clear();
+        for p in 0..pending.len() {
+            let br = pending[p];
+            let i = br.index;
+            // Earlier samples of this step may have settled it.
+            let current = if br.max { self.hi[i] } else { self.lo[i] };
+            let margin = self.resolution[i] + gain * current.abs();
+            let (s0, d0, s1, d1) = (self.s[i], self.d[i], self.w.s1[i], self.w.dl[i]);
+            if !could_beat(current, margin, br.max, s0, d0, s1, d1, h) {
+                pending[p].done = true;
+                continue;
+            }
+            self.stats.refinements += 1;
+            let mut side = 0i8;
+            let mut exact: Option<f64> = None;
+            for _ in 0..MAX_ITERATIONS {
+                let Bracket { a, fa, b, fb, .. } = pending[p];
+                if b - a <= tol {
+                    break;
+                }
+                let c = secant(a, fa, b, fb);
+                if !self.dense_derivative(stepper, quantities, c, delta) {
+                    break;
+                }
+                // Narrow every pending bracket holding c.
+                for (r, q) in pending.iter_mut().enumerate() {
+                    if q.done || !(c > q.a && c < q.b) {
+                        continue;
+                    }
+                    let fc = self.w.sp[q.index];
+                    if fc.is_nan() {
+                        continue;
+                    }
+                    if fc == 0.0 {
+                        (q.a, q.b) = (c, c);
+                        if r == p {
+                            exact = Some(c);
+                        }
+                    } else if (fc < 0.0) == (q.fa < 0.0) {
+                        q.a = c;
+                        q.fa = fc;
+                        if r == p {
+                            if side == -1 {
+                                q.fb *= 0.5;
+                            }
+                            side = -1;
+                        }
+                    } else {
+                        q.b = c;
+                        q.fb = fc;
+                        if r == p {
+                            if side == 1 {
+                                q.fa *= 0.5;
+                            }
+                            side = 1;
+                        }
+                    }
+                }
+                if exact.is_some() {
+                    break;
+                }
+            }
+            pending[p].done = true;
+            let Bracket { a, fa, b, fb, .. } = pending[p];
+            let ts = exact.unwrap_or_else(|| if a == b { a } else { secant(a, fa, b, fb) });
+            if solved.iter().any(|&u| (u - ts).abs() <= tol) {
+                continue;
+            }
+            solved.push(ts);
+            let w = &mut self.w;
+            let ok = stepper.solve_at(ts, &mut w.y) && w.y.iter().all(|v| v.is_finite());
+            if !ok && !stepper.interpolate(ts, &mut w.y) {
+                continue;
+            }
+            self.stats.solves += u64::from(ok);
+            quantities.eval(&w.y, &mut w.sm);
+            self.stats.evaluations += 1;
+            let sm = std::mem::take(&mut self.w.sm);
+            self.candidates(ts, &sm);
+            self.w.sm = sm;
+        }
+        self.w.pending = pending;
+        self.w.solved = solved;
+    }
+
+    /// The report of a model run from its [`ModelQuantities`].
+    pub fn report(&self, quantities: &ModelQuantities<'_>) -> Peaks {
+        quantities.peaks(self)
+    }
+}
+
+/// Where each quantity of [`ModelQuantities`] is: the tension of every
+/// element; the strain of every element whose law is not the linear
+/// bilateral one (a bilateral element's strain is exactly `N/EA`, so its
+/// peak is its tension's, at the same time, and is not tracked twice); the
+/// squared speed `|v|²` of every point that can move (anchors and fixed
+/// nodes are always 0; the square has the same peak times and saves a
+/// square root per point and evaluation); for a body on an orbit, each
+/// tether's in-plane and out-of-plane libration angles (degrees).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Layout {
+    pub n_elements: usize,
+    /// Index of each element's strain, where tracked.
+    pub strain: Vec<Option<usize>>,
+    /// Index of each point's squared speed, where tracked.
+    pub speed: Vec<Option<usize>>,
+    /// First libration index; tether `k` has `libration + 2k` (in-plane)
+    /// and `libration + 2k + 1` (out-of-plane).
+    pub libration: usize,
+    /// Tethers with libration angles (0 without a body on an orbit).
+    pub n_tethers: usize,
+}
+
+impl Layout {
+    /// Tension of element `e`.
+    pub fn tension(&self, e: usize) -> usize {
+        e
+    }
+    /// Strain of element `e`, if tracked.
+    pub fn strain(&self, e: usize) -> Option<usize> {
+        self.strain[e]
+    }
+    /// Squared speed of point `p`, if tracked.
+    pub fn speed(&self, p: usize) -> Option<usize> {
+        self.speed[p]
+    }
+    /// In-plane libration angle (degrees) of tether `k`.
+    pub fn in_plane(&self, k: usize) -> usize {
+        self.libration + 2 * k
+    }
+    /// Out-of-plane libration angle (degrees) of tether `k`.
+    pub fn out_of_plane(&self, k: usize) -> usize {
+        self.libration + 2 * k + 1
+    }
+    /// Number of quantities.
+    pub fn len(&self) -> usize {
+        self.libration + 2 * self.n_tethers
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+/// The quantities of a [`Model`] run on the state `y = [q, v]` (which ones:
+/// [`Layout`]). Libration angles follow `output/body.rs`: the chord from a
+/// tether's `from` end to its `to` end in the orbital frame of the body's
+/// reference point, `[d_r, d_t, d_n]`; in-plane `atan2(d_t, ∓d_r)` from the
+/// reference vertical (nadir if the chord points toward the Earth in the
+/// initial state, else zenith), unwrapped; out-of-plane
+/// `atan2(d_n, hypot(d_r, d_t))`.
+pub struct ModelQuantities<'a> {
+    model: &'a dyn Model,
+    /// Lengths of `q` and `v` in `y = [q, v, …]`.
+    nq: usize,
+    nv: usize,
+    dims: usize,
+    layout: Layout,
+    element_names: Vec<String>,
+    tension_only: Vec<bool>,
+    /// `EA` of each element (N), for the strain of a bilateral one.
+    ea: Vec<f64>,
+    point_names: Vec<String>,
+    /// `(element, index)` of the tracked strains, `(point, index)` of the
+    /// tracked speeds and these as runs `(first point, first index, count)`.
+    strains: Vec<(usize, usize)>,
+    speeds: Vec<(usize, usize)>,
+    speed_runs: Vec<(usize, usize, usize)>,
+    /// Per libration tether: name, from, to, the sign of `d_r` in
+    /// `atan2(d_t, ∓d_r)` (−1 toward the Earth).
+    tethers: Vec<(String, usize, usize, f64)>,
+    reference: Vec<f64>,
+    has_reference: bool,
+    elements: Vec<ElementState>,
+    velocities: Vec<f64>,
+    positions: Vec<f64>,
+}
+
+/// [`Quantities::resolution`] of the libration angles (degrees).
+const ANGLE_RESOLUTION_DEG: f64 = 1e-6;
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn point3(x: &[f64], p: usize) -> [f64; 3] {
+    [x[3 * p], x[3 * p + 1], x[3 * p + 2]]
+}
+
+impl<'a> ModelQuantities<'a> {
+    /// The quantities of `model` (built from `system`) for a run starting at
+    /// `y0 = [q, v]`, which fixes each tether's reference vertical.
+    pub fn new(model: &'a dyn Model, system: &System, y0: &[f64]) -> Self {
+        let nq = model.n_coords();
+        let (ne, np, dims) = (model.n_elements(), model.n_points(), model.dimensions());
+        let element = |e: usize| system.elements.get(e);
+        let element_names = (0..ne)
+            .map(|e| element(e).map_or_else(|| format!("element {e}"), |x| x.name.clone()))
+            .collect();
+        let tension_only: Vec<bool> = (0..ne)
+            .map(|e| element(e).is_some_and(|x| x.law == Law::TensionOnly))
+            .collect();
+        let ea: Vec<f64> = (0..ne)
+            .map(|e| element(e).map_or(f64::NAN, |x| x.ea))
+            .collect();
+        let point_names = (0..np)
+            .map(|p| {
+                system
+                    .points
+                    .get(p)
+                    .map_or_else(|| format!("point {p}"), |x| x.name.clone())
+            })
+            .collect();
+        let mut next = ne;
+        let mut strain = vec![None; ne];
+        let mut strains = Vec::new();
+        for (e, slot) in strain.iter_mut().enumerate() {
+            if !element(e).is_some_and(|x| x.law == Law::Bilateral) {
+                *slot = Some(next);
+                strains.push((e, next));
+                next += 1;
+            }
+        }
+        let mut speed = vec![None; np];
+        let mut speeds = Vec::new();
+        for (p, slot) in speed.iter_mut().enumerate() {
+            let fixed = system
+                .points
+                .get(p)
+                .is_some_and(|x| x.kind == PointKind::Fixed);
+            if !fixed {
+                *slot = Some(next);
+                speeds.push((p, next));
+                next += 1;
+            }
+        }
+        let mut speed_runs: Vec<(usize, usize, usize)> = Vec::new();
+        for &(p, i) in &speeds {
+            match speed_runs.last_mut() {
+                Some(r) if r.0 + r.2 == p && r.1 + r.2 == i => r.2 += 1,
+                _ => speed_runs.push((p, i, 1)),
+            }
+        }
+        let mut positions = vec![0.0; np * dims];
+        let mut tethers = Vec::new();
+        if dims == 3 && y0.len() >= nq + model.n_dof() {
+            let (q, v) = y0.split_at(nq);
+            let v = &v[..model.n_dof()];
+            let axes = model
+                .body_state(q, v)
+                .and_then(|b| attitude::orbital_axes(b.position, b.velocity));
+            if let Some(c) = axes {
+                model.positions(q, &mut positions);
+                for t in &system.tethers {
+                    if t.from >= np || t.to >= np {
+                        continue;
+                    }
+                    let d = sub(point3(&positions, t.to), point3(&positions, t.from));
+                    let d_r = attitude::apply(&c, d)[0];
+                    let sign = if d_r.is_finite() && d_r > 0.0 {
+                        1.0
+                    } else {
+                        -1.0
+                    };
+                    tethers.push((t.name.clone(), t.from, t.to, sign));
+                }
+            }
+        }
+        let layout = Layout {
+            n_elements: ne,
+            strain,
+            speed,
+            libration: next,
+            n_tethers: tethers.len(),
+        };
+        ModelQuantities {
+            model,
+            nq,
+            nv: model.n_dof(),
+            dims,
+            layout,
+            element_names,
+            tension_only,
+            ea,
+            point_names,
+            strains,
+            speeds,
+            speed_runs,
+            reference: vec![0.0; tethers.len()],
+            has_reference: false,
+            tethers,
+            elements: vec![ElementState::default(); ne],
+            velocities: vec![0.0; np * dims],
+            positions,
+        }
+    }
+
+    /// Where each quantity is.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// A tracker of these quantities: maxima of all, minima of tensions and
+    /// libration angles, slack intervals (negative strain) of the
+    /// tension-only elements with the model's events marking their switches.
+    pub fn tracker(&self) -> PeakTracker {
+        let l = &self.layout;
+        let mut mins: Vec<usize> = (0..l.n_elements).map(|e| l.tension(e)).collect();
+        for k in 0..l.n_tethers {
+            mins.push(l.in_plane(k));
+            mins.push(l.out_of_plane(k));
+        }
+        let mut t = PeakTracker::new(l.len(), &mins);
+        let slack: Vec<usize> = (0..l.n_elements)
+            .filter(|&e| self.tension_only[e])
+            .filter_map(|e| l.strain(e))
+            .collect();
+        let events = (0..self.model.n_events())
+            .map(|k| {
+                let e = self.model.event_element(k);
+                if e < l.n_elements {
+                    l.strain(e)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        t.track_negative_intervals(&slack, events);
+        t
+    }
+
+    /// The report of `tracker` (which must track these quantities).
+    pub fn peaks(&self, tracker: &PeakTracker) -> Peaks {
+        let l = &self.layout;
+        assert_eq!(tracker.len(), l.len(), "tracker of other quantities");
+        let nan = Extremum {
+            value: f64::NAN,
+            t: f64::NAN,
+        };
+        let elements: Vec<ElementPeaks> = (0..l.n_elements)
+            .map(|e| {
+                let tmax = tracker.max(l.tension(e)).unwrap_or(nan);
+                let smax = match l.strain(e) {
+                    Some(i) => tracker.max(i).unwrap_or(nan),
+                    None => Extremum {
+                        value: tmax.value / self.ea[e],
+                        t: tmax.t,
+                    },
+                };
+                let tmin = tracker.min(l.tension(e)).unwrap_or(nan);
+                ElementPeaks {
+                    element: self.element_names[e].clone(),
+                    max_tension: tmax.value,
+                    t_max: tmax.t,
+                    max_strain: smax.value,
+                    t_max_strain: smax.t,
+                    min_tension: tmin.value,
+                    t_min: tmin.t,
+                }
+            })
+            .collect();
+        let pick = |value: &dyn Fn(&ElementPeaks) -> (f64, f64), larger: bool| {
+            let mut best: Option<(usize, f64, f64)> = None;
+            for (e, p) in elements.iter().enumerate() {
+                let (v, t) = value(p);
+                if v.is_nan() {
+                    continue;
+                }
+                if best.is_none_or(|(_, b, _)| if larger { v > b } else { v < b }) {
+                    best = Some((e, v, t));
+                }
+            }
+            best.map(|(e, v, t)| ElementPeak {
+                value: v,
+                t,
+                element: self.element_names[e].clone(),
+                element_index: e,
+            })
+        };
+        let max_tension = pick(&|p| (p.max_tension, p.t_max), true);
+        let max_strain = pick(&|p| (p.max_strain, p.t_max_strain), true);
+        let min_tension = pick(&|p| (p.min_tension, p.t_min), false);
+        let slack = (0..l.n_elements)
+            .filter_map(|e| {
+                let iv = tracker.intervals(l.strain(e)?)?;
+                (iv.count > 0).then(|| SlackReport {
+                    element: self.element_names[e].clone(),
+                    element_index: e,
+                    intervals: iv.count,
+                    total_s: iv.total,
+                    longest_s: iv.longest,
+                    longest_from: iv.longest_from,
+                    longest_to: iv.longest_to,
+                    slack_at_end: iv.open,
+                })
+            })
+            .collect();
+        let mut max_speed: Option<SpeedPeak> = None;
+        for &(p, i) in &self.speeds {
+            if let Some(e) = tracker.max(i) {
+                let v = e.value.sqrt();
+                if max_speed.as_ref().is_none_or(|b| v > b.speed) {
+                    max_speed = Some(SpeedPeak {
+                        speed: v,
+                        t: e.t,
+                        point: self.point_names[p].clone(),
+                        point_index: p,
+                    });
+                }
+            }
+        }
+        let abs_max = |i: usize| {
+            let hi = tracker.max(i).unwrap_or(nan);
+            let lo = tracker.min(i).unwrap_or(nan);
+            if hi.value.abs() >= lo.value.abs() || lo.value.is_nan() {
+                (hi.value.abs(), hi.t)
+            } else {
+                (lo.value.abs(), lo.t)
+            }
+        };
+        let libration = self
+            .tethers
+            .iter()
+            .enumerate()
+            .map(|(k, (name, _, _, sign))| {
+                let (a, ta) = abs_max(l.in_plane(k));
+                let (b, tb) = abs_max(l.out_of_plane(k));
+                LibrationPeak {
+                    tether: name.clone(),
+                    reference: if *sign < 0.0 { "nadir" } else { "zenith" }.into(),
+                    max_abs_in_plane_deg: a,
+                    t_in_plane: ta,
+                    max_abs_out_of_plane_deg: b,
+                    t_out_of_plane: tb,
+                }
+            })
+            .collect();
+        Peaks {
+            t: tracker.t(),
+            max_tension,
+            max_strain,
+            min_tension,
+            elements,
+            slack,
+            max_speed,
+            libration,
+        }
+    }
+}
+
+impl Quantities for ModelQuantities<'_> {
+    fn len(&self) -> usize {
+        self.layout.len()
+    }
+    fn eval(&mut self, y: &[f64], out: &mut [f64]) {
+        let (q, v) = y.split_at(self.nq);
+        let v = &v[..self.nv];
+        self.model.element_states(q, &mut self.elements);
+        for (o, s) in out.iter_mut().zip(&self.elements) {
+            *o = s.tension;
+        }
+        for &(e, i) in &self.strains {
+            out[i] = self.elements[e].strain;
+        }
+        self.model.velocities(q, v, &mut self.velocities);
+        let d = self.dims;
+        for &(p, i, c) in &self.speed_runs {
+            let (out, vel) = (&mut out[i..i + c], &self.velocities[d * p..d * (p + c)]);
+            match d {
+                2 => {
+                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(2)) {
+                        *o = v[0] * v[0] + v[1] * v[1];
+                    }
+                }
+                3 => {
+                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(3)) {
+                        *o = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                    }
+                }
+                _ => {
+                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(d)) {
+                        *o = v.iter().map(|x| x * x).sum();
+                    }
+                }
+            }
+        }
+        if self.tethers.is_empty() {
+            return;
+        }
+        let axes = self
+            .model
+            .body_state(q, v)
+            .and_then(|b| attitude::orbital_axes(b.position, b.velocity));
+        self.model.positions(q, &mut self.positions);
+        let l = &self.layout;
+        for (k, &(_, from, to, sign)) in self.tethers.iter().enumerate() {
+            let (a, b) = match &axes {
+                Some(c) => {
+                    let d = sub(point3(&self.positions, to), point3(&self.positions, from));
+                    let [d_r, d_t, d_n] = attitude::apply(c, d);
+                    let mut a = d_t.atan2(sign * d_r).to_degrees();
+                    if self.has_reference {
+                        let r = self.reference[k];
+                        if r.is_finite() && a.is_finite() {
+                            a += 360.0 * ((r - a) / 360.0).round();
+                        }
+                    }
+                    (a, d_n.atan2(d_r.hypot(d_t)).to_degrees())
+                }
+                None => (f64::NAN, f64::NAN),
+            };
+            out[l.in_plane(k)] = a;
+            out[l.out_of_plane(k)] = b;
+        }
+    }
+    /// Angles to 10⁻⁶ degrees (1.7·10⁻⁸ rad, 0.2 mm across a 10 km tether).
+    /// The out-of-plane angle of a planar motion is rounding noise of
+    /// 10⁻¹³–10⁻¹²°; its forward-difference derivative is that over `ε`,
+    /// so a noise "bracket" promises a gain of about `10⁴×` the noise over a
+    /// step (10⁻⁹–10⁻⁸°, measured on tethered-satellite-body-frame): the
+    /// floor sits two decades above that. A skipped extremum leaves the
+    /// angle's maximum at most 10⁻⁶° low. Tensions, strains and speeds:
+    /// none (the tracker's `rtol`-relative floor suffices).
+    fn resolution(&self, out: &mut [f64]) {
+        out.iter_mut().for_each(|r| *r = 0.0);
+        for k in 0..self.tethers.len() {
+            out[self.layout.in_plane(k)] = ANGLE_RESOLUTION_DEG;
+            out[self.layout.out_of_plane(k)] = ANGLE_RESOLUTION_DEG;
+        }
+    }
+    fn set_reference(&mut self, values: Option<&[f64]>) {
+        match values {
+            Some(s) => {
+                for k in 0..self.tethers.len() {
+                    self.reference[k] = s[self.layout.in_plane(k)];
+                }
+                self.has_reference = true;
+            }
+            None => self.has_reference = false,
+        }
+    }
+}
+
+/// An element's extreme value over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ElementPeak {
+    /// Tension (N) or strain.
+    pub value: f64,
+    pub t: f64,
+    pub element: String,
+    pub element_index: usize,
+}
+
+/// One element's extremes over a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ElementPeaks {
+    pub element: String,
+    /// N, at `t_max` (s).
+    pub max_tension: f64,
+    pub t_max: f64,
+    pub max_strain: f64,
+    pub t_max_strain: f64,
+    /// N (0 for a tension-only element that went slack, at the first time
+    /// it did), at `t_min`.
+    pub min_tension: f64,
+    pub t_min: f64,
+}
+
+/// The slack intervals of a tension-only element (length below the rest
+/// length).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SlackReport {
+    pub element: String,
+    pub element_index: usize,
+    /// Number of slack intervals (one open at the start or the end counts).
+    pub intervals: usize,
+    /// Total slack time (s).
+    pub total_s: f64,
+    /// The longest interval (s), from `longest_from` to `longest_to`.
+    pub longest_s: f64,
+    pub longest_from: f64,
+    pub longest_to: f64,
+    /// Slack at the end of the run (the last interval is open).
+    pub slack_at_end: bool,
+}
+
+/// The largest speed of any point.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpeedPeak {
+    /// m/s.
+    pub speed: f64,
+    pub t: f64,
+    pub point: String,
+    pub point_index: usize,
+}
+
+/// A tether's largest libration angles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LibrationPeak {
+    pub tether: String,
+    /// The reference vertical, `"nadir"` or `"zenith"`.
+    pub reference: String,
+    /// max |in-plane angle| (degrees, unwrapped), at `t_in_plane`.
+    pub max_abs_in_plane_deg: f64,
+    pub t_in_plane: f64,
+    /// max |out-of-plane angle| (degrees), at `t_out_of_plane`.
+    pub max_abs_out_of_plane_deg: f64,
+    pub t_out_of_plane: f64,
+}
+
+/// The true peaks of a run (see the module docs for how they are found).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Peaks {
+    /// Up to this time.
+    pub t: f64,
+    /// Over all elements.
+    pub max_tension: Option<ElementPeak>,
+    pub max_strain: Option<ElementPeak>,
+    pub min_tension: Option<ElementPeak>,
+    pub elements: Vec<ElementPeaks>,
+    /// Tension-only elements that went slack.
+    pub slack: Vec<SlackReport>,
+    pub max_speed: Option<SpeedPeak>,
+    /// Per tether, for a body on an orbit.
+    pub libration: Vec<LibrationPeak>,
+}
+
+/// `x` with `sig` significant digits, fixed or exponent form as `%g`.
+fn g(x: f64, sig: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let e = x.abs().log10().floor() as i32;
+    if e < -4 || e >= sig as i32 {
+        format!("{:.*e}", sig - 1, x)
+    } else {
+        format!("{:.*}", (sig as i32 - 1 - e).max(0) as usize, x)
+    }
+}
+
+impl Peaks {
+    /// The one or two lines `tros run` prints: the peak tension and the
+    /// largest speed; then, where there are any, the slack and libration.
+    pub fn summary_lines(&self) -> Vec<String> {
+        let mut first = Vec::new();
+        if let Some(p) = &self.max_tension {
+            first.push(format!(
+                "peak tension {} N at t = {} s in {}",
+                g(p.value, 6),
+                g(p.t, 6),
+                p.element
+            ));
+        }
+        if let Some(p) = &self.max_speed {
+            first.push(format!(
+                "max speed {} m/s at t = {} s ({})",
+                g(p.speed, 6),
+                g(p.t, 6),
+                p.point
+            ));
+        }
+        let mut second = Vec::new();
+        if !self.slack.is_empty() {
+            let total: f64 = self.slack.iter().map(|s| s.total_s).sum();
+            let longest = self
+                .slack
+                .iter()
+                .max_by(|a, b| a.longest_s.total_cmp(&b.longest_s))
+                .expect("not empty");
+            second.push(format!(
+                "slack: {} element{}, {} s in all, longest {} s in {} (t = {} to {} s)",
+                self.slack.len(),
+                if self.slack.len() == 1 { "" } else { "s" },
+                g(total, 4),
+                g(longest.longest_s, 4),
+                longest.element,
+                g(longest.longest_from, 6),
+                g(longest.longest_to, 6)
+            ));
+        }
+        for l in &self.libration {
+            second.push(format!(
+                "libration of {}: in-plane {}° at t = {} s, out-of-plane {}° at t = {} s",
+                l.tether,
+                g(l.max_abs_in_plane_deg, 4),
+                g(l.t_in_plane, 6),
+                g(l.max_abs_out_of_plane_deg, 4),
+                g(l.t_out_of_plane, 6)
+            ));
+        }
+        [first, second]
+            .into_iter()
+            .filter(|v| !v.is_empty())
+            .map(|v| v.join("; "))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn g_formats_like_percent_g() {
+        assert_eq!(g(887.1234, 6), "887.123");
+        assert_eq!(g(1.23456789, 6), "1.23457");
+        assert_eq!(g(0.0, 6), "0");
+        assert_eq!(g(1.5e-7, 3), "1.50e-7");
+        assert_eq!(g(123456789.0, 4), "1.235e8");
+    }
+
+    #[test]
+    fn tangent_bound_of_a_parabola() {
+        // s = 1 − (t − 0.4)², on [0, 1]: max 1 at 0.4.
+        let (s0, d0, s1, d1) = (1.0 - 0.16, 0.8, 1.0 - 0.36, -1.2);
+        let beat = |v| could_beat(v, 0.0, true, s0, d0, s1, d1, 1.0);
+        // tangents meet at τ = 0.5, height 0.84 + 0.4 = 1.24 ≥ 1
+        assert!(beat(1.2) && !beat(1.25));
+        assert!(beat(f64::NEG_INFINITY));
+        assert!(!could_beat(1.2, 0.05, true, s0, d0, s1, d1, 1.0));
+    }
+
+    #[test]
+    fn intervals_count_an_open_one_up_to_now() {
+        let mut iv = Intervals::default();
+        iv.open_at(1.0);
+        iv.close_at(1.5);
+        iv.open_at(2.0);
+        let now = iv.up_to(4.0);
+        assert_eq!(now.count, 2);
+        assert_eq!(now.total, 2.5);
+        assert_eq!(
+            (now.longest, now.longest_from, now.longest_to),
+            (2.0, 2.0, 4.0)
+        );
+        assert!(now.open);
+        assert_eq!(iv.total, 0.5);
+    }
+}
