@@ -101,6 +101,8 @@ pub struct RunArgs {
     pub max_output: Option<u64>,
     /// Write a checkpoint every this many simulated seconds.
     pub checkpoint_every: Option<f64>,
+    /// Do not locate peaks (faster; `max_tension` from the samples).
+    pub no_peaks: bool,
 }
 
 /// The output a run may write without `--max-output`: 2 GB.
@@ -153,6 +155,8 @@ struct StoredArgs {
     plots: bool,
     interpret: bool,
     checkpoint_every: Option<f64>,
+    #[serde(default)]
+    no_peaks: bool,
 }
 
 impl StoredArgs {
@@ -187,6 +191,7 @@ impl StoredArgs {
             plots: a.plots,
             interpret: a.interpret,
             checkpoint_every: a.checkpoint_every,
+            no_peaks: a.no_peaks,
         }
     }
     fn to_args(&self, quiet: bool) -> RunArgs {
@@ -215,6 +220,7 @@ impl StoredArgs {
             },
             max_output: None,
             checkpoint_every: self.checkpoint_every,
+            no_peaks: self.no_peaks,
         }
     }
 }
@@ -373,6 +379,7 @@ pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
         stop: Some(armed.stop.clone()),
         t_reached: Some(armed.t_reached.clone()),
         checkpoint_every: args.checkpoint_every,
+        no_peaks: args.no_peaks,
     };
     let result = simulate::run_to(
         &system,
@@ -466,6 +473,11 @@ fn report(
         "energy: total {:.9e} J, max drift {:.3e} J at t = {:.4} s ({:.3e} of peak kinetic energy)",
         a.initial_total, a.max_abs_drift, a.max_drift_time, a.relative_to_peak_kinetic
     );
+    if let Some(p) = &record.peaks {
+        for line in p.summary_lines() {
+            println!("{line}");
+        }
+    }
     if let Some(m) = momentum {
         let (h, p) = (&m.angular, &m.linear);
         // what gravity alone does to each (external forces aside)
@@ -563,6 +575,7 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
         stop: Some(armed.stop.clone()),
         t_reached: Some(armed.t_reached.clone()),
         checkpoint_every: args.checkpoint_every,
+        no_peaks: args.no_peaks,
     };
     let result = simulate::resume_to(
         &system,

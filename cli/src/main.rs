@@ -42,6 +42,10 @@ enum Command {
         /// `tros resume DIR`).
         #[arg(long)]
         checkpoint_every: Option<f64>,
+        /// Do not locate peaks inside the steps (20-30 % faster; the
+        /// summary's max_tension is then the largest at the output samples).
+        #[arg(long)]
+        no_peaks: bool,
         #[command(flatten)]
         solver: SolverArgs,
     },
@@ -132,6 +136,7 @@ fn main() -> ExitCode {
             quiet,
             max_output,
             checkpoint_every,
+            no_peaks,
             solver,
         } => tros::commands::run(
             &spec,
@@ -142,6 +147,7 @@ fn main() -> ExitCode {
                 quiet,
                 max_output,
                 checkpoint_every,
+                no_peaks,
                 solver: tros::commands::SolverOverrides {
                     method: solver.method.map(|m| match m {
                         MethodArg::Rkf45 => tros_spec::Method::Rkf45,

@@ -11,7 +11,6 @@ pub mod model;
 pub mod orbital;
 pub mod output;
 pub mod peaks;
-mod peaks_report;
 pub mod record;
 pub mod simulate;
 pub mod statics;

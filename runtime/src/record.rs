@@ -110,5 +110,5 @@ pub struct RunRecord {
     pub statics: Option<StaticReport>,
     /// Peaks located on every accepted step (tension, strain, speed,
     /// libration), where the run tracked them.
-    pub peaks: Option<crate::peaks_report::PeaksReport>,
+    pub peaks: Option<crate::peaks::Peaks>,
 }

@@ -24,6 +24,7 @@ use tros_spec::{Initial, Kinks, System};
 
 use crate::integrate::{Divergence, OdeSystem, Options, StepResult, Stepper, StepperState};
 use crate::model::{ElementState, Model};
+use crate::peaks::{ModelQuantities, PeakTracker, TrackerState};
 use crate::record::{EnergyAudit, Outcome, RunRecord, Sample, StaticReport, Stats};
 use crate::statics::{self, StaticError, StaticOptions};
 
@@ -42,6 +43,10 @@ pub struct RunOptions {
     pub t_reached: Option<Arc<AtomicU64>>,
     /// Take a checkpoint every this many simulated seconds.
     pub checkpoint_every: Option<f64>,
+    /// Do not locate the peaks ([`crate::peaks`]): the run is then 20–30 %
+    /// faster, and the summary's `max_tension` is the largest at the
+    /// output samples.
+    pub no_peaks: bool,
 }
 
 /// Receives what a run produces as it goes.
@@ -477,6 +482,10 @@ pub struct DriverState {
     pub statics: Option<StaticReport>,
     /// The next checkpoint time.
     pub next_checkpoint: Option<f64>,
+    /// The initial state (it fixes the libration angles' reference
+    /// verticals) and the peak trackers, when the run locates peaks.
+    pub y0: Vec<f64>,
+    pub peaks: Option<TrackerState>,
 }
 
 /// Integrates the system from its initial state to `solver.t_end` with
@@ -562,6 +571,12 @@ pub fn run_to(
     };
     let stepper = Stepper::new(dynamics, 0.0, &y0, s.t_end, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
+    let mut quantities = ModelQuantities::new(model, system, &y0);
+    let peaks = (!opts.no_peaks).then(|| {
+        let mut tracker = quantities.tracker();
+        tracker.start(0.0, &y0, &mut quantities);
+        tracker
+    });
     let mut driver = Driver {
         system,
         model,
@@ -581,6 +596,9 @@ pub fn run_to(
         sample: Sample::default(),
         wall,
         last_sample_t: None,
+        quantities,
+        peaks,
+        y0: y0.clone(),
     };
     if driver.grid.peek() == Some(0.0) {
         driver.grid.next();
@@ -608,6 +626,19 @@ pub fn resume_to(
     };
     let stepper = Stepper::restore(dynamics, state.stepper, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
+    if state.y0.len() != system.n_coords + system.n_dof {
+        return Err(RunError::Setup(
+            "the checkpoint's initial state does not match the model".into(),
+        ));
+    }
+    let quantities = ModelQuantities::new(model, system, &state.y0);
+    let peaks = match state.peaks {
+        Some(p) => Some(
+            PeakTracker::try_from(p)
+                .map_err(|e| RunError::Setup(format!("the checkpoint's peaks: {e}")))?,
+        ),
+        None => None,
+    };
     let mut driver = Driver {
         system,
         model,
@@ -623,6 +654,9 @@ pub fn resume_to(
         sample: Sample::default(),
         wall: Instant::now(),
         last_sample_t: None,
+        quantities,
+        peaks,
+        y0: state.y0,
     };
     driver.run(sink)
 }
@@ -645,6 +679,9 @@ struct Driver<'a> {
     sample: Sample,
     wall: Instant,
     last_sample_t: Option<f64>,
+    quantities: ModelQuantities<'a>,
+    peaks: Option<PeakTracker>,
+    y0: Vec<f64>,
 }
 
 impl Driver<'_> {
@@ -684,6 +721,8 @@ impl Driver<'_> {
             external0: self.external0,
             statics: self.statics.clone(),
             next_checkpoint: self.next_checkpoint,
+            y0: self.y0.clone(),
+            peaks: self.peaks.clone().map(TrackerState::from),
         }
     }
 
@@ -734,6 +773,9 @@ impl Driver<'_> {
                         if let Some(next) = self.grid.peek() {
                             self.stepper.set_stop_time(next);
                         }
+                    }
+                    if let Some(tracker) = &mut self.peaks {
+                        tracker.on_step(&mut self.stepper, &info, &mut self.quantities);
                     }
                     let reason = match self.model.singularity(&self.stepper.y()[..self.n]) {
                         Some(why) => Some(why),
@@ -787,6 +829,7 @@ impl Driver<'_> {
         record.audit = audit;
         record.outcome = outcome;
         record.statics = self.statics.clone();
+        record.peaks = self.peaks.as_ref().map(|t| t.report(&self.quantities));
         Ok(record)
     }
 

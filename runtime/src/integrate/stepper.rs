@@ -556,13 +556,26 @@ impl<S: OdeSystem> Stepper<S> {
     /// `f(t, y)` at the current state (evaluated once and carried into the
     /// next step, so asking for it costs nothing extra but at `t_end`).
     pub fn derivative(&mut self) -> &[f64] {
-        ensure_k1(&mut self.sys, self.t, &self.y, &mut self.w, &mut self.stats);
+        self.ensure_first_stage();
         &self.w.k[0]
+    }
+
+    /// `f(t, y)` into the first stage: integration work when the next step
+    /// uses it, a probe at `t_end` (no step follows).
+    fn ensure_first_stage(&mut self) {
+        if self.t < self.t_end {
+            ensure_k1(&mut self.sys, self.t, &self.y, &mut self.w, &mut self.stats);
+        } else {
+            let mut probe = IntegratorStats::default();
+            ensure_k1(&mut self.sys, self.t, &self.y, &mut self.w, &mut probe);
+            self.probe_evaluations += probe.rhs_evaluations;
+        }
     }
 
     /// The continuous extension of the last accepted step (built on first
     /// use: RKF45's cubic Hermite needs `f` at the new point, which the next
-    /// step reuses; DOP853's 7th-order extension costs 3 evaluations).
+    /// step reuses; DOP853's 7th-order extension costs 3 evaluations,
+    /// counted as probes unless [`Options::dense_output`] is set).
     /// `None` before the first step and after [`Stepper::set_state`].
     pub fn interpolant(&mut self) -> Option<&Interpolant> {
         if !self.has_last {
@@ -590,7 +603,7 @@ impl<S: OdeSystem> Stepper<S> {
         let (t0, h) = (self.t_prev, self.h_last);
         match self.opts.method {
             Method::Rkf45 => {
-                ensure_k1(&mut self.sys, self.t, &self.y, &mut self.w, &mut self.stats);
+                self.ensure_first_stage();
                 let w = &self.w;
                 self.interp
                     .set_hermite(t0, h, &self.y_prev, &self.y, &self.k1_prev, &w.k[0]);
@@ -610,6 +623,14 @@ impl<S: OdeSystem> Stepper<S> {
                 // the new point.
                 std::mem::swap(&mut w.k[0], &mut self.k1_prev);
                 std::mem::swap(&mut w.ks[11], &mut self.k1_prev);
+                // The integration's work when dense output is its setting,
+                // else a probe.
+                let mut probe = IntegratorStats::default();
+                let stats = if self.opts.dense_output {
+                    &mut self.stats
+                } else {
+                    &mut probe
+                };
                 run_stages(
                     &mut self.sys,
                     t0,
@@ -619,8 +640,9 @@ impl<S: OdeSystem> Stepper<S> {
                     &DOP853_A,
                     12,
                     w,
-                    &mut self.stats,
+                    stats,
                 );
+                self.probe_evaluations += probe.rhs_evaluations;
                 self.interp
                     .set_hermite(t0, h, &self.y_prev, &self.y, &w.k[0], &w.ks[11]);
                 for (j, d) in DOP853_D.iter().enumerate() {

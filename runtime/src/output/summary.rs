@@ -87,8 +87,10 @@ impl SampleSummary {
 
 /// The summary of a run from its header (`r`'s samples are not read) and
 /// the accumulated samples: model, outcome, integrator statistics, energy
-/// audit, maximum tension (the located peak when the run tracked peaks,
-/// else the largest at the samples), statics report; for a run with a rigid
+/// audit, maximum tension (the located peak when the run tracked peaks —
+/// `"located": true` — else the largest at the samples), the peaks
+/// (`peaks`: per element, slack intervals, speed, libration), statics
+/// report; for a run with a rigid
 /// body the momentum audit over the output samples and, on an orbit, each
 /// tether's libration range.
 pub(crate) fn summary_value(
@@ -96,14 +98,23 @@ pub(crate) fn summary_value(
     acc: &SampleSummary,
     libration: Option<&LibrationTrack>,
 ) -> Value {
-    let max_tension = match acc.sampled_max_tension {
-        Some((tension, t, k)) => json!({
+    let located = r.peaks.as_ref().and_then(|p| p.max_tension.as_ref());
+    let max_tension = match (located, acc.sampled_max_tension) {
+        (Some(p), _) => json!({
+            "tension": p.value,
+            "t": p.t,
+            "element": p.element,
+            "element_index": p.element_index,
+            "located": true,
+        }),
+        (None, Some((tension, t, k))) => json!({
             "tension": tension,
             "t": t,
             "element": r.element_names.get(k),
             "element_index": k,
+            "located": false,
         }),
-        None => Value::Null,
+        (None, None) => Value::Null,
     };
     let t_reached = match &r.outcome {
         crate::Outcome::Completed => acc.t_last,
@@ -125,6 +136,9 @@ pub(crate) fn summary_value(
         "statics": value(&r.statics),
     });
     if let Value::Object(map) = &mut summary {
+        if let Some(p) = &r.peaks {
+            map.insert("peaks".into(), value(p));
+        }
         if let Some(audit) = acc.momentum.audit() {
             map.insert("momentum_audit".into(), value(&audit));
         }
