@@ -44,6 +44,7 @@ pub struct SolverOverrides {
     pub t_end: Option<f64>,
     pub error_norm: Option<tros_spec::ErrorNorm>,
     pub kinks: Option<tros_spec::Kinks>,
+    pub max_steps: Option<usize>,
 }
 
 impl SolverOverrides {
@@ -58,6 +59,14 @@ impl SolverOverrides {
         }
         if let Some(k) = self.kinks {
             s.kinks = k;
+        }
+        if let Some(n) = self.max_steps {
+            if n == 0 {
+                return Err(miette!(
+                    "--max-steps: expected a number of steps >= 1, found 0"
+                ));
+            }
+            s.max_steps = n;
         }
         let positive = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
@@ -152,6 +161,8 @@ struct StoredArgs {
     t_end: Option<f64>,
     error_norm: Option<String>,
     kinks: Option<String>,
+    #[serde(default)]
+    max_steps: Option<usize>,
     plots: bool,
     interpret: bool,
     checkpoint_every: Option<f64>,
@@ -188,6 +199,7 @@ impl StoredArgs {
                 }
                 .to_string()
             }),
+            max_steps: s.max_steps,
             plots: a.plots,
             interpret: a.interpret,
             checkpoint_every: a.checkpoint_every,
@@ -217,6 +229,7 @@ impl StoredArgs {
                     "step-across" => tros_spec::Kinks::StepAcross,
                     _ => tros_spec::Kinks::Locate,
                 }),
+                max_steps: self.max_steps,
             },
             max_output: None,
             checkpoint_every: self.checkpoint_every,

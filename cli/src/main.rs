@@ -100,6 +100,10 @@ struct SolverArgs {
     /// Slack/taut switches of tension-only elements (overrides solver.kinks).
     #[arg(long, value_enum)]
     kinks: Option<KinksArg>,
+    /// Budget of attempted steps (overrides solver.max_steps; long runs
+    /// need more than the default 1e8).
+    #[arg(long)]
+    max_steps: Option<usize>,
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -165,6 +169,7 @@ fn main() -> ExitCode {
                         KinksArg::Locate => tros_spec::Kinks::Locate,
                         KinksArg::StepAcross => tros_spec::Kinks::StepAcross,
                     }),
+                    max_steps: solver.max_steps,
                 },
             },
         ),
