@@ -285,10 +285,15 @@ impl OutputGrid {
         let gridded = dt > 0.0 && dt.is_finite();
         let mut n = 0u64;
         if gridded {
-            n = (t_end / dt + 1e-9).floor().max(0.0) as u64;
-            // A multiple of the interval within eps of t_end is t_end itself.
-            while n > 0 && t_end - n as f64 * dt <= eps {
-                n -= 1;
+            // Beyond 2⁵³ multiples the times are no longer distinct doubles;
+            // such a grid is refused by the size estimate long before.
+            n = (t_end / dt + 1e-9).floor().clamp(0.0, 2f64.powi(53)) as u64;
+            // A multiple of the interval within eps of t_end is t_end itself
+            // (at most the last two: eps is far below the interval).
+            for _ in 0..2 {
+                if n > 0 && t_end - n as f64 * dt <= eps {
+                    n -= 1;
+                }
             }
         }
         let mut replaced: Vec<(u64, f64)> = Vec::new();
@@ -346,7 +351,7 @@ impl OutputGrid {
 
     /// How many times the grid gives in all (from where it started).
     pub fn len_total(&self) -> u64 {
-        1 + self.n + self.extra.len() as u64 + u64::from(self.t_end > 0.0)
+        (1 + self.n).saturating_add(self.extra.len() as u64 + u64::from(self.t_end > 0.0))
     }
 
     /// The next time without consuming it.

@@ -109,3 +109,15 @@ fn a_ten_million_sample_grid_costs_nothing_up_front() {
     assert_eq!(grid.next(), Some(0.1));
     assert_eq!(grid.peek(), Some(0.2));
 }
+
+#[test]
+fn an_absurdly_fine_grid_is_counted_without_overflow() {
+    // 12 s at 1e-300 s: the count saturates instead of overflowing, and the
+    // grid still starts at 0 (the size estimate refuses such a run).
+    let mut sys = system(12.0, 0.1, &[]);
+    sys.output.interval = 1e-300;
+    let mut grid = OutputGrid::new(&sys);
+    assert!(grid.len_total() >= 1 << 53);
+    assert_eq!(grid.next(), Some(0.0));
+    assert!(grid.next().is_some_and(|t| t > 0.0 && t < 1e-299));
+}
