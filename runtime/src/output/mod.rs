@@ -364,8 +364,13 @@ impl RunWriter {
         state: WriterState,
     ) -> Result<Self, OutputError> {
         let mut tables = Vec::new();
+        let Some(layout) = &state.layout else {
+            return Err(OutputError::InvalidRecord(
+                "the checkpoint has no table layout".into(),
+            ));
+        };
         for &(kind, written) in &state.written {
-            tables.push(tables::Table::reopen(tmp, kind, written)?);
+            tables.push(tables::Table::reopen(tmp, kind, layout, written)?);
         }
         Ok(RunWriter {
             dir: dir.to_path_buf(),
@@ -449,10 +454,7 @@ impl RunWriter {
             self.shape_times.remove(0);
         }
         self.plot.feed(s, shape);
-        let mut pending = 0;
-        for t in &mut self.tables {
-            pending += t.pending();
-        }
+        let pending: usize = self.tables.iter().map(|t| t.pending()).sum();
         if pending >= FLUSH_BYTES || self.last_flush.elapsed() >= FLUSH_INTERVAL {
             self.flush()?;
         }

@@ -1,7 +1,6 @@
 //! The tidy (long) CSV tables: one row per sample and point / element,
 //! written sample by sample.
 
-use std::fmt::Write as _;
 use std::fs::{File, OpenOptions};
 use std::io::{Seek, SeekFrom, Write as _};
 use std::path::{Path, PathBuf};
@@ -11,23 +10,30 @@ use super::{Layout, OutputError};
 use crate::record::Sample;
 
 /// `f64` as the shortest text that reads back to the same bits: plain
-/// decimals for ordinary magnitudes, exponent form for tiny or huge ones
-/// (Rust's `{}` never uses an exponent, so 1e-300 would be 300 digits).
-pub(crate) fn push_f64(buf: &mut String, x: f64) {
-    let a = x.abs();
-    if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
-        let _ = write!(buf, "{x}");
-    } else {
-        let _ = write!(buf, "{x:e}");
+/// decimals for ordinary magnitudes (`1e-5 ≤ |x| < 1e16`), exponent form for
+/// tiny or huge ones (Rust's `{}` never uses an exponent, so 1e-300 would be
+/// 300 digits).
+pub(crate) fn push_f64(buf: &mut Vec<u8>, x: f64) {
+    use std::io::Write as _;
+    if x == 0.0 {
+        // the missing components of a planar run, anchors: no formatter
+        buf.extend_from_slice(if x.is_sign_negative() { b"-0" } else { b"0" });
+        return;
     }
+    let a = x.abs();
+    let _ = if x == 0.0 || !x.is_finite() || (1e-5..1e16).contains(&a) {
+        write!(buf, "{x}")
+    } else {
+        write!(buf, "{x:e}")
+    };
 }
 
 /// Format one f64 as the CSV tables do: shortest round-trip digits, plain
 /// decimals for ordinary magnitudes, exponent form for tiny or huge ones.
 pub fn format_f64(x: f64) -> String {
-    let mut s = String::new();
+    let mut s = Vec::new();
     push_f64(&mut s, x);
-    s
+    String::from_utf8(s).unwrap_or_default()
 }
 
 /// The tables a run writes.
@@ -113,40 +119,27 @@ impl Kind {
     }
 }
 
-/// The bytes a [`Table`]'s CSV writer formats, shared with the table.
-#[derive(Clone, Default)]
-struct Rows(std::sync::Arc<std::sync::Mutex<Vec<u8>>>);
-
-impl Rows {
-    fn buf(&self) -> std::sync::MutexGuard<'_, Vec<u8>> {
-        self.0.lock().unwrap_or_else(|e| e.into_inner())
-    }
-}
-
-impl std::io::Write for Rows {
-    fn write(&mut self, data: &[u8]) -> std::io::Result<usize> {
-        self.buf().extend_from_slice(data);
-        Ok(data.len())
-    }
-    fn flush(&mut self) -> std::io::Result<()> {
-        Ok(())
-    }
-}
-
 /// A CSV file written row by row: rows are formatted into memory and go to
 /// the file only whole (at [`Table::flush`]), so the file on disk always
-/// ends at the end of a row, whenever the process stops.
+/// ends at the end of a row, whenever the process stops. The cells are the
+/// `csv` crate's (names quoted where they need it, once per run); numbers are
+/// written straight into the buffer.
 pub(crate) struct Table {
     pub kind: Kind,
     path: PathBuf,
     file: File,
-    rows: csv::Writer<Rows>,
-    /// What `rows` formatted (its own buffer flushed into this).
-    formatted: Rows,
-    record: csv::StringRecord,
-    cell: String,
+    buf: Vec<u8>,
+    /// The name cell of each row of a sample (points, elements, tethers).
+    names: Vec<Vec<u8>>,
     /// Bytes in the file.
     pub written: u64,
+}
+
+/// One CSV cell as the `csv` crate writes it (quoted if it must be).
+fn cell(text: &str) -> Vec<u8> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.write_field(text);
+    w.into_inner().unwrap_or_default()
 }
 
 impl Table {
@@ -154,15 +147,25 @@ impl Table {
     pub(crate) fn create(dir: &Path, kind: Kind, layout: &Layout) -> Result<Self, OutputError> {
         let path = dir.join(kind.file_name());
         let file = File::create(&path).map_err(super::io_err(&path))?;
-        let mut t = Table::over(kind, path, file, 0);
-        t.record.extend(kind.header(layout).iter().copied());
-        t.end_row()?;
+        let mut t = Table::over(kind, layout, path, file, 0);
+        let mut w = csv::Writer::from_writer(Vec::new());
+        let header = kind.header(layout);
+        w.write_record(&header).map_err(|source| OutputError::Csv {
+            path: t.path.clone(),
+            source,
+        })?;
+        t.buf = w.into_inner().unwrap_or_default();
         Ok(t)
     }
 
     /// An existing file cut back to its first `written` bytes (what a
     /// checkpoint recorded), to append to.
-    pub(crate) fn reopen(dir: &Path, kind: Kind, written: u64) -> Result<Self, OutputError> {
+    pub(crate) fn reopen(
+        dir: &Path,
+        kind: Kind,
+        layout: &Layout,
+        written: u64,
+    ) -> Result<Self, OutputError> {
         let path = dir.join(kind.file_name());
         let io = super::io_err(&path);
         let mut file = OpenOptions::new().write(true).open(&path).map_err(io)?;
@@ -177,64 +180,40 @@ impl Table {
         }
         file.set_len(written).map_err(super::io_err(&path))?;
         file.seek(SeekFrom::End(0)).map_err(super::io_err(&path))?;
-        Ok(Table::over(kind, path, file, written))
+        Ok(Table::over(kind, layout, path, file, written))
     }
 
-    fn over(kind: Kind, path: PathBuf, file: File, written: u64) -> Self {
-        let formatted = Rows::default();
+    fn over(kind: Kind, layout: &Layout, path: PathBuf, file: File, written: u64) -> Self {
+        let names: Vec<Vec<u8>> = match kind {
+            Kind::Nodes | Kind::Orbital => layout.point_names.iter().map(|n| cell(n)).collect(),
+            Kind::Elements => layout.element_names.iter().map(|n| cell(n)).collect(),
+            Kind::Libration => layout.tethers.iter().map(|t| cell(&t.name)).collect(),
+            Kind::Energy | Kind::Body => Vec::new(),
+        };
         Table {
             kind,
             path,
             file,
-            rows: csv::Writer::from_writer(formatted.clone()),
-            formatted,
-            record: csv::StringRecord::new(),
-            cell: String::new(),
+            buf: Vec::with_capacity(1 << 16),
+            names,
             written,
         }
     }
 
-    fn num(&mut self, x: f64) {
-        self.cell.clear();
-        push_f64(&mut self.cell, x);
-        self.record.push_field(&self.cell);
-    }
-    fn text(&mut self, s: &str) {
-        self.record.push_field(s);
-    }
-    fn end_row(&mut self) -> Result<(), OutputError> {
-        let r = self.rows.write_record(&self.record);
-        self.record.clear();
-        r.map_err(|source| OutputError::Csv {
-            path: self.path.clone(),
-            source,
-        })
-    }
-
     /// Bytes formatted but not yet in the file.
-    pub(crate) fn pending(&mut self) -> usize {
-        let _ = self.rows.flush();
-        self.formatted.buf().len()
+    pub(crate) fn pending(&self) -> usize {
+        self.buf.len()
     }
 
     /// Writes the formatted rows to the file.
     pub(crate) fn flush(&mut self) -> Result<(), OutputError> {
-        let io = |source| OutputError::Io {
-            path: self.path.clone(),
-            source,
-        };
-        self.rows.flush().map_err(io)?;
-        let mut buf = self.formatted.buf();
-        if !buf.is_empty() {
+        if !self.buf.is_empty() {
             let _guard = super::write_lock();
             self.file
-                .write_all(&buf)
-                .map_err(|source| OutputError::Io {
-                    path: self.path.clone(),
-                    source,
-                })?;
-            self.written += buf.len() as u64;
-            buf.clear();
+                .write_all(&self.buf)
+                .map_err(super::io_err(&self.path))?;
+            self.written += self.buf.len() as u64;
+            self.buf.clear();
         }
         Ok(())
     }
@@ -253,56 +232,68 @@ impl Table {
         attitude: Option<&Attitude>,
         libration: &[[f64; 3]],
     ) -> Result<(), OutputError> {
+        let mut t = Vec::with_capacity(24);
+        push_f64(&mut t, s.t);
+        let buf = &mut self.buf;
+        let num = |buf: &mut Vec<u8>, x: f64| {
+            buf.push(b',');
+            push_f64(buf, x);
+        };
         match self.kind {
             Kind::Nodes => {
                 let d = layout.dimensions;
-                let comp = |xs: &[f64], p: usize, c: usize| if c < d { xs[p * d + c] } else { 0.0 };
-                for (p, name) in layout.point_names.iter().enumerate() {
-                    self.num(s.t);
-                    self.text(name);
-                    for c in 0..3 {
-                        self.num(comp(&s.positions, p, c));
+                for (p, name) in self.names.iter().enumerate() {
+                    buf.extend_from_slice(&t);
+                    buf.push(b',');
+                    buf.extend_from_slice(name);
+                    for xs in [&s.positions, &s.velocities] {
+                        for c in 0..3 {
+                            num(buf, if c < d { xs[p * d + c] } else { 0.0 });
+                        }
                     }
-                    for c in 0..3 {
-                        self.num(comp(&s.velocities, p, c));
-                    }
-                    self.end_row()?;
+                    buf.push(b'\n');
                 }
             }
             Kind::Elements => {
-                for (e, name) in s.elements.iter().zip(&layout.element_names) {
-                    self.num(s.t);
-                    self.text(name);
-                    self.num(e.tension);
-                    self.num(e.length);
-                    self.num(e.strain);
-                    self.end_row()?;
+                for (e, name) in s.elements.iter().zip(&self.names) {
+                    buf.extend_from_slice(&t);
+                    buf.push(b',');
+                    buf.extend_from_slice(name);
+                    num(buf, e.tension);
+                    num(buf, e.length);
+                    num(buf, e.strain);
+                    buf.push(b'\n');
                 }
             }
             Kind::Energy => {
-                self.num(s.t);
-                self.num(s.energy.kinetic);
-                self.num(s.energy.elastic);
-                self.num(s.energy.gravity);
-                self.num(s.work);
-                self.num(s.total());
+                buf.extend_from_slice(&t);
+                for x in [
+                    s.energy.kinetic,
+                    s.energy.elastic,
+                    s.energy.gravity,
+                    s.work,
+                    s.total(),
+                ] {
+                    num(buf, x);
+                }
                 if layout.has_momentum {
                     let m = s.momentum.unwrap_or_default();
                     for x in m.linear.into_iter().chain(m.angular) {
-                        self.num(x);
+                        num(buf, x);
                     }
                 }
-                self.end_row()?;
+                buf.push(b'\n');
             }
             Kind::Orbital => {
                 let f = body::frame(s);
-                for (p, name) in layout.point_names.iter().enumerate() {
-                    self.num(s.t);
-                    self.text(name);
+                for (p, name) in self.names.iter().enumerate() {
+                    buf.extend_from_slice(&t);
+                    buf.push(b',');
+                    buf.extend_from_slice(name);
                     for x in f.coords(body::point(s, p)) {
-                        self.num(x);
+                        num(buf, x);
                     }
-                    self.end_row()?;
+                    buf.push(b'\n');
                 }
             }
             Kind::Body => {
@@ -312,29 +303,30 @@ impl Table {
                     euler_deg: [f64::NAN; 3],
                     orbital_euler_deg: [f64::NAN; 3],
                 });
-                self.num(s.t);
+                buf.extend_from_slice(&t);
                 for x in b.position.into_iter().chain(b.velocity) {
-                    self.num(x);
+                    num(buf, x);
                 }
                 for x in a.quaternion {
-                    self.num(x);
+                    num(buf, x);
                 }
                 for x in a.euler_deg.into_iter().chain(b.angular_velocity) {
-                    self.num(x);
+                    num(buf, x);
                 }
                 for x in a.orbital_euler_deg {
-                    self.num(x);
+                    num(buf, x);
                 }
-                self.end_row()?;
+                buf.push(b'\n');
             }
             Kind::Libration => {
-                for (row, tether) in libration.iter().zip(&layout.tethers) {
-                    self.num(s.t);
-                    self.text(&tether.name);
+                for (row, name) in libration.iter().zip(&self.names) {
+                    buf.extend_from_slice(&t);
+                    buf.push(b',');
+                    buf.extend_from_slice(name);
                     for &x in row {
-                        self.num(x);
+                        num(buf, x);
                     }
-                    self.end_row()?;
+                    buf.push(b'\n');
                 }
             }
         }
