@@ -42,7 +42,7 @@ enum Command {
         /// `tros resume DIR`).
         #[arg(long)]
         checkpoint_every: Option<f64>,
-        /// Do not locate peaks inside the steps (20-30 % faster; the
+        /// Do not locate peaks inside the steps (15-40 % less work; the
         /// summary's max_tension is then the largest at the output samples).
         #[arg(long)]
         no_peaks: bool,

@@ -43,9 +43,8 @@ pub struct RunOptions {
     pub t_reached: Option<Arc<AtomicU64>>,
     /// Take a checkpoint every this many simulated seconds.
     pub checkpoint_every: Option<f64>,
-    /// Do not locate the peaks ([`crate::peaks`]): the run is then 20–30 %
-    /// faster, and the summary's `max_tension` is the largest at the
-    /// output samples.
+    /// Do not locate the peaks ([`crate::peaks`]): 15–40 % less work, and
+    /// the summary's `max_tension` is the largest at the output samples.
     pub no_peaks: bool,
 }
 
