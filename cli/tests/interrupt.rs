@@ -16,14 +16,16 @@ fn bundled(name: &str) -> PathBuf {
 }
 
 fn spawn_run(out: &Path, t_end: &str) -> Child {
-    tros()
-        .args([
-            "run",
-            bundled("falling-5kg").to_str().unwrap(),
-            "--no-plots",
-            "--quiet",
-        ])
-        .args(["--t-end", t_end, "--out", out.to_str().unwrap()])
+    spawn(out, t_end, false)
+}
+
+fn spawn(out: &Path, t_end: &str, plots: bool) -> Child {
+    let mut c = tros();
+    c.args(["run", bundled("falling-5kg").to_str().unwrap(), "--quiet"]);
+    if !plots {
+        c.arg("--no-plots");
+    }
+    c.args(["--t-end", t_end, "--out", out.to_str().unwrap()])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -145,10 +147,14 @@ fn sigint_then_resume_gives_the_bytes_of_an_uninterrupted_run() {
 fn a_second_signal_aborts_at_once_leaving_whole_rows() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    let child = spawn_run(&out, "2000");
+    // With plots: drawing them at the end takes long enough that the second
+    // signal, sent right after the first, finds the run still going.
+    let child = spawn(&out, "2000", true);
     // Long enough for rows to reach the files (flushed every 2 s).
     wait_started(tmp.path(), Duration::from_millis(2600));
     signal(&child, "-INT");
+    // Not at once: two SIGINTs pending together are delivered as one.
+    std::thread::sleep(Duration::from_millis(100));
     signal(&child, "-INT");
     let t0 = Instant::now();
     let o = child.wait_with_output().unwrap();
