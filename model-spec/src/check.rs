@@ -61,6 +61,13 @@ const SOLVER_KEYS: &[&str] = &[
 ];
 /// Most elements one tether may have.
 const MAX_ELEMENTS: i64 = 1_000_000;
+/// Largest magnitude of any number in a spec.
+const MAX_MAGNITUDE: f64 = 1e50;
+/// Smallest nonzero value of a quantity that must be positive (or
+/// non-negative): masses and lengths become divisors.
+const MIN_MAGNITUDE: f64 = 1e-50;
+/// Most output samples a run may have (`t_end / interval`).
+const MAX_OUTPUT_SAMPLES: f64 = 1e7;
 const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots"];
 
 /// Collects errors while reading one file.
@@ -274,6 +281,32 @@ impl<'t> Ctx<'t> {
                 item.span.clone(),
                 field,
                 format!("expected {}, found {found}", bound.describe()),
+            );
+            return None;
+        }
+        // Products and quotients of a few spec numbers are folded into
+        // constants of the kernels (masses inverted, EF / element length,
+        // μ m, ...), which must stay finite and nonzero.
+        if x.abs() > MAX_MAGNITUDE {
+            let found = self.found(item);
+            self.error(
+                item.span.clone(),
+                field,
+                format!("expected a number of magnitude at most {MAX_MAGNITUDE:e}, found {found}"),
+            );
+            return None;
+        }
+        if !matches!(bound, Bound::Any) && x != 0.0 && x < MIN_MAGNITUDE {
+            let found = self.found(item);
+            let zero = if matches!(bound, Bound::NonNegative) {
+                "0 or "
+            } else {
+                ""
+            };
+            self.error(
+                item.span.clone(),
+                field,
+                format!("expected {zero}a number of at least {MIN_MAGNITUDE:e}, found {found}"),
             );
             return None;
         }
@@ -1292,8 +1325,22 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             ),
             Some(t) => {
                 let interval = ctx.number(t, "interval", false, Bound::Positive);
-                let interval = if t.get("interval").is_some() {
-                    interval
+                let interval = if let Some(item) = t.get("interval") {
+                    match (interval, t_end) {
+                        (Some(dt), Some(te)) if te / dt > MAX_OUTPUT_SAMPLES => {
+                            let found = ctx.found(item);
+                            ctx.error(
+                                item.span.clone(),
+                                "output.interval",
+                                format!(
+                                    "expected at most {MAX_OUTPUT_SAMPLES:e} output samples, an interval of at least t_end / {MAX_OUTPUT_SAMPLES:e} = {:e} s, found {found}",
+                                    te / MAX_OUTPUT_SAMPLES
+                                ),
+                            );
+                            None
+                        }
+                        _ => interval,
+                    }
                 } else {
                     t_end.map(|te| te / 100.0)
                 };
@@ -1831,4 +1878,80 @@ fn expand(p: Parts) -> Option<System> {
         n_dof,
         n_coords,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    /// A pinned tether with a payload; `extra` is appended to `[solver]`.
+    fn spec(payload_mass: &str, extra: &str) -> String {
+        format!(
+            r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "ball"
+mass = {payload_mass}
+position = [1.0, 0.0]
+[[tether]]
+name = "rope"
+from = "pin"
+to = "ball"
+elements = 2
+rest_length = 1.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+{extra}
+"#
+        )
+    }
+
+    fn messages(text: &str) -> Vec<String> {
+        match crate::parse(text, "t.toml") {
+            Ok(_) => Vec::new(),
+            Err(e) => e.lines(),
+        }
+    }
+
+    #[test]
+    fn numbers_past_the_magnitude_limits_are_errors() {
+        assert!(messages(&spec("1e50", "")).is_empty());
+        assert!(messages(&spec("1e-50", "")).is_empty());
+        assert!(messages(&spec("0.0", "")).is_empty(), "0 is a mass");
+        assert_eq!(
+            messages(&spec("1e308", "")),
+            ["t.toml:9:8: node.ball.mass: expected a number of magnitude at most 1e50, found 1e308"]
+        );
+        assert_eq!(
+            messages(&spec("1e-300", "")),
+            ["t.toml:9:8: node.ball.mass: expected 0 or a number of at least 1e-50, found 1e-300"]
+        );
+        assert_eq!(
+            messages(&spec("1.0", "atol = 1e-51")),
+            ["t.toml:21:8: solver.atol: expected a number of at least 1e-50, found 1e-51"]
+        );
+        // Vectors have no lower limit (a tiny coordinate is not a divisor).
+        let tiny = spec("1.0", "").replace("[1.0, 0.0]", "[1.0, 1e-300]");
+        assert!(messages(&tiny).is_empty());
+        let huge = spec("1.0", "").replace("[1.0, 0.0]", "[1.0, -1e51]");
+        assert_eq!(
+            messages(&huge),
+            ["t.toml:10:18: node.ball.position[1]: expected a number of magnitude at most 1e50, found -1e51"]
+        );
+    }
+
+    #[test]
+    fn output_samples_are_bounded() {
+        let ok = spec("1.0", "[output]\ninterval = 1e-7");
+        assert!(messages(&ok).is_empty());
+        let bad = spec("1.0", "[output]\ninterval = 1e-8");
+        assert_eq!(
+            messages(&bad),
+            ["t.toml:22:12: output.interval: expected at most 1e7 output samples, an interval of at least t_end / 1e7 = 1e-7 s, found 1e-8"]
+        );
+    }
 }
