@@ -66,6 +66,9 @@ const MAX_MAGNITUDE: f64 = 1e50;
 /// Smallest nonzero value of a quantity that must be positive (or
 /// non-negative): masses and lengths become divisors.
 const MIN_MAGNITUDE: f64 = 1e-50;
+/// Largest m|c|² of a body relative to its smallest principal moment about
+/// its centre of mass (the digits its mass matrix about O loses).
+const MAX_BODY_OFFSET_RATIO: f64 = 1e12;
 /// Most output samples a run may have (`t_end / interval`).
 const MAX_OUTPUT_SAMPLES: f64 = 1e7;
 const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots"];
@@ -1410,7 +1413,37 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             ctx.error(model_head.clone(), "model", "the model has no degrees of freedom: expected at least one node or tether interior that is not fixed");
         }
     }
-    let _ = n_points;
+    // The body's mass matrix about its reference point O holds J_c + m|c|²
+    // terms, and inverting it takes the m|c|² back out: when that dwarfs
+    // the inertia about the centre of mass (tether mass lumped at the
+    // attachments included), the inverse is lost to rounding.
+    if let Some(b) = bodies.first() {
+        let lumps: Option<Vec<(f64, [f64; 3])>> = b
+            .attachments
+            .iter()
+            .enumerate()
+            .map(|(k, a)| Some((lumped[n_points + k]?, a.offset?)))
+            .collect();
+        if let (Some(m_b), Some(c_b), Some(j_b), Some(lumps)) =
+            (b.mass, b.centre_of_mass, b.inertia, lumps)
+        {
+            let (mass, c, jc) = body::with_lumps(m_b, c_b, j_b, &lumps);
+            let far = mass * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+            let smallest = body::eigenvalues(jc)[0];
+            if far.is_nan() || far > MAX_BODY_OFFSET_RATIO * smallest {
+                let head = b.head.clone();
+                let path = b.path.clone();
+                ctx.error(
+                    head,
+                    &path,
+                    format!(
+                        "the mass matrix about the reference point is singular to working precision: with the tether mass lumped at the attachments, m|c|² = {far:.3e} kg m² (mass {mass:.3e} kg, centre of mass {:.3e} m from the reference point) against a smallest principal moment of {smallest:.3e} kg m² about the centre of mass; expected at most {MAX_BODY_OFFSET_RATIO:e} times it (a reference point nearer the centre of mass, or lighter tethers)",
+                        (far / mass).sqrt()
+                    ),
+                );
+            }
+        }
+    }
 
     if !ctx.errors.is_empty() {
         return None;
@@ -1802,23 +1835,7 @@ fn expand(p: Parts) -> Option<System> {
                 _ => None,
             })
             .collect();
-        let mass = m_b + lumps.iter().map(|(m, _)| m).sum::<f64>();
-        let mut c = [0.0; 3];
-        for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
-            for i in 0..3 {
-                c[i] += m * x[i] / mass;
-            }
-        }
-        // Parallel axes: J_c' = J_c + m_B d(c_B − c) + Σ m_a d(p_a − c).
-        let mut inertia = j_b;
-        for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
-            let d = body::point_inertia(m, [x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
-            for i in 0..3 {
-                for k in 0..3 {
-                    inertia[i][k] += d[i][k];
-                }
-            }
-        }
+        let (mass, c, inertia) = body::with_lumps(m_b, c_b, j_b, &lumps);
         bodies.push(Body {
             name: b.name.as_ref()?.name.clone(),
             mass,
@@ -1953,5 +1970,22 @@ t_end = 1.0
             messages(&bad),
             ["t.toml:22:12: output.interval: expected at most 1e7 output samples, an interval of at least t_end / 1e7 = 1e-7 s, found 1e-8"]
         );
+    }
+
+    #[test]
+    fn a_body_whose_mass_matrix_about_its_reference_point_is_singular_is_an_error() {
+        let text = include_str!("../models/tethered-satellite-body-frame.toml");
+        assert!(messages(text).is_empty());
+        // The tether mass lumped at the boom tip outweighs the body by far:
+        // m|c|² (~4 m² × the lump) against 300 kg m².
+        let heavy = text.replace("density = 1440.0", "density = 1e30");
+        let m = messages(&heavy);
+        assert_eq!(m.len(), 1, "{m:?}");
+        assert!(
+            m[0].contains("body.sat: the mass matrix about the reference point is singular to working precision"),
+            "{m:?}"
+        );
+        let fine = text.replace("density = 1440.0", "density = 1e6");
+        assert!(messages(&fine).is_empty());
     }
 }

@@ -94,6 +94,9 @@ pub(super) enum Axes {
 
 pub(super) struct BodySpec {
     pub name: Option<Named>,
+    /// The entry's dotted path and header, for errors about the whole body.
+    pub path: String,
+    pub head: Range<usize>,
     /// Total mass of the body alone (kg).
     pub mass: Option<f64>,
     pub centre_of_mass: Option<[f64; 3]>,
@@ -246,6 +249,35 @@ pub(crate) fn point_inertia(m: f64, c: [f64; 3]) -> Mat3 {
     j
 }
 
+/// The mass properties of a body (mass `m_b`, centre of mass `c_b`,
+/// inertia `j_b` about it) with point masses `lumps` added at their
+/// offsets: the total mass, its centre of mass and the inertia about it.
+pub(crate) fn with_lumps(
+    m_b: f64,
+    c_b: [f64; 3],
+    j_b: Mat3,
+    lumps: &[(f64, [f64; 3])],
+) -> (f64, [f64; 3], Mat3) {
+    let mass = m_b + lumps.iter().map(|(m, _)| m).sum::<f64>();
+    let mut c = [0.0; 3];
+    for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
+        for i in 0..3 {
+            c[i] += m * x[i] / mass;
+        }
+    }
+    // Parallel axes: J_c' = J_c + m_B d(c_B − c) + Σ m_a d(p_a − c).
+    let mut inertia = j_b;
+    for (m, x) in std::iter::once((m_b, c_b)).chain(lumps.iter().copied()) {
+        let d = point_inertia(m, [x[0] - c[0], x[1] - c[1], x[2] - c[2]]);
+        for i in 0..3 {
+            for k in 0..3 {
+                inertia[i][k] += d[i][k];
+            }
+        }
+    }
+    (mass, c, inertia)
+}
+
 /// Reads the `i`-th `[[body]]` entry. `gravity` is the model's (`None` when
 /// it was wrong).
 pub(super) fn read_body(
@@ -255,7 +287,7 @@ pub(super) fn read_body(
     gravity: &Option<Gravity>,
 ) -> Option<BodySpec> {
     let (name, path) = entry_name(ctx, item, "body", i, BODY_KEYS)?;
-    let t = tbl(item, path);
+    let t = tbl(item, path.clone());
     let head = ctx.head(&item.span);
     let mass = ctx.number(&t, "mass", true, Bound::Positive);
 
@@ -540,6 +572,8 @@ pub(super) fn read_body(
     };
     Some(BodySpec {
         name,
+        path,
+        head,
         mass,
         centre_of_mass,
         inertia,
