@@ -6,7 +6,7 @@
 //! `Option`s for values that were missing or wrong; the expansion runs only
 //! when the whole file is valid.
 
-use crate::error::{line_column, SpecError};
+use crate::error::{Lines, SpecError};
 use crate::system::*;
 use crate::tree::{Item, Key, Value};
 use std::collections::HashMap;
@@ -73,11 +73,17 @@ const MAX_BODY_OFFSET_RATIO: f64 = 1e12;
 const MAX_OUTPUT_SAMPLES: f64 = 1e7;
 const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots"];
 
+/// Most errors listed for one file; the rest are counted.
+const MAX_ERRORS: usize = 1000;
+
 /// Collects errors while reading one file.
 pub(crate) struct Ctx<'t> {
     file: &'t str,
     text: &'t str,
+    lines: Lines,
     pub errors: Vec<SpecError>,
+    /// Errors found after the first `MAX_ERRORS`.
+    unlisted: usize,
 }
 
 /// A table being read: its entries, span and dotted path.
@@ -149,17 +155,40 @@ impl<'t> Ctx<'t> {
         Ctx {
             file,
             text,
+            lines: Lines::new(text),
             errors: Vec::new(),
+            unlisted: 0,
         }
     }
 
     pub(crate) fn error(&mut self, span: Range<usize>, field: &str, message: impl Into<String>) {
+        if self.errors.len() >= MAX_ERRORS {
+            self.unlisted += 1;
+            return;
+        }
+        self.push(span, field, message.into());
+    }
+
+    /// The errors, the last one saying how many more were found and not listed.
+    pub(crate) fn into_errors(mut self) -> Vec<SpecError> {
+        if self.unlisted > 0 {
+            let end = self.text.len();
+            let message = format!(
+                "{} more errors, not listed (only the first {MAX_ERRORS} are)",
+                self.unlisted
+            );
+            self.push(end..end, "file", message);
+        }
+        self.errors
+    }
+
+    fn push(&mut self, span: Range<usize>, field: &str, message: String) {
         let offset = span.start.min(self.text.len());
         let len = span
             .end
             .saturating_sub(span.start)
             .min(self.text.len() - offset);
-        let (line, column) = line_column(self.text, offset);
+        let (line, column) = self.lines.line_column(self.text, offset);
         self.errors.push(SpecError {
             file: self.file.to_string(),
             line,
@@ -167,7 +196,7 @@ impl<'t> Ctx<'t> {
             offset,
             len,
             field: field.to_string(),
-            message: message.into(),
+            message,
         });
     }
 
@@ -845,7 +874,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             ctx.error(n.span.clone(), &format!("{kind}.{}.name", n.name), msg);
             false
         } else {
-            let (line, _) = line_column(ctx.text, n.span.start);
+            let (line, _) = ctx.lines.line_column(ctx.text, n.span.start);
             seen.insert(n.name.clone(), (kind, line));
             true
         }
@@ -1970,6 +1999,31 @@ t_end = 1.0
             messages(&bad),
             ["t.toml:22:12: output.interval: expected at most 1e7 output samples, an interval of at least t_end / 1e7 = 1e-7 s, found 1e-8"]
         );
+    }
+
+    #[test]
+    fn a_flood_of_errors_is_listed_up_to_a_limit_and_renders() {
+        // 20000 errors on one line: the line index keeps this fast, the
+        // list stops at MAX_ERRORS, and labels far into the line (past
+        // miette's u16 padding widths) are not drawn.
+        let held: Vec<&str> = vec!["1"; 20_000];
+        let text = spec("1.0", "").replace(
+            "[solver]",
+            &format!(
+                "[initial]\nstate = \"static\"\nheld = [{}]\n[solver]",
+                held.join(", ")
+            ),
+        );
+        let e = crate::parse(&text, "t.toml").unwrap_err();
+        assert_eq!(e.errors.len(), super::MAX_ERRORS + 1);
+        let last = e.errors.last().unwrap();
+        assert_eq!(
+            last.message,
+            "19000 more errors, not listed (only the first 1000 are)"
+        );
+        assert_eq!(e.errors[999].column, 9 + 999 * 3);
+        let rendered = format!("{:?}", miette::Report::new(e));
+        assert!(rendered.contains("initial.held[0]: expected a string, found 1"));
     }
 
     #[test]

@@ -81,21 +81,61 @@ impl miette::Diagnostic for SpecErrors {
     }
 
     fn labels(&self) -> Option<Box<dyn Iterator<Item = miette::LabeledSpan> + '_>> {
-        Some(Box::new(self.errors.iter().map(|e| {
-            miette::LabeledSpan::new(Some(format!("{}: {}", e.field, e.message)), e.offset, e.len)
-        })))
+        // Every error is in the message; the labels point at the first ones
+        // in the source. miette pads labels with `{:width$}`, whose width
+        // must fit in a u16: a label far into a long line would panic.
+        Some(Box::new(
+            self.errors
+                .iter()
+                .filter(|e| e.column <= MAX_LABEL_COLUMN)
+                .take(MAX_LABELS)
+                .map(|e| {
+                    miette::LabeledSpan::new(
+                        Some(format!("{}: {}", e.field, e.message)),
+                        e.offset,
+                        e.len,
+                    )
+                }),
+        ))
     }
 }
 
-/// 1-based line and column (in characters) of byte `offset` in `text`.
-pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
+/// Most errors drawn in the source by the miette report.
+const MAX_LABELS: usize = 100;
+/// Labels further into their line than this (in characters) are not drawn.
+const MAX_LABEL_COLUMN: usize = 10_000;
+
+/// Where the lines of a text start, for line and column numbers of byte
+/// offsets without rescanning the text for each.
+#[derive(Debug, Clone)]
+pub(crate) struct Lines {
+    starts: Vec<usize>,
+}
+
+impl Lines {
+    pub(crate) fn new(text: &str) -> Self {
+        let starts = std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect();
+        Lines { starts }
     }
-    let before = &text[..offset];
-    let line = before.matches('\n').count() + 1;
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    let column = text[line_start..offset].chars().count() + 1;
-    (line, column)
+
+    /// 1-based line and column (in characters) of byte `offset` in `text`
+    /// (the text this index was built from).
+    pub(crate) fn line_column(&self, text: &str, offset: usize) -> (usize, usize) {
+        let mut offset = offset.min(text.len());
+        while !text.is_char_boundary(offset) {
+            offset -= 1;
+        }
+        // The last line starting at or before `offset`.
+        let line = self.starts.partition_point(|&s| s <= offset);
+        let line_start = self.starts[line - 1];
+        let before = &text[line_start..offset];
+        let column = if before.is_ascii() {
+            before.len()
+        } else {
+            before.chars().count()
+        } + 1;
+        (line, column)
+    }
 }

@@ -27,7 +27,7 @@ pub fn load(path: &Path) -> Result<System, SpecErrors> {
         Err(e) => {
             let mut ctx = check::Ctx::new(&file, "");
             ctx.error(0..0, "file", format!("cannot read the spec: {e}"));
-            Err(errors(&file, "", ctx.errors))
+            Err(errors(&file, "", ctx.into_errors()))
         }
     }
 }
@@ -45,13 +45,13 @@ pub fn parse(text: &str, file_name: &str) -> Result<System, SpecErrors> {
                 "toml",
                 format!("invalid TOML: {message}"),
             );
-            return Err(errors(file_name, text, ctx.errors));
+            return Err(errors(file_name, text, ctx.into_errors()));
         }
     };
     let system = check::build(&mut ctx, &root, file_name, text);
     match system {
         Some(system) if ctx.errors.is_empty() => Ok(system),
-        _ => Err(errors(file_name, text, ctx.errors)),
+        _ => Err(errors(file_name, text, ctx.into_errors())),
     }
 }
 
