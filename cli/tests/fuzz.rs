@@ -64,6 +64,9 @@ const KNOWN_RUNTIME_ISSUES: &[u64] = &[
     // locates: 1000 / 2000 / 4000 elements take 0.9 / 3.9 / 11.5 s, with
     // --no-peaks 0.14 / 0.23 / 0.41 s).
     0x4c4b5f, 0x4c4e25, 0x4c6939, 0x4c9213,
+    // The same in campaign seed 0x5b8d80 (20,000 cases): 30 s and 23 s, with
+    // --no-peaks 0.7 s.
+    0x5b980d, 0x5bc769,
 ];
 
 // ---------------------------------------------------------------------------
