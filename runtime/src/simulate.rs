@@ -270,6 +270,8 @@ pub struct OutputGrid {
     /// 0: t = 0 next; 1: grid and extras; 2: t_end next; 3: done.
     phase: u8,
     last: Option<f64>,
+    /// The next time, already generated (so that peeking costs nothing).
+    head: Option<f64>,
 }
 
 impl OutputGrid {
@@ -327,7 +329,7 @@ impl OutputGrid {
         }
         replaced.sort_by_key(|r| r.0);
         extra.sort_by(f64::total_cmp);
-        OutputGrid {
+        let mut grid = OutputGrid {
             dt,
             t_end,
             n,
@@ -338,7 +340,10 @@ impl OutputGrid {
             replaced_next: 0,
             phase: 0,
             last: None,
-        }
+            head: None,
+        };
+        grid.head = grid.generate();
+        grid
     }
 
     fn grid_time(&self, k: u64) -> f64 {
@@ -355,13 +360,22 @@ impl OutputGrid {
 
     /// The next time without consuming it.
     pub fn peek(&self) -> Option<f64> {
-        self.clone().next()
+        self.head
     }
 }
 
 impl Iterator for OutputGrid {
     type Item = f64;
     fn next(&mut self) -> Option<f64> {
+        let t = self.head?;
+        self.head = self.generate();
+        Some(t)
+    }
+}
+
+impl OutputGrid {
+    /// The time after the last one generated.
+    fn generate(&mut self) -> Option<f64> {
         loop {
             let t = match self.phase {
                 0 => {

@@ -313,6 +313,8 @@ pub struct RunWriter {
     attitude: body::AttitudeTrack,
     libration: Option<body::LibrationTrack>,
     libration_rows: Vec<[f64; 3]>,
+    /// The current sample's time as the tables write it.
+    time_cell: Vec<u8>,
     plot: PlotSamples,
     /// Shape times not yet met (ascending): the samples there are kept for
     /// the plots.
@@ -347,6 +349,7 @@ impl RunWriter {
             attitude: Default::default(),
             libration: None,
             libration_rows: Vec::new(),
+            time_cell: Vec::new(),
             plot: PlotSamples::default(),
             shape_times,
             last_flush: Instant::now(),
@@ -383,6 +386,7 @@ impl RunWriter {
             attitude: state.attitude,
             libration: state.libration,
             libration_rows: Vec::new(),
+            time_cell: Vec::new(),
             plot: state.plot,
             shape_times: state.shape_times,
             last_flush: Instant::now(),
@@ -441,8 +445,16 @@ impl RunWriter {
         if let Some(track) = &mut self.libration {
             self.libration_rows.extend_from_slice(track.next(s));
         }
+        self.time_cell.clear();
+        tables::push_f64(&mut self.time_cell, s.t);
         for t in &mut self.tables {
-            t.write_sample(layout, s, attitude.as_ref(), &self.libration_rows)?;
+            t.write_sample(
+                layout,
+                s,
+                &self.time_cell,
+                attitude.as_ref(),
+                &self.libration_rows,
+            )?;
         }
         self.summary.feed(s, &self.libration_rows);
         let mut shape = false;

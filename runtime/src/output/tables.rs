@@ -225,15 +225,16 @@ impl Table {
     }
 
     /// The rows of one sample.
+    /// `t` is the sample's time as the tables write it (formatted once for
+    /// every table and row).
     pub(crate) fn write_sample(
         &mut self,
         layout: &Layout,
         s: &Sample,
+        t: &[u8],
         attitude: Option<&Attitude>,
         libration: &[[f64; 3]],
     ) -> Result<(), OutputError> {
-        let mut t = Vec::with_capacity(24);
-        push_f64(&mut t, s.t);
         let buf = &mut self.buf;
         let num = |buf: &mut Vec<u8>, x: f64| {
             buf.push(b',');
@@ -243,7 +244,7 @@ impl Table {
             Kind::Nodes => {
                 let d = layout.dimensions;
                 for (p, name) in self.names.iter().enumerate() {
-                    buf.extend_from_slice(&t);
+                    buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
                     for xs in [&s.positions, &s.velocities] {
@@ -256,7 +257,7 @@ impl Table {
             }
             Kind::Elements => {
                 for (e, name) in s.elements.iter().zip(&self.names) {
-                    buf.extend_from_slice(&t);
+                    buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
                     num(buf, e.tension);
@@ -266,7 +267,7 @@ impl Table {
                 }
             }
             Kind::Energy => {
-                buf.extend_from_slice(&t);
+                buf.extend_from_slice(t);
                 for x in [
                     s.energy.kinetic,
                     s.energy.elastic,
@@ -287,7 +288,7 @@ impl Table {
             Kind::Orbital => {
                 let f = body::frame(s);
                 for (p, name) in self.names.iter().enumerate() {
-                    buf.extend_from_slice(&t);
+                    buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
                     for x in f.coords(body::point(s, p)) {
@@ -303,7 +304,7 @@ impl Table {
                     euler_deg: [f64::NAN; 3],
                     orbital_euler_deg: [f64::NAN; 3],
                 });
-                buf.extend_from_slice(&t);
+                buf.extend_from_slice(t);
                 for x in b.position.into_iter().chain(b.velocity) {
                     num(buf, x);
                 }
@@ -320,7 +321,7 @@ impl Table {
             }
             Kind::Libration => {
                 for (row, name) in libration.iter().zip(&self.names) {
-                    buf.extend_from_slice(&t);
+                    buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
                     for &x in row {
