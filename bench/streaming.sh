@@ -4,6 +4,9 @@
 #   bench/streaming.sh OLD_TROS [N]
 # OLD_TROS: a tros binary of the build to compare with (e.g. one built from
 # the commit before the stepper). Writes into target/bench-streaming/.
+# WALL_ONLY=1 skips the RSS table (its 10,000 s run takes minutes).
+# The new build runs twice per round: with --no-peaks (the same work as the
+# old binary) and as shipped (true peaks located on every step).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 old=$1; n=${2:-5}
@@ -18,15 +21,19 @@ wall() { # binary spec [flags]: wall seconds of one run
   echo "$(date +%s.%N) - $t0" | bc
 }
 echo "## wall time, medians of $n interleaved runs (s)"
-echo "| spec | old | new | new/old |"
-echo "|---|---|---|---|"
+echo "| spec | old | new --no-peaks | new | (new --no-peaks)/old | new/old |"
+echo "|---|---|---|---|---|---|"
+median() { printf '%s\n' "$@" | sort -g | sed -n "$(( (n+1)/2 ))p"; }
 for s in model-spec/models/*.toml; do
-  os=(); ns=()
-  for i in $(seq "$n"); do os+=("$(wall "$old" "$s")"); ns+=("$(wall "$new" "$s")"); done
-  mo=$(printf '%s\n' "${os[@]}" | sort -g | sed -n "$(( (n+1)/2 ))p")
-  mn=$(printf '%s\n' "${ns[@]}" | sort -g | sed -n "$(( (n+1)/2 ))p")
-  printf '| %s | %.3f | %.3f | %.3f |\n' "$(basename "$s" .toml)" "$mo" "$mn" "$(echo "$mn / $mo" | bc -l)"
+  os=(); ms=(); ns=()
+  for i in $(seq "$n"); do
+    os+=("$(wall "$old" "$s")"); ms+=("$(wall "$new" "$s" --no-peaks)"); ns+=("$(wall "$new" "$s")")
+  done
+  mo=$(median "${os[@]}"); mm=$(median "${ms[@]}"); mn=$(median "${ns[@]}")
+  printf '| %s | %.3f | %.3f | %.3f | %.3f | %.3f |\n' "$(basename "$s" .toml)" "$mo" "$mm" "$mn" \
+    "$(echo "$mm / $mo" | bc -l)" "$(echo "$mn / $mo" | bc -l)"
 done
+if [ -n "${WALL_ONLY:-}" ]; then exit 0; fi
 echo
 echo "## peak RSS against run length (falling-5kg, interval 0.01 s, plots on)"
 echo "| t_end (s) | node rows | tables (MB) | new RSS (MB) | old RSS (MB) |"
