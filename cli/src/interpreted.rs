@@ -3,7 +3,7 @@
 //! semantics of the generated kernels.
 
 use tros_codegen::{BodyInterpreter, Interpreter};
-use tros_runtime::{BodyState, ElementState, Energy, Model, Momentum, Triplets};
+use tros_runtime::{BodyState, ElementState, Energy, ExitState, Model, Momentum, Triplets};
 use tros_spec::System;
 
 /// A model evaluated by interpreting its symbolic kernels.
@@ -122,14 +122,33 @@ impl Model for InterpretedModel {
     }
     fn n_coords(&self) -> usize {
         match &self.interp {
-            Kernels::Points(k) => k.n_dof(),
+            Kernels::Points(k) => k.n_coords(),
             Kernels::Body(k) => k.n_coords(),
         }
     }
     fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
         match &self.interp {
-            Kernels::Points(_) => qdot.copy_from_slice(v),
+            // l₁ and W_dep of a deployer (after v's length) move by the
+            // deployer law, which the runtime applies.
+            Kernels::Points(_) => {
+                let n = v.len();
+                qdot[..n].copy_from_slice(v);
+                qdot[n..].fill(0.0);
+            }
             Kernels::Body(k) => k.coordinate_rates(q, v, qdot),
+        }
+    }
+    fn exit_state(&self, q: &[f64]) -> Option<ExitState> {
+        match &self.interp {
+            Kernels::Points(k) => k.exit_state(q).map(|(x, node)| ExitState {
+                tension: x[0],
+                length: x[1],
+                strain: x[2],
+                rest_length: q[q.len() - 2],
+                energy_rate: x[3],
+                node,
+            }),
+            Kernels::Body(_) => None,
         }
     }
     fn momentum(&self, q: &[f64], v: &[f64]) -> Option<Momentum> {

@@ -750,6 +750,7 @@ fn node_kernels(
                 point: pi,
                 dof: p.dof_offset,
                 count: 1,
+                deployed: None,
             }),
         }
     }

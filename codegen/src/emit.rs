@@ -262,6 +262,38 @@ fn advance(base: TokenStream, step: usize) -> TokenStream {
     }
 }
 
+/// The instance count of a run: its literal count, or for a run along a
+/// deploying tether the part of it that exists, from `nd` (the deployed
+/// node count each method reads from the state first: [`deployed_nodes`]).
+pub(crate) fn run_count(count: usize, deployed: Option<isize>) -> TokenStream {
+    let cap = usize_lit(count);
+    match deployed {
+        None => quote!(#cap),
+        Some(0) => quote!(nd.min(#cap)),
+        Some(off) if off < 0 => {
+            let o = usize_lit(off.unsigned_abs());
+            quote!(nd.saturating_sub(#o).min(#cap))
+        }
+        Some(off) => {
+            let o = usize_lit(off as usize);
+            quote!((nd + #o).min(#cap))
+        }
+    }
+}
+
+/// `let nd = …;`: the deployed node count of a model with a deploying
+/// tether, from the length of `q` (`[fixed dofs, nodes 1 … n, l₁, W]`).
+pub(crate) fn deployed_nodes(ir: &ModelIr) -> TokenStream {
+    match &ir.deploy {
+        None => TokenStream::new(),
+        Some(d) => {
+            let base = usize_lit(d.first_dof + 2);
+            let dim = usize_lit(ir.dimensions);
+            quote!(let nd = (q.len() - #base) / #dim;)
+        }
+    }
+}
+
 /// Global dof of local coordinate `i` of an element.
 fn element_dof(k: &ElementKernel, i: usize) -> TokenStream {
     if i < k.n_a {
@@ -303,7 +335,11 @@ pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> 
             usize_lit(r.element),
             usize_lit(r.event),
         );
-        if r.count == 1 {
+        if r.is_dynamic() {
+            let n = run_count(r.count, r.deployed);
+            let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), false);
+            quote!(for k in 0..#n { #bd #body })
+        } else if r.count == 1 {
             let bd = bindings(quote!(#a), quote!(#b), quote!(#e), quote!(#ev), true);
             quote!({ #bd #body })
         } else {
@@ -318,7 +354,7 @@ pub(crate) fn element_loop(k: &ElementKernel, need: Need, body: TokenStream) -> 
                 usize_lit(r.dof_b),
                 usize_lit(r.element),
                 usize_lit(r.event),
-                usize_lit(r.count),
+                run_count(r.count, r.deployed),
             );
             quote!((#a, #b, #e, #ev, #n))
         });
@@ -478,9 +514,20 @@ pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> 
         #after
     };
     let rows = k.runs.iter().map(|r| {
-        let (a, b, n) = (usize_lit(r.dof_a), usize_lit(r.dof_b), usize_lit(r.count));
+        let (a, b, n) = (
+            usize_lit(r.dof_a),
+            usize_lit(r.dof_b),
+            run_count(r.count, r.deployed),
+        );
         quote!((#a, #b, #n))
     });
+    // A run along a deploying tether may be empty; the last b end is only
+    // written after at least one element.
+    let run = if k.runs.iter().any(|r| r.is_dynamic()) {
+        quote!(if n > 0 { #run })
+    } else {
+        run
+    };
     Some(if k.runs.len() == 1 {
         let row = rows.into_iter().next().expect("one run");
         quote!({
@@ -529,7 +576,11 @@ pub(crate) fn point_loop(
     if runs.len() == 1 {
         let r = runs[0];
         let (d, p) = (usize_lit(r.dof), usize_lit(r.point));
-        if r.count == 1 {
+        if r.is_dynamic() {
+            let n = run_count(r.count, r.deployed);
+            let bd = bindings(quote!(#d), quote!(#p), false);
+            quote!(for k in 0..#n { #bd #body })
+        } else if r.count == 1 {
             let bd = bindings(quote!(#d), quote!(#p), true);
             quote!({ #bd #body })
         } else {
@@ -539,7 +590,11 @@ pub(crate) fn point_loop(
         }
     } else {
         let rows = runs.iter().map(|r| {
-            let (d, p, n) = (usize_lit(r.dof), usize_lit(r.point), usize_lit(r.count));
+            let (d, p, n) = (
+                usize_lit(r.dof),
+                usize_lit(r.point),
+                run_count(r.count, r.deployed),
+            );
             quote!((#d, #p, #n))
         });
         let bd = bindings(quote!(d0), quote!(p0), false);
@@ -654,10 +709,17 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     let cover = ir.loads_cover_dofs();
     // Without the fill, a reslice still proves `f`'s length once, so the
     // indexing below needs no bounds check each (it is ~1.6× slower without).
+    let n_dof_now = match &ir.deploy {
+        None => quote!(#n_dof),
+        Some(d) => {
+            let (base, dl) = (usize_lit(d.first_dof), usize_lit(ir.dimensions));
+            quote!(#base + nd * #dl)
+        }
+    };
     let fill = if cover {
-        quote!(let f = &mut f[..#n_dof];)
+        quote!(let f = &mut f[..#n_dof_now];)
     } else {
-        quote!(f[..#n_dof].fill(0.0);)
+        quote!(f[..#n_dof_now].fill(0.0);)
     };
     let pt_loads = for_points(ir, false, |k| {
         if !k.constant_force(g) {
@@ -728,7 +790,7 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
     let has_kinetic = ir.points.iter().any(|k| not_zero(k.kinetic));
     let has_gravity = ir.points.iter().any(|k| not_zero(k.gravity));
     let has_external = ir.points.iter().any(|k| not_zero(k.external));
-    let has_elastic = ir.elements.iter().any(|k| not_zero(k.energy));
+    let has_elastic = ir.elements.iter().any(|k| not_zero(k.energy)) || ir.deploy.is_some();
     let decl = |name: &str, has: bool| {
         let id = format_ident!("{}", name);
         if has {
@@ -806,6 +868,13 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
                     },
                     quote!(#(#stmts)* g[ev] = #x;),
                 ));
+                // Elements not deployed yet: a constant "taut", so no sign
+                // change is ever seen for them.
+                for r in k.runs.iter().filter(|r| r.is_dynamic()) {
+                    let (ev0, cap) = (usize_lit(r.event), usize_lit(r.count));
+                    let n = run_count(r.count, r.deployed);
+                    code.extend(quote!(for k in #n..#cap { g[#ev0 + k] = 1.0; }));
+                }
             }
         }
         code
@@ -855,6 +924,16 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
             .collect()
     });
 
+    let exit = crate::emit_deploy::exit_code(ir);
+    let (ex_forces, ex_jac, ex_energy, ex_states, ex_events, ex_methods) = (
+        &exit.forces,
+        &exit.jacobian,
+        &exit.energy,
+        &exit.states,
+        &exit.events,
+        &exit.methods,
+    );
+    let nd = deployed_nodes(ir);
     let [kd, ed, gd, xd] = &energy_decls;
     quote! {
         /// Kernels of the model, generated by tros-codegen.
@@ -870,33 +949,45 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
             fn n_elements(&self) -> usize { #n_elements }
             fn n_events(&self) -> usize { #n_events }
             fn forces(&self, q: &[f64], f: &mut [f64]) {
+                #nd
                 #fill
                 #pt_loads
                 #el_forces
+                #ex_forces
                 #pt_forces
             }
             fn accelerations(&self, q: &[f64], v: &[f64], acc: &mut [f64]) {
+                #nd
                 <Self as ::tros_runtime::Model>::forces(self, q, acc);
                 #pt_acc
             }
             fn jacobian(&self, q: &[f64], jac: &mut ::tros_runtime::Triplets) {
+                #nd
                 #el_jac
+                #ex_jac
                 #pt_jac
             }
             fn mass_matrix(&self, q: &[f64], m: &mut ::tros_runtime::Triplets) {
+                #nd
                 #pt_mass
             }
             fn energy(&self, q: &[f64], v: &[f64]) -> ::tros_runtime::Energy {
+                #nd
                 #kd #ed #gd #xd
                 #el_energy
+                #ex_energy
                 #pt_energy
                 ::tros_runtime::Energy { kinetic, elastic, gravity, external }
             }
             fn element_states(&self, q: &[f64], out: &mut [::tros_runtime::ElementState]) {
+                #nd
                 #el_states
+                #ex_states
             }
             fn events(&self, q: &[f64], g: &mut [f64]) {
+                #nd
                 #el_events
+                #ex_events
             }
             fn event_element(&self, k: usize) -> usize {
                 match k {
@@ -905,11 +996,14 @@ pub fn emit_tokens(ir: &ModelIr) -> TokenStream {
                 }
             }
             fn positions(&self, q: &[f64], out: &mut [f64]) {
+                #nd
                 #pt_positions
             }
             fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+                #nd
                 #pt_velocities
             }
+            #ex_methods
         }
     }
 }

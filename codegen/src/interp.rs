@@ -12,7 +12,7 @@ use std::sync::Mutex;
 use tros_spec::System;
 
 use crate::ir::{ExprId, Graph, Node};
-use crate::lower::{compile, ElementRun, ModelIr, PointRun};
+use crate::lower::{compile, DeployIr, ElementRun, ModelIr, PointRun};
 use crate::tape::{Tape, BLOCK};
 
 /// Entries of a row-major `n×n` block that are not the constant zero:
@@ -129,6 +129,63 @@ struct Scratch {
     forces: Vec<f64>,
 }
 
+/// The exit element of a deploying tether: its tapes read the node's
+/// coordinates (locals `0 … dim−1`) and `l₁` (local `dim`).
+struct ExitTapes {
+    force: KTape,
+    jacobian: KTape,
+    jacobian_at: Vec<(usize, usize)>,
+    states: KTape,
+    energy: KTape,
+    event: Option<KTape>,
+    /// tension, length, strain, ∂U₁/∂l₁.
+    exit_state: KTape,
+    first_dof: usize,
+    far_dof: usize,
+    exit_element: usize,
+    exit_event: Option<usize>,
+}
+
+impl ExitTapes {
+    fn new(g: &Graph, d: &DeployIr, dim: usize) -> Self {
+        let k = &d.exit;
+        let syms: Vec<u32> = k.coords.iter().map(|&c| sym_number(g, c)).collect();
+        let local_of = |s: u32| {
+            syms.iter()
+                .position(|&x| x == s)
+                .expect("exit input is a coordinate or l1")
+        };
+        let jac = nonzero_block(&k.eval_jacobian, dim);
+        let jac_exprs: Vec<ExprId> = jac.iter().map(|e| e.2).collect();
+        ExitTapes {
+            force: KTape::new(g, &k.eval_force, &local_of),
+            jacobian: KTape::new(g, &jac_exprs, &local_of),
+            jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
+            states: KTape::new(g, &[k.tension, k.length, k.strain], &local_of),
+            energy: KTape::new(g, &[k.energy], &local_of),
+            event: k.event.map(|e| KTape::new(g, &[e], &local_of)),
+            exit_state: KTape::new(
+                g,
+                &[k.tension, k.length, k.strain, k.energy_rate],
+                &local_of,
+            ),
+            first_dof: d.first_dof,
+            far_dof: d.far_dof,
+            exit_element: d.exit_element,
+            exit_event: d.exit_event,
+        }
+    }
+}
+
+/// Instances of `count` that exist with `nd` deployed nodes (as the emitted
+/// `run_count`).
+fn live(count: usize, deployed: Option<isize>, nd: usize) -> usize {
+    match deployed {
+        None => count,
+        Some(off) => (nd as isize + off).clamp(0, count as isize) as usize,
+    }
+}
+
 /// Numerical evaluation of a system's kernels.
 pub struct Interpreter {
     name: String,
@@ -142,6 +199,7 @@ pub struct Interpreter {
     loads_cover_dofs: bool,
     elements: Vec<ElementTapes>,
     points: Vec<PointTapes>,
+    exit: Option<ExitTapes>,
     scratch: Mutex<Scratch>,
 }
 
@@ -234,6 +292,10 @@ impl Interpreter {
             loads_cover_dofs: ir.loads_cover_dofs(),
             elements,
             points,
+            exit: ir
+                .deploy
+                .as_ref()
+                .map(|d| ExitTapes::new(g, d, ir.dimensions)),
             scratch: Mutex::new(Scratch {
                 slots: Vec::new(),
                 forces: Vec::new(),
@@ -267,6 +329,75 @@ impl Interpreter {
         self.event_elements[k]
     }
 
+    /// Deployed material nodes `n` read from the length of `q`
+    /// (`[fixed dofs, nodes 1 … n, l₁, W]`); 0 without a deployer.
+    fn deployed_nodes(&self, q: &[f64]) -> usize {
+        match &self.exit {
+            Some(x) => (q.len() - x.first_dof - 2) / self.dimensions,
+            None => 0,
+        }
+    }
+
+    /// Length of `q`: [`Self::n_dof`] plus `l₁` and `W_dep` with a deployer.
+    pub fn n_coords(&self) -> usize {
+        self.n_dof + if self.exit.is_some() { 2 } else { 0 }
+    }
+
+    /// Current dofs (the deployed nodes' included).
+    fn dofs_now(&self, q: &[f64]) -> usize {
+        match &self.exit {
+            Some(x) => x.first_dof + self.deployed_nodes(q) * self.dimensions,
+            None => self.n_dof,
+        }
+    }
+
+    /// Evaluate an exit tape at `q`; `sink(outputs, a)` with `a` the dof of
+    /// the exit element's node.
+    fn exit_eval(
+        &self,
+        slots: &mut Vec<f64>,
+        q: &[f64],
+        pick: impl Fn(&ExitTapes) -> Option<&KTape>,
+        sink: impl FnOnce(&dyn Fn(usize) -> f64, usize),
+    ) {
+        let Some(x) = &self.exit else { return };
+        let Some(kt) = pick(x) else { return };
+        let nd = self.deployed_nodes(q);
+        let a = if nd > 0 {
+            x.first_dof + (nd - 1) * self.dimensions
+        } else {
+            x.far_dof
+        };
+        let dim = self.dimensions;
+        let l1 = q[q.len() - 2];
+        kt.tape.eval_block(1, slots, |i, _| {
+            let local = kt.locals[i];
+            if local == dim {
+                l1
+            } else {
+                q[a + local]
+            }
+        });
+        let s: &[f64] = slots;
+        sink(&|o| kt.tape.block_output(s, o, 0), a);
+    }
+
+    /// The exit element's `[tension, length, strain, ∂U₁/∂l₁]` and the
+    /// deployed node count, for a model with a deployer.
+    pub fn exit_state(&self, q: &[f64]) -> Option<([f64; 4], usize)> {
+        self.exit.as_ref()?;
+        let mut out = [0.0; 4];
+        self.with_scratch(|s| {
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| Some(&x.exit_state),
+                |o, _| out = [o(0), o(1), o(2), o(3)],
+            );
+        });
+        Some((out, self.deployed_nodes(q)))
+    }
+
     /// Run `f` with the scratch buffers (fresh ones if another thread holds
     /// them).
     fn with_scratch<R>(&self, f: impl FnOnce(&mut Scratch) -> R) -> R {
@@ -288,12 +419,14 @@ impl Interpreter {
         pick: impl Fn(&'a ElementTapes) -> Option<&'a KTape>,
         mut sink: impl FnMut(&ElementTapes, &dyn Fn(usize) -> f64, ElementAt),
     ) {
+        let nd = self.deployed_nodes(q);
         for t in &self.elements {
             let Some(kt) = pick(t) else { continue };
             for r in &t.runs {
+                let count = live(r.count, r.deployed, nd);
                 let mut start = 0;
-                while start < r.count {
-                    let n = (r.count - start).min(BLOCK);
+                while start < count {
+                    let n = (count - start).min(BLOCK);
                     kt.tape.eval_block(n, slots, |i, lane| {
                         let at = ElementAt::new(t, r, start + lane);
                         q[at.dof(t, kt.locals[i])]
@@ -317,12 +450,14 @@ impl Interpreter {
         pick: impl Fn(&'a PointTapes) -> Option<&'a KTape>,
         mut sink: impl FnMut(&PointTapes, &dyn Fn(usize) -> f64, usize, usize),
     ) {
+        let nd = self.deployed_nodes(src.q);
         for t in &self.points {
             let Some(kt) = pick(t) else { continue };
             for r in &t.runs {
+                let count = live(r.count, r.deployed, nd);
                 let mut start = 0;
-                while start < r.count {
-                    let n = (r.count - start).min(BLOCK);
+                while start < count {
+                    let n = (count - start).min(BLOCK);
                     kt.tape.eval_block(n, slots, |i, lane| {
                         src.get(kt.locals[i], r.dof + (start + lane) * t.n)
                     });
@@ -346,7 +481,7 @@ impl Interpreter {
     /// constant point forces, elements, the other point forces.
     pub fn forces(&self, q: &[f64], f: &mut [f64]) {
         if !self.loads_cover_dofs {
-            f[..self.n_dof].fill(0.0);
+            f[..self.dofs_now(q)].fill(0.0);
         }
         self.with_scratch(|s| {
             let src = Sources { q, v: &[], f: &[] };
@@ -370,6 +505,17 @@ impl Interpreter {
                     }
                 },
             );
+            let dim = self.dimensions;
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| Some(&x.force),
+                |out, a| {
+                    for i in 0..dim {
+                        f[a + i] += out(i);
+                    }
+                },
+            );
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -389,7 +535,7 @@ impl Interpreter {
         self.with_scratch(|s| {
             let mut forces = std::mem::take(&mut s.forces);
             forces.clear();
-            forces.extend_from_slice(&a[..self.n_dof]);
+            forces.extend_from_slice(&a[..self.dofs_now(q)]);
             let src = Sources {
                 q,
                 v: &[],
@@ -420,6 +566,17 @@ impl Interpreter {
                 |t, out, at| {
                     for (k, &(r, c)) in t.jacobian_at.iter().enumerate() {
                         jac.push((at.dof(t, r), at.dof(t, c), out(k)));
+                    }
+                },
+            );
+            let at = self.exit.as_ref().map(|x| x.jacobian_at.clone());
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| Some(&x.jacobian),
+                |out, a| {
+                    for (k, &(r, c)) in at.iter().flatten().enumerate() {
+                        jac.push((a + r, a + c, out(k)));
                     }
                 },
             );
@@ -467,6 +624,12 @@ impl Interpreter {
                 |t| Some(&t.energy),
                 |_, out, _| e[1] += out(0),
             );
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| Some(&x.energy),
+                |out, _| e[1] += out(0),
+            );
             let src = Sources { q, v, f: &[] };
             self.points_eval(
                 &mut s.slots,
@@ -494,6 +657,13 @@ impl Interpreter {
                     states[at.element] = [out(0), out(1), out(2)];
                 },
             );
+            let element = self.exit.as_ref().map_or(0, |x| x.exit_element);
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| Some(&x.states),
+                |out, _| states[element] = [out(0), out(1), out(2)],
+            );
         });
         states
     }
@@ -506,6 +676,26 @@ impl Interpreter {
                 q,
                 |t| t.event.as_ref(),
                 |_, out, at| g[at.event] = out(0),
+            );
+            // Elements not deployed yet stay "taut" (as emitted).
+            let nd = self.deployed_nodes(q);
+            for t in self.elements.iter().filter(|t| t.event.is_some()) {
+                for r in t.runs.iter().filter(|r| r.deployed.is_some()) {
+                    for k in live(r.count, r.deployed, nd)..r.count {
+                        g[r.event + k] = 1.0;
+                    }
+                }
+            }
+            let ev = self.exit.as_ref().and_then(|x| x.exit_event);
+            self.exit_eval(
+                &mut s.slots,
+                q,
+                |x| x.event.as_ref(),
+                |out, _| {
+                    if let Some(i) = ev {
+                        g[i] = out(0);
+                    }
+                },
             );
         });
     }

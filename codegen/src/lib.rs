@@ -9,6 +9,7 @@ pub mod body;
 pub mod diff;
 pub mod emit;
 mod emit_body;
+mod emit_deploy;
 pub mod factor;
 pub mod interp;
 pub mod interp_body;

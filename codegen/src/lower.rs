@@ -49,6 +49,8 @@ pub struct ModelIr {
     pub points: Vec<PointKernel>,
     /// The rigid body and its nodes, for a system with one.
     pub body: Option<BodyIr>,
+    /// The deploying tether, for a system with one.
+    pub deploy: Option<DeployIr>,
 }
 
 /// Consecutive instances of an element kind: instance `k < count` is element
@@ -61,6 +63,10 @@ pub struct ElementRun {
     pub dof_b: usize,
     pub event: usize,
     pub count: usize,
+    /// For a run along a deploying tether: the instances that exist are
+    /// the first `clamp(n + offset, 0, count)`, `n` the deployed node
+    /// count read from the state; `count` is then the capacity.
+    pub deployed: Option<isize>,
 }
 
 /// Consecutive instances of a point kind: point `point + k` with dofs at
@@ -70,6 +76,74 @@ pub struct PointRun {
     pub point: usize,
     pub dof: usize,
     pub count: usize,
+    /// As [`ElementRun::deployed`]: the material nodes of a deploying
+    /// tether, of which the first `clamp(n + offset, 0, count)` exist.
+    pub deployed: Option<isize>,
+}
+
+impl ElementRun {
+    /// Whether the run's length is read from the state.
+    pub fn is_dynamic(&self) -> bool {
+        self.deployed.is_some()
+    }
+}
+
+impl PointRun {
+    pub fn is_dynamic(&self) -> bool {
+        self.deployed.is_some()
+    }
+}
+
+/// The exit element of a deploying tether (`docs/deployment.md`): from the
+/// newest material node `n` (the far end while `n = 0`) to the exit point
+/// `E`, rest length `l₁` read from the state, stiffness `EA/max(l₁, l_s)`,
+/// length regularised as `D = √(|x_E − x_n|² + δ²)` so that a node born
+/// at `E` has finite forces.
+#[derive(Debug, Clone)]
+pub struct ExitKernel {
+    pub law: Law,
+    pub ea: f64,
+    /// `l_s`.
+    pub softening: f64,
+    /// `δ` of the regularised length.
+    pub regularisation: f64,
+    /// `E` (fixed).
+    pub exit_position: Vec<f64>,
+    /// Symbols `qa*` (the node's coordinates) and `l1`.
+    pub coords: Vec<ExprId>,
+    pub rest_length: ExprId,
+    pub energy: ExprId,
+    pub tension: ExprId,
+    pub length: ExprId,
+    /// `(D − l₁)/max(l₁, l_s)`: the strain the tension is `EA` times.
+    pub strain: ExprId,
+    /// `D − l₁` for a tension-only tether.
+    pub event: Option<ExprId>,
+    /// `∂U₁/∂l₁`: the deployer's power is this times `l̇₁`.
+    pub energy_rate: ExprId,
+    /// `−∂U₁/∂qa`.
+    pub force: Vec<ExprId>,
+    pub jacobian: Vec<ExprId>,
+    pub eval_force: Vec<ExprId>,
+    pub eval_jacobian: Vec<ExprId>,
+}
+
+/// An output of the exit kernel and how it is stored (emission).
+pub(crate) type ExitOutput = (ExprId, crate::emit::Store);
+
+/// A deploying tether as the kernels see it.
+#[derive(Debug, Clone)]
+pub struct DeployIr {
+    pub exit: ExitKernel,
+    /// Dof of material node 1; node `k` at `first_dof + (k−1)·dim`.
+    pub first_dof: usize,
+    /// The far end's dof (the exit element's node while `n = 0`).
+    pub far_dof: usize,
+    pub capacity: usize,
+    pub first_point: usize,
+    pub exit_element: usize,
+    /// Event of the exit element (tension-only tethers).
+    pub exit_event: Option<usize>,
 }
 
 /// Kernel of one element kind.
@@ -133,7 +207,13 @@ impl ModelIr {
             .filter(|k| k.constant_force(&self.graph))
             .flat_map(|k| k.runs.iter().map(|r| r.count * k.n_dof))
             .sum();
-        self.body.is_none() && covered == self.n_dof
+        // With a deploying tether the counts are capacities: compare with
+        // the dofs at capacity.
+        let n_dof = match &self.deploy {
+            Some(d) => d.first_dof + d.capacity * self.dimensions,
+            None => self.n_dof,
+        };
+        self.body.is_none() && covered == n_dof
     }
 }
 
@@ -301,6 +381,12 @@ pub fn compile(system: &System) -> ModelIr {
         return compile_with_body(system, g);
     }
 
+    // The material nodes of a deploying tether (one for now).
+    let material = system
+        .deployers
+        .first()
+        .map_or(0..0, |d| d.first_point..d.first_point + d.capacity);
+
     // ---- points
     let mut points: Vec<PointKernel> = Vec::new();
     let mut point_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
@@ -331,19 +417,117 @@ pub fn compile(system: &System) -> ModelIr {
         let k = &mut points[ki];
         // A point without dofs has dof 0 (and stride 0): only its index runs.
         let dof = if n > 0 { p.dof_offset } else { 0 };
+        let deployed = material.contains(&pi).then_some(0);
         match k.runs.last_mut() {
-            Some(r) if r.point + r.count == pi && r.dof + r.count * k.n_dof == dof => r.count += 1,
+            Some(r)
+                if r.point + r.count == pi
+                    && r.dof + r.count * k.n_dof == dof
+                    && r.deployed == deployed =>
+            {
+                r.count += 1
+            }
             _ => k.runs.push(PointRun {
                 point: pi,
                 dof,
                 count: 1,
+                deployed,
             }),
         }
     }
 
     // ---- elements
-    let elements = lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
-    model_ir(system, g, elements, points, None)
+    let (elements, mut event_elements) =
+        lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
+    let deploy = system.deployers.first().map(|d| {
+        let exit = exit_kernel(&mut g, system, d, dim);
+        let exit_event = exit.event.map(|_| {
+            event_elements.push(d.exit_element);
+            event_elements.len() - 1
+        });
+        let far = &system.points[d.far];
+        DeployIr {
+            exit,
+            first_dof: d.first_dof,
+            far_dof: far.dof_offset,
+            capacity: d.capacity,
+            first_point: d.first_point,
+            exit_element: d.exit_element,
+            exit_event,
+        }
+    });
+    let mut ir = model_ir(system, g, (elements, event_elements), points, None);
+    ir.deploy = deploy;
+    ir
+}
+
+/// The exit element's kernel ([`ExitKernel`]).
+fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usize) -> ExitKernel {
+    let t = &system.tethers[d.tether];
+    let qa = symbols(g, "qa", dim);
+    let l1 = g.symbol("l1");
+    let e = &system.points[d.exit].position;
+    // δ: a nanometre per metre of element; D² = d² + δ² moves a length of
+    // d by δ²/2d, below rounding once d ≫ δ.
+    let delta = 1e-9 * d.element_length;
+    let mut sq = Vec::new();
+    for i in 0..dim {
+        let ei = g.constant(e[i]);
+        let di = g.sub(ei, qa[i]);
+        sq.push(g.powi(di, 2));
+    }
+    sq.push(g.constant(delta * delta));
+    let s = g.sum(sq);
+    let length = g.sqrt(s);
+    let ls = g.constant(d.exit_softening);
+    let over = g.sub(l1, ls);
+    let excess = g.relu(over);
+    let l_eff = g.add(ls, excess);
+    let ext = g.sub(length, l1);
+    let stretch = match t.law {
+        Law::Bilateral => ext,
+        Law::TensionOnly => g.relu(ext),
+    };
+    let ea = g.constant(t.ea);
+    let strain_taut = g.div(stretch, l_eff);
+    let tension = g.mul(ea, strain_taut);
+    // U₁ = ½ EA stretch²/l_eff.
+    let s2 = g.powi(stretch, 2);
+    let half_ea = g.constant(0.5 * t.ea);
+    let u = g.mul(half_ea, s2);
+    let energy = g.div(u, l_eff);
+    let strain = g.div(ext, l_eff);
+    let force: Vec<ExprId> = qa
+        .iter()
+        .map(|&qj| {
+            let dv = g.diff(energy, qj);
+            g.neg(dv)
+        })
+        .collect();
+    let jac = jacobian(g, &force, &qa, true);
+    let energy_rate = g.diff(energy, l1);
+    let eval_force = factor_outputs(g, &force);
+    let eval_jacobian = factor_outputs(g, &jac);
+    let mut coords = qa.clone();
+    coords.push(l1);
+    ExitKernel {
+        law: t.law,
+        ea: t.ea,
+        softening: d.exit_softening,
+        regularisation: delta,
+        exit_position: e.clone(),
+        coords,
+        rest_length: l1,
+        energy,
+        tension,
+        length,
+        strain,
+        event: (t.law == Law::TensionOnly).then_some(ext),
+        energy_rate,
+        force,
+        jacobian: jac,
+        eval_force,
+        eval_jacobian,
+    }
 }
 
 /// The lowered model of `system` from its kernels.
@@ -367,6 +551,7 @@ fn model_ir(
         elements,
         points,
         body,
+        deploy: None,
     }
 }
 
@@ -400,7 +585,24 @@ fn lower_elements(
     let mut elements: Vec<ElementKernel> = Vec::new();
     let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
     let mut event_elements = Vec::new();
+    // A deploying tether's nominal elements exist while their b-end node
+    // does: element `F–1` once n ≥ 1, element `(k−1)–k` once n ≥ k.
+    let dynamic = |ei: usize| -> Option<isize> {
+        let d = system.deployers.first()?;
+        if ei == d.first_element {
+            Some(0)
+        } else if (d.first_element + 1..d.first_element + d.capacity).contains(&ei) {
+            Some(-1)
+        } else {
+            None
+        }
+    };
     for (ei, e) in system.elements.iter().enumerate() {
+        // The exit element is its own kernel ([`ExitKernel`]).
+        if system.deployers.iter().any(|d| d.exit_element == ei) {
+            continue;
+        }
+        let deployed = dynamic(ei);
         let ((pa, att_a), (pb, att_b)) = (end(e.a), end(e.b));
         let law_tag = match e.law {
             Law::Bilateral => 0,
@@ -444,7 +646,8 @@ fn lower_elements(
                 if (sa > 0 || sb > 0)
                     && r.element + r.count == ei
                     && r.dof_a + r.count * sa == da
-                    && r.dof_b + r.count * sb == db =>
+                    && r.dof_b + r.count * sb == db
+                    && r.deployed == deployed =>
             {
                 r.count += 1
             }
@@ -454,6 +657,7 @@ fn lower_elements(
                 dof_b: db,
                 event,
                 count: 1,
+                deployed,
             }),
         }
     }

@@ -13,7 +13,9 @@ use std::collections::HashMap;
 use std::ops::Range;
 
 mod body;
+mod deployer;
 use body::BodySpec;
+use deployer::{deployer_checks, DeployerSpec};
 
 const TOP_KEYS: &[&str] = &[
     "model", "gravity", "body", "anchor", "node", "tether", "force", "initial", "solver", "output",
@@ -44,6 +46,7 @@ const TETHER_KEYS: &[&str] = &[
     "density",
     "mass_per_length",
     "law",
+    "deployer",
 ];
 const FORCE_KEYS: &[&str] = &["node", "value"];
 const INITIAL_KEYS: &[&str] = &["state", "held"];
@@ -644,7 +647,10 @@ struct TetherSpec {
     name: Option<Named>,
     from: Option<usize>,
     to: Option<usize>,
+    /// `None` for a deploying tether (its count is state).
     elements: Option<usize>,
+    deployer: Option<DeployerSpec>,
+    head: Range<usize>,
     rest_length: Option<f64>,
     ea: Option<f64>,
     mass_per_length: Option<f64>,
@@ -1009,20 +1015,32 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 to = None;
             }
         }
-        let elements = ctx.integer(&t, "elements", true, 1).and_then(|e| {
-            // A bound on the expansion, so that a typo cannot exhaust memory.
-            if e > MAX_ELEMENTS {
-                let span = t.get("elements").map_or(head.clone(), |i| i.span.clone());
+        let deployer = deployer::read(ctx, &t).flatten();
+        if deployer.is_some() {
+            if let Some(span) = t.key_span("elements") {
                 ctx.error(
                     span,
                     &t.field("elements"),
-                    format!("expected at most {MAX_ELEMENTS} elements, found {e}"),
+                    "unused: a deploying tether's elements follow from deployer.element_length and the deployed length",
                 );
-                None
-            } else {
-                Some(e as usize)
             }
-        });
+        }
+        let elements = ctx
+            .integer(&t, "elements", deployer.is_none(), 1)
+            .and_then(|e| {
+                // A bound on the expansion, so that a typo cannot exhaust memory.
+                if e > MAX_ELEMENTS {
+                    let span = t.get("elements").map_or(head.clone(), |i| i.span.clone());
+                    ctx.error(
+                        span,
+                        &t.field("elements"),
+                        format!("expected at most {MAX_ELEMENTS} elements, found {e}"),
+                    );
+                    None
+                } else {
+                    Some(e as usize)
+                }
+            });
         let rest_length = ctx.number(&t, "rest_length", true, Bound::Positive);
         let young = ctx.number(&t, "young_modulus", false, Bound::Positive);
         let stiffness = ctx.number(&t, "axial_stiffness", false, Bound::Positive);
@@ -1095,7 +1113,9 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             name,
             from: from.map(|f| f.0),
             to: to.map(|t| t.0),
-            elements,
+            elements: if deployer.is_some() { None } else { elements },
+            deployer,
+            head: head.clone(),
             rest_length,
             ea,
             mass_per_length,
@@ -1403,6 +1423,22 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         .chain((0..n_attachments).map(|_| Some(0.0)))
         .collect();
     for t in &tethers {
+        if let Some(d) = &t.deployer {
+            // Half a nominal element at the far end; the deployer's end
+            // holds the store.
+            let far = match d.at {
+                deployer::End::From => t.to,
+                deployer::End::To => t.from,
+            };
+            let half = t
+                .mass_per_length
+                .zip(d.element_length)
+                .map(|(m, l)| m * l / 2.0);
+            if let Some(end) = far {
+                lumped[end] = lumped[end].zip(half).map(|(a, b)| a + b);
+            }
+            continue;
+        }
         let element_mass = match (t.mass_per_length, t.rest_length, t.elements) {
             (Some(m), Some(l), Some(n)) => Some(m * l / n as f64),
             _ => None,
@@ -1411,6 +1447,15 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             lumped[end] = lumped[end].zip(element_mass).map(|(a, b)| a + b / 2.0);
         }
     }
+    deployer_checks(
+        ctx,
+        &tethers,
+        n_anchors,
+        n_points,
+        has_body,
+        t_end,
+        initial.as_ref(),
+    );
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(
             n.constraint,
@@ -1428,7 +1473,9 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
     }
     // Something must move.
     let fixed_nodes_known = nodes.iter().all(|n| n.constraint.is_some());
-    let elements_known = tethers.iter().all(|t| t.elements.is_some());
+    let elements_known = tethers
+        .iter()
+        .all(|t| t.elements.is_some() || t.deployer.is_some());
     if fixed_nodes_known && elements_known && model_name.is_some() && !has_body {
         let moving = nodes
             .iter()
@@ -1436,7 +1483,14 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             .count()
             + tethers
                 .iter()
-                .map(|t| t.elements.unwrap_or(1) - 1)
+                // A deploying tether's nodes move (and are born).
+                .map(|t| {
+                    if t.deployer.is_some() {
+                        1
+                    } else {
+                        t.elements.unwrap_or(1) - 1
+                    }
+                })
                 .sum::<usize>();
         if moving == 0 {
             ctx.error(model_head.clone(), "model", "the model has no degrees of freedom: expected at least one node or tether interior that is not fixed");
@@ -1782,7 +1836,14 @@ fn expand(p: Parts) -> Option<System> {
     let attachments_end = points.len();
     let mut elements = Vec::new();
     let mut tethers = Vec::new();
+    let mut deployers = Vec::new();
     for (ti, t) in p.tethers.iter().enumerate() {
+        if let Some(d) = &t.deployer {
+            let (deployer, tether) = deployer::expand(ti, t, d, &mut points, &mut elements)?;
+            deployers.push(deployer);
+            tethers.push(tether);
+            continue;
+        }
         let name = t.name.as_ref()?.name.clone();
         let (from, to, n) = (t.from?, t.to?, t.elements?);
         let (rest_length, ea, mass_per_length, law) =
@@ -1841,13 +1902,27 @@ fn expand(p: Parts) -> Option<System> {
             law,
         });
     }
+    // A deploying tether's nodes come after every other point's, in
+    // material order, so births and absorptions move no other unknown.
+    let deployed = |i: usize| {
+        deployers.iter().any(|d: &crate::deploy::Deployer| {
+            (d.first_point..d.first_point + d.capacity).contains(&i)
+        })
+    };
     let mut n_dof = 0;
-    for pt in &mut points {
+    for (i, pt) in points.iter_mut().enumerate() {
         let k = pt.kind.n_dof(dim);
-        if k > 0 {
+        if k > 0 && !deployed(i) {
             pt.dof_offset = n_dof;
             n_dof += k;
         }
+    }
+    for d in &mut deployers {
+        d.first_dof = n_dof;
+        for k in 0..d.capacity {
+            points[d.first_point + k].dof_offset = n_dof + k * dim;
+        }
+        n_dof += d.initial_nodes * dim;
     }
     // The body: its unknowns after every point's; the tether mass lumped at
     // its attachments folded into its mass properties.
@@ -1896,6 +1971,9 @@ fn expand(p: Parts) -> Option<System> {
         n_coords = n_dof + 6 + attitude.n_coords() - 3;
         n_dof += 6;
     }
+    // The exit element's rest length l₁ and the deployer's work W_dep
+    // follow every other coordinate (docs/deployment.md, state layout).
+    n_coords += 2 * deployers.len();
     let forces = p
         .forces
         .iter()
@@ -1921,6 +1999,7 @@ fn expand(p: Parts) -> Option<System> {
         output: p.output,
         bodies,
         formulation: p.formulation,
+        deployers,
         n_dof,
         n_coords,
     })

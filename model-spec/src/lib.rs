@@ -9,11 +9,13 @@
 
 pub mod attitude;
 mod check;
+pub mod deploy;
 mod error;
 mod schema;
 pub mod system;
 mod tree;
 
+pub use deploy::{Deployer, DeployerLaw, ExitKind, Piece, Programme};
 pub use error::{SpecError, SpecErrors};
 pub use system::*;
 

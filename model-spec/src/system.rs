@@ -37,6 +37,11 @@ pub struct System {
     pub bodies: Vec<Body>,
     /// How the unknowns of a system with a body are chosen (ignored without).
     pub formulation: Formulation,
+    /// Tethers paid out or reeled in during the run (at most one for now;
+    /// `docs/deployment.md`). A deploying tether's points are all the
+    /// material nodes it can ever have; at time `t` nodes `1 … n(t)` exist,
+    /// and [`System::n_dof`] / [`System::n_coords`] are the sizes at `t = 0`.
+    pub deployers: Vec<crate::deploy::Deployer>,
     /// Total number of generalized velocities (the length of `v`): every
     /// point's dofs, then 6 per body.
     pub n_dof: usize,
@@ -451,7 +456,11 @@ impl System {
             v[d..d + 3].copy_from_slice(&translational);
             v[d + 3..d + 6].copy_from_slice(&b.angular_velocity);
         }
-        for p in &self.points {
+        for (i, p) in self.points.iter().enumerate() {
+            // Material nodes not yet born have no unknowns.
+            if !self.exists_at_start(i) {
+                continue;
+            }
             if let (Some((b, lambda, v0)), PointKind::Free, 3) = (&frame, &p.kind, p.position.len())
             {
                 let x = [0, 1, 2].map(|i| p.position[i] - b.position[i]);
@@ -482,7 +491,45 @@ impl System {
             q[p.dof_offset..p.dof_offset + n].copy_from_slice(&qc);
             v[p.dof_offset..p.dof_offset + n].copy_from_slice(&vc);
         }
+        // The exit element's rest length l₁ and the deployer's work W_dep.
+        if let Some(d) = self.deployers.first() {
+            let n = self.n_coords;
+            q[n - 2] = d.initial_exit_length();
+            q[n - 1] = 0.0;
+        }
         (q, v)
+    }
+
+    /// Material nodes deployed in a state whose `q` has `q_len` entries
+    /// (`None` without a deployer).
+    pub fn deployed_nodes(&self, q_len: usize) -> Option<usize> {
+        let d = self.deployers.first()?;
+        Some((q_len - d.first_dof - 2) / self.dimensions)
+    }
+
+    /// Whether point `p` exists with `n` material nodes deployed.
+    pub fn point_exists(&self, p: usize, n: usize) -> bool {
+        match self.deployers.first() {
+            Some(d) if (d.first_point..d.first_point + d.capacity).contains(&p) => {
+                p - d.first_point < n
+            }
+            _ => true,
+        }
+    }
+
+    /// Whether element `e` exists with `n` material nodes deployed (element
+    /// `(k−1)–k` once node `k` does; the exit element always).
+    pub fn element_exists(&self, e: usize, n: usize) -> bool {
+        match self.deployers.first() {
+            Some(d) if (d.first_element..d.first_element + d.capacity).contains(&e) => {
+                e - d.first_element < n
+            }
+            _ => true,
+        }
+    }
+
+    fn exists_at_start(&self, p: usize) -> bool {
+        self.point_exists(p, self.deployers.first().map_or(0, |d| d.initial_nodes))
     }
 }
 

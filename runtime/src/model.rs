@@ -33,6 +33,23 @@ pub struct ElementState {
     pub strain: f64,
 }
 
+/// The exit element of a deploying tether (`docs/deployment.md`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ExitState {
+    /// `N₁ = EA·(D − l₁)/max(l₁, l_s)` (0 when slack, tension-only).
+    pub tension: f64,
+    /// Its regularised length `D` (m).
+    pub length: f64,
+    /// `(D − l₁)/max(l₁, l_s)`.
+    pub strain: f64,
+    /// `l₁` (m).
+    pub rest_length: f64,
+    /// `∂U₁/∂l₁` (N): the deployer's power is this times `l̇₁`.
+    pub energy_rate: f64,
+    /// Deployed material nodes `n`.
+    pub node: usize,
+}
+
 /// Total linear and angular momentum (inertial axes; angular about the
 /// inertial origin).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -142,6 +159,12 @@ pub trait Model: Send + Sync {
     /// Why the coordinates `q` cannot be continued (Euler angles at gimbal
     /// lock), if they cannot.
     fn singularity(&self, q: &[f64]) -> Option<String> {
+        let _ = q;
+        None
+    }
+    /// The exit element of the deploying tether, for a model with one
+    /// (`q` holds the deployed nodes, then `l₁` and the deployer's work).
+    fn exit_state(&self, q: &[f64]) -> Option<ExitState> {
         let _ = q;
         None
     }

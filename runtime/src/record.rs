@@ -20,6 +20,8 @@ pub struct Sample {
     pub momentum: Option<Momentum>,
     /// The rigid body's state, for a system with one.
     pub body: Option<BodyState>,
+    /// The deployer's figures, for a system with a deploying tether.
+    pub deployment: Option<crate::deploy::DeploySample>,
 }
 
 impl Sample {
@@ -111,4 +113,8 @@ pub struct RunRecord {
     /// Peaks located on every accepted step (tension, strain, speed,
     /// libration), where the run tracked them.
     pub peaks: Option<crate::peaks::Peaks>,
+    /// Where a deploying tether's nodes and elements are.
+    pub deploy_layout: Option<crate::deploy::DeployLayout>,
+    /// The deployment's events and totals.
+    pub deployment: Option<crate::deploy::DeployReport>,
 }

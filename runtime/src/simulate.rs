@@ -22,6 +22,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use tros_spec::{Initial, Kinks, System};
 
+use crate::deploy::{DeployDriver, DeployLayout, DeployReport, DeployState};
 use crate::integrate::{Divergence, OdeSystem, Options, StepResult, Stepper, StepperState};
 use crate::model::{ElementState, Model};
 use crate::peaks::{ModelQuantities, PeakTracker, TrackerState};
@@ -442,23 +443,58 @@ struct Dynamics<'a> {
     model: &'a dyn Model,
     nq: usize,
     nv: usize,
+    /// A deploying tether: its law moves `l₁` and `W_dep` (the last two
+    /// coordinates), and its births and captures are two more events.
+    deploy: Option<DeployDynamics<'a>>,
+}
+
+struct DeployDynamics<'a> {
+    driver: DeployDriver<'a>,
+    /// The programme piece in force (the driver moves it at piece ends).
+    piece: Option<usize>,
+    /// Whether the kinks' events are located (the deployer's always are).
+    kinks: bool,
+}
+
+impl Dynamics<'_> {
+    /// The model's own events (kinks), located unless `kinks = "step-across"`
+    /// with a deployer (whose events are then the only ones).
+    fn n_kink_events(&self) -> usize {
+        match &self.deploy {
+            Some(d) if !d.kinks => 0,
+            _ => self.model.n_events(),
+        }
+    }
 }
 
 impl OdeSystem for Dynamics<'_> {
     fn len(&self) -> usize {
         self.nq + self.nv
     }
-    fn rhs(&mut self, _t: f64, y: &[f64], dy: &mut [f64]) {
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
         let (q, v) = y.split_at(self.nq);
         let (dq, dv) = dy.split_at_mut(self.nq);
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
+        if let Some(d) = &self.deploy {
+            let u = d.driver.rate(d.piece, t);
+            let exit = self.model.exit_state(q).unwrap_or_default();
+            dq[self.nq - 2] = u;
+            dq[self.nq - 1] = exit.energy_rate * u;
+        }
     }
     fn n_events(&self) -> usize {
-        self.model.n_events()
+        self.n_kink_events() + if self.deploy.is_some() { 2 } else { 0 }
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        self.model.events(&y[..self.nq], g);
+        let q = &y[..self.nq];
+        let nk = self.n_kink_events();
+        if nk > 0 {
+            self.model.events(q, &mut g[..nk]);
+        }
+        if let Some(d) = &self.deploy {
+            d.driver.events(q, &mut g[nk..]);
+        }
     }
 }
 
@@ -482,7 +518,8 @@ pub fn integrator_options(system: &System) -> Options {
         local_extrapolation: true,
         method: s.method,
         norm: s.error_norm,
-        locate_events: s.kinks == Kinks::Locate,
+        // A deployer's births and captures are events whatever the kinks.
+        locate_events: s.kinks == Kinks::Locate || !system.deployers.is_empty(),
         ..Options::default()
     }
 }
@@ -498,6 +535,8 @@ pub struct DriverState {
     pub external0: f64,
     /// Statics report of the initial state (for the summary).
     pub statics: Option<StaticReport>,
+    /// The deployer's piece, ledger and events.
+    pub deploy: Option<DeployState>,
     /// The next checkpoint time.
     pub next_checkpoint: Option<f64>,
     /// The initial state (it fixes the libration angles' reference
@@ -540,6 +579,8 @@ pub fn record_header(system: &System) -> RunRecord {
         outcome: Outcome::Completed,
         statics: None,
         peaks: None,
+        deploy_layout: system.deployers.first().map(DeployLayout::of),
+        deployment: None,
     }
 }
 
@@ -582,15 +623,23 @@ pub fn run_to(
     if let Some(why) = model.singularity(&y0[..n]) {
         return Err(RunError::Setup(why));
     }
+    let deployer = DeployDriver::of(system);
+    let deploy_state = deployer.map(|d| d.initial_state()).unwrap_or_default();
     let dynamics = Dynamics {
         model,
         nq: n,
         nv: system.n_dof,
+        deploy: deployer.map(|driver| DeployDynamics {
+            driver,
+            piece: deploy_state.piece,
+            kinks: s.kinks == Kinks::Locate,
+        }),
     };
     let stepper = Stepper::new(dynamics, 0.0, &y0, s.t_end, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut quantities = ModelQuantities::new(model, system, &y0);
-    let peaks = (!opts.no_peaks).then(|| {
+    // Peaks over a changing set of elements are not tracked yet.
+    let peaks = (!opts.no_peaks && deployer.is_none()).then(|| {
         let mut tracker = quantities.tracker();
         tracker.start(0.0, &y0, &mut quantities);
         tracker
@@ -617,6 +666,8 @@ pub fn run_to(
         quantities,
         peaks,
         y0: y0.clone(),
+        deployer,
+        deploy_state,
     };
     if driver.grid.peek() == Some(0.0) {
         driver.grid.next();
@@ -637,10 +688,26 @@ pub fn resume_to(
     sink: &mut dyn RunSink,
 ) -> Result<RunRecord, RunError> {
     check_model(system, model)?;
+    let deployer = DeployDriver::of(system);
+    let deploy_state = state.deploy.clone().unwrap_or_default();
+    if deployer.is_some() != state.deploy.is_some() {
+        return Err(RunError::Setup(
+            "the checkpoint's deployment does not match the model".into(),
+        ));
+    }
+    let (nq, nv) = match &deployer {
+        Some(d) => d.split(state.stepper.y.len()),
+        None => (system.n_coords, system.n_dof),
+    };
     let dynamics = Dynamics {
         model,
-        nq: system.n_coords,
-        nv: system.n_dof,
+        nq,
+        nv,
+        deploy: deployer.map(|driver| DeployDynamics {
+            driver,
+            piece: deploy_state.piece,
+            kinks: system.solver.kinks == Kinks::Locate,
+        }),
     };
     let stepper = Stepper::restore(dynamics, state.stepper, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
@@ -661,7 +728,7 @@ pub fn resume_to(
         system,
         model,
         opts,
-        n: system.n_coords,
+        n: nq,
         stepper,
         grid: state.grid,
         audit: state.audit,
@@ -675,6 +742,8 @@ pub fn resume_to(
         quantities,
         peaks,
         y0: state.y0,
+        deployer,
+        deploy_state,
     };
     driver.run(sink)
 }
@@ -700,6 +769,8 @@ struct Driver<'a> {
     quantities: ModelQuantities<'a>,
     peaks: Option<PeakTracker>,
     y0: Vec<f64>,
+    deployer: Option<DeployDriver<'a>>,
+    deploy_state: DeployState,
 }
 
 impl Driver<'_> {
@@ -726,6 +797,21 @@ impl Driver<'_> {
         s.work = -(s.energy.external - self.external0);
         s.momentum = self.model.momentum(q, v);
         s.body = self.model.body_state(q, v);
+        s.deployment = self
+            .deployer
+            .map(|d| d.sample(self.model, &self.deploy_state, t, y));
+        if let (Some(d), Some(x)) = (self.deployer, s.deployment) {
+            // Material not yet born is in the store, at the exit.
+            let dep = d.deployer;
+            let e = &self.system.points[dep.exit].position;
+            for p in dep.first_point + x.nodes..dep.first_point + dep.capacity {
+                s.positions[p * dims..(p + 1) * dims].copy_from_slice(e);
+                s.velocities[p * dims..(p + 1) * dims].fill(0.0);
+            }
+            for e in dep.first_element + x.nodes..dep.first_element + dep.capacity {
+                s.elements[e] = ElementState::default();
+            }
+        }
         self.last_sample_t = Some(t);
         sink.sample(&self.sample).map_err(RunError::Output)
     }
@@ -741,13 +827,86 @@ impl Driver<'_> {
             next_checkpoint: self.next_checkpoint,
             y0: self.y0.clone(),
             peaks: self.peaks.clone().map(TrackerState::from),
+            deploy: self.deployer.map(|_| self.deploy_state.clone()),
         }
+    }
+
+    /// The deployer's share of the energy audit: `W_dep` (the last
+    /// coordinate) and the events' changes.
+    fn deploy_energy(&self, q: &[f64]) -> f64 {
+        match self.deployer {
+            Some(_) => q[q.len() - 1] + self.deploy_state.event_energy,
+            None => 0.0,
+        }
+    }
+
+    /// Where the stepper must stop next: the next output time or the end of
+    /// the deployer's programme piece, whichever comes first.
+    fn next_stop(&self) -> Option<f64> {
+        let piece_end = self
+            .deployer
+            .and_then(|d| d.piece_end(self.deploy_state.piece))
+            .filter(|&t| t > self.stepper.t());
+        match (self.grid.peek(), piece_end) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// After an accepted step of a deploying run: a birth or a capture if
+    /// the step ended on one, the next programme piece at a piece's end.
+    /// `Err` ends the run.
+    fn deploy_step(&mut self, info: &crate::integrate::StepInfo) -> Result<(), String> {
+        let Some(d) = self.deployer else {
+            return Ok(());
+        };
+        let t = info.t;
+        let nk = self.stepper.system().n_kink_events();
+        let mut new_state = None;
+        if let Some(k) = info.event.filter(|&k| k >= nk) {
+            let u = d.rate(self.deploy_state.piece, t);
+            let y = self.stepper.y().to_vec();
+            // The birth threshold crossed upwards, or l₁ crossed 0 downwards
+            // (a crossing the other way is the other side of an event just
+            // done).
+            let r = match k - nk {
+                0 if u > 0.0 => Some(d.birth(self.model, &mut self.deploy_state, t, &y)),
+                1 if u < 0.0 => Some(d.capture(self.model, &mut self.deploy_state, t, &y)),
+                _ => None,
+            };
+            if let Some(r) = r {
+                new_state = Some(r.map_err(|e| e.to_string())?);
+            }
+        }
+        if info.landed && d.piece_end(self.deploy_state.piece) == Some(t) {
+            self.deploy_state.piece = d.next_piece(self.deploy_state.piece);
+            self.stepper
+                .system_mut()
+                .deploy
+                .as_mut()
+                .expect("deployer")
+                .piece = self.deploy_state.piece;
+            // The rate jumps: the method's history is from the old piece.
+            new_state.get_or_insert_with(|| self.stepper.y().to_vec());
+        }
+        if let Some(y) = new_state {
+            let (nq, nv) = d.split(y.len());
+            let sys = self.stepper.system_mut();
+            sys.nq = nq;
+            sys.nv = nv;
+            self.n = nq;
+            self.stepper.set_state(t, &y).map_err(|e| e.to_string())?;
+            if let Some(next) = self.next_stop() {
+                self.stepper.set_stop_time(next);
+            }
+        }
+        Ok(())
     }
 
     fn audit_step(&mut self, t: f64) -> Result<(), String> {
         let (q, v) = self.stepper.y().split_at(self.n);
         let e = self.model.energy(q, v);
-        let total = e.total();
+        let total = e.total() - self.deploy_energy(q);
         if !total.is_finite() {
             return Err("the energy became NaN or infinite".into());
         }
@@ -762,7 +921,7 @@ impl Driver<'_> {
     }
 
     fn run(&mut self, sink: &mut dyn RunSink) -> Result<RunRecord, RunError> {
-        if let Some(t) = self.grid.peek() {
+        if let Some(t) = self.next_stop() {
             self.stepper.set_stop_time(t);
         }
         let mut progress = Progress::new(self.opts.progress, self.system.solver.t_end);
@@ -788,9 +947,18 @@ impl Driver<'_> {
                         self.grid.next();
                         let y = self.stepper.y().to_vec();
                         self.write_sample(t, &y, sink)?;
-                        if let Some(next) = self.grid.peek() {
+                    }
+                    if info.landed {
+                        if let Some(next) = self.next_stop() {
                             self.stepper.set_stop_time(next);
                         }
+                    }
+                    if let Err(reason) = self.deploy_step(&info) {
+                        break Outcome::Diverged {
+                            t,
+                            point: None,
+                            reason,
+                        };
                     }
                     if let Some(tracker) = &mut self.peaks {
                         tracker.on_step(&mut self.stepper, &info, &mut self.quantities);
@@ -848,6 +1016,20 @@ impl Driver<'_> {
         record.outcome = outcome;
         record.statics = self.statics.clone();
         record.peaks = self.peaks.as_ref().map(|t| t.report(&self.quantities));
+        if let Some(d) = self.deployer {
+            let y = self.stepper.y();
+            let last = d.sample(self.model, &self.deploy_state, self.stepper.t(), y);
+            let st = &self.deploy_state;
+            record.deployment = Some(DeployReport {
+                births: st.births,
+                captures: st.captures,
+                events: st.events.clone(),
+                nodes: last.nodes,
+                deployed_length: last.deployed_length,
+                work: last.work,
+                event_energy: st.event_energy,
+            });
+        }
         Ok(record)
     }
 

@@ -148,6 +148,7 @@ fn empty(name: &str, dim: usize, gravity: Gravity) -> System {
         n_dof: 0,
         n_coords: 0,
         bodies: Vec::new(),
+        deployers: Vec::new(),
         formulation: Default::default(),
     }
 }

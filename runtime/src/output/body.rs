@@ -468,6 +468,7 @@ pub(crate) mod tests {
                         rotation: lambda.concat().try_into().unwrap(),
                         angular_velocity: [0.0, 0.0, RATE],
                     }),
+                    deployment: None,
                 }
             })
             .collect();
@@ -485,6 +486,8 @@ pub(crate) mod tests {
             outcome: Outcome::Completed,
             statics: None,
             peaks: None,
+            deploy_layout: None,
+            deployment: None,
         }
     }
 

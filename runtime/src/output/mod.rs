@@ -189,6 +189,8 @@ pub(crate) struct Layout {
     pub has_orbit: bool,
     pub has_momentum: bool,
     pub tethers: Vec<body::Tether>,
+    /// A deploying tether: which nodes and elements exist is per sample.
+    pub deploy: Option<crate::deploy::DeployLayout>,
 }
 
 impl Layout {
@@ -206,6 +208,7 @@ impl Layout {
             has_orbit: has_body && first.is_some_and(|s| body::frame(s).axes.is_some()),
             has_momentum: first.is_some_and(|s| s.momentum.is_some()),
             tethers: body::tethers(r),
+            deploy: r.deploy_layout,
         }
     }
     /// The libration track of a body on an orbit.
@@ -650,6 +653,8 @@ fn header_of(r: &RunRecord) -> RunRecord {
         outcome: r.outcome.clone(),
         statics: r.statics.clone(),
         peaks: r.peaks.clone(),
+        deploy_layout: r.deploy_layout,
+        deployment: r.deployment.clone(),
     }
 }
 

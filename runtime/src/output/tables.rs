@@ -45,6 +45,7 @@ pub(crate) enum Kind {
     Body,
     Orbital,
     Libration,
+    Deployment,
 }
 
 impl Kind {
@@ -56,12 +57,16 @@ impl Kind {
             Kind::Body => "body.csv",
             Kind::Orbital => "orbital.csv",
             Kind::Libration => "libration.csv",
+            Kind::Deployment => "deployment.csv",
         }
     }
 
     /// The tables of a run with this layout, in writing order.
     pub(crate) fn all(layout: &Layout) -> Vec<Kind> {
         let mut v = vec![Kind::Nodes, Kind::Elements, Kind::Energy];
+        if layout.deploy.is_some() {
+            v.push(Kind::Deployment);
+        }
         if layout.has_body {
             v.push(Kind::Body);
             if layout.has_orbit {
@@ -114,6 +119,16 @@ impl Kind {
                 "in_plane_deg",
                 "out_of_plane_deg",
                 "length_m",
+            ],
+            Kind::Deployment => vec![
+                "t",
+                "deployed_length",
+                "payout_rate",
+                "exit_tension",
+                "exit_rest_length",
+                "nodes",
+                "deployer_work",
+                "event_energy",
             ],
         }
     }
@@ -188,7 +203,7 @@ impl Table {
             Kind::Nodes | Kind::Orbital => layout.point_names.iter().map(|n| cell(n)).collect(),
             Kind::Elements => layout.element_names.iter().map(|n| cell(n)).collect(),
             Kind::Libration => layout.tethers.iter().map(|t| cell(&t.name)).collect(),
-            Kind::Energy | Kind::Body => Vec::new(),
+            Kind::Energy | Kind::Body | Kind::Deployment => Vec::new(),
         };
         Table {
             kind,
@@ -243,7 +258,12 @@ impl Table {
         match self.kind {
             Kind::Nodes => {
                 let d = layout.dimensions;
+                let n = s.deployment.map_or(0, |x| x.nodes);
                 for (p, name) in self.names.iter().enumerate() {
+                    // Only the nodes that exist (a deploying tether's).
+                    if layout.deploy.is_some_and(|l| !l.point_exists(p, n)) {
+                        continue;
+                    }
                     buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
@@ -256,7 +276,11 @@ impl Table {
                 }
             }
             Kind::Elements => {
-                for (e, name) in s.elements.iter().zip(&self.names) {
+                let n = s.deployment.map_or(0, |x| x.nodes);
+                for (k, (e, name)) in s.elements.iter().zip(&self.names).enumerate() {
+                    if layout.deploy.is_some_and(|l| !l.element_exists(k, n)) {
+                        continue;
+                    }
                     buf.extend_from_slice(t);
                     buf.push(b',');
                     buf.extend_from_slice(name);
@@ -317,6 +341,23 @@ impl Table {
                 for x in a.orbital_euler_deg {
                     num(buf, x);
                 }
+                buf.push(b'\n');
+            }
+            Kind::Deployment => {
+                let x = s.deployment.unwrap_or_default();
+                buf.extend_from_slice(t);
+                for v in [
+                    x.deployed_length,
+                    x.rate,
+                    x.exit_tension,
+                    x.exit_rest_length,
+                ] {
+                    num(buf, v);
+                }
+                buf.push(b',');
+                buf.extend_from_slice(x.nodes.to_string().as_bytes());
+                num(buf, x.work);
+                num(buf, x.event_energy);
                 buf.push(b'\n');
             }
             Kind::Libration => {

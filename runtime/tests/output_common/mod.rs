@@ -86,6 +86,7 @@ pub fn sample(t: f64, dims: usize) -> Sample {
         work: 0.25 * t,
         momentum: None,
         body: None,
+        deployment: None,
     }
 }
 
@@ -127,6 +128,8 @@ pub fn record(dims: usize) -> RunRecord {
             ..Default::default()
         }),
         peaks: None,
+        deploy_layout: None,
+        deployment: None,
     }
 }
 

@@ -168,6 +168,7 @@ impl SpringNet {
             n_dof: self.n_dof,
             n_coords: self.n_dof,
             bodies: Vec::new(),
+            deployers: Vec::new(),
             formulation: Default::default(),
         }
     }

@@ -1,0 +1,584 @@
+//! `[tether.deployer]`: the exit of a deploying tether and its programme,
+//! read with every mistake collected (the style of `check.rs`). What needs
+//! the rest of the spec (the end kinds, the stored length, `t_end`) is
+//! checked by [`DeployerSpec::check_against`].
+
+use super::{Bound, Ctx, Tbl};
+use crate::deploy::{monotone_slopes, Piece, Programme};
+use crate::tree::{Item, Value};
+use std::ops::Range;
+
+pub(super) const DEPLOYER_KEYS: &[&str] = &[
+    "at",
+    "law",
+    "exit",
+    "element_length",
+    "initial_length",
+    "exit_softening",
+    "programme",
+];
+const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
+
+/// Which end of the tether holds the deployer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum End {
+    From,
+    To,
+}
+
+pub(super) struct DeployerSpec {
+    pub at: End,
+    pub element_length: Option<f64>,
+    pub initial_length: Option<f64>,
+    pub exit_softening: Option<f64>,
+    pub programme: Option<Vec<Piece>>,
+    /// Spans for errors found later.
+    pub head: Range<usize>,
+    pub at_span: Range<usize>,
+    pub initial_span: Range<usize>,
+    pub programme_span: Range<usize>,
+    pub path: String,
+}
+
+/// Reads `[tether.deployer]` at `item` (path `path`).
+pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<DeployerSpec> {
+    let t = ctx.table(item, path.clone(), DEPLOYER_KEYS)?;
+    let head = ctx.head(&t.span);
+    let at = match ctx.choice(&t, "at", &["from", "to"]) {
+        Some(Some("to")) => End::To,
+        _ => End::From,
+    };
+    let at_span = t.get("at").map_or(head.clone(), |i| i.span.clone());
+    match ctx.choice(&t, "law", &["kinematic", "brake", "mechanism"]) {
+        Some(Some(law @ ("brake" | "mechanism"))) => {
+            let span = t.get("law").map_or(head.clone(), |i| i.span.clone());
+            ctx.error(
+                span,
+                &t.field("law"),
+                format!("the {law} law is planned (docs/deployment.md) but not built yet: expected \"kinematic\""),
+            );
+        }
+        Some(None) => ctx.missing(&t, "law", "\"kinematic\" (s(t) prescribed by `programme`)"),
+        _ => {}
+    }
+    if let Some(Some("reel")) = ctx.choice(&t, "exit", &["spool", "reel"]) {
+        let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
+        ctx.error(
+            span,
+            &t.field("exit"),
+            "a rotating reel is planned (docs/deployment.md) but not built yet: expected \"spool\"",
+        );
+    }
+    let element_length = ctx.number(&t, "element_length", true, Bound::Positive);
+    let initial_length = ctx.number(&t, "initial_length", true, Bound::NonNegative);
+    let initial_span = t
+        .get("initial_length")
+        .map_or(head.clone(), |i| i.span.clone());
+    let mut exit_softening = ctx.number(&t, "exit_softening", false, Bound::Positive);
+    if let (Some(ls), Some(l)) = (exit_softening, element_length) {
+        if ls > l {
+            let span = t
+                .get("exit_softening")
+                .map_or(head.clone(), |i| i.span.clone());
+            ctx.error(
+                span,
+                &t.field("exit_softening"),
+                format!("expected at most element_length = {l} m (the exit element is never longer), found {ls}"),
+            );
+            exit_softening = None;
+        }
+    }
+    let programme_span = t.get("programme").map_or(head.clone(), |i| i.span.clone());
+    let programme = match t.get("programme") {
+        Some(p) => pieces(ctx, p, &t.field("programme"), initial_length),
+        None => {
+            ctx.missing(
+                &t,
+                "programme",
+                "an array of pieces, e.g. [{ rate = 1.5, until = 600.0 }]",
+            );
+            None
+        }
+    };
+    Some(DeployerSpec {
+        at,
+        element_length,
+        initial_length,
+        exit_softening: exit_softening.or(element_length.map(|l| l / 4.0)),
+        programme,
+        head,
+        at_span,
+        initial_span,
+        programme_span,
+        path,
+    })
+}
+
+/// The pieces of a programme, each starting where the one before ends.
+fn pieces(ctx: &mut Ctx, item: &Item, field: &str, s0: Option<f64>) -> Option<Vec<Piece>> {
+    let Value::Array(items) = &item.value else {
+        let found = ctx.found(item);
+        ctx.error(
+            item.span.clone(),
+            field,
+            format!("expected an array of pieces such as {{ rate = 1.5, until = 600.0 }}, found {found}"),
+        );
+        return None;
+    };
+    if items.is_empty() {
+        ctx.error(
+            item.span.clone(),
+            field,
+            "expected at least one piece, e.g. { rate = 1.5, until = 600.0 }",
+        );
+        return None;
+    }
+    let mut out = Vec::new();
+    let mut ok = true;
+    // Where the programme is when the next piece starts (unknown after a
+    // wrong piece).
+    let mut start: Option<(f64, f64)> = s0.map(|s| (0.0, s));
+    for (i, it) in items.iter().enumerate() {
+        let path = format!("{field}[{i}]");
+        let Some(t) = ctx.table(it, path.clone(), PIECE_KEYS) else {
+            ok = false;
+            start = None;
+            continue;
+        };
+        match piece(ctx, &t, start) {
+            Some(p) => {
+                start = start.map(|(ta, sa)| {
+                    let probe = Programme::new(sa, vec![shifted(&p, ta)]);
+                    (p.until(), probe.length(p.until() - ta))
+                });
+                out.push(p);
+            }
+            None => {
+                ok = false;
+                start = None;
+            }
+        }
+    }
+    ok.then_some(out)
+}
+
+/// `p` with its times made relative to `ta` (to evaluate it alone).
+fn shifted(p: &Piece, ta: f64) -> Piece {
+    match p {
+        Piece::Rate { until, rate } => Piece::Rate {
+            until: until - ta,
+            rate: *rate,
+        },
+        Piece::Exponential { until, coefficient } => Piece::Exponential {
+            until: until - ta,
+            coefficient: *coefficient,
+        },
+        Piece::Table {
+            times,
+            lengths,
+            slopes,
+        } => Piece::Table {
+            times: times.iter().map(|t| t - ta).collect(),
+            lengths: lengths.clone(),
+            slopes: slopes.clone(),
+        },
+    }
+}
+
+fn piece(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
+    let head = ctx.head(&t.span);
+    let kinds: Vec<&str> = ["rate", "exponential", "table"]
+        .into_iter()
+        .filter(|k| t.get(k).is_some())
+        .collect();
+    if kinds.len() != 1 {
+        let found = if kinds.is_empty() {
+            "none".to_string()
+        } else {
+            kinds.join(" and ")
+        };
+        ctx.error(
+            head,
+            &t.path,
+            format!("expected exactly one of `rate` (m/s), `exponential` (1/s: ṡ = c·s) or `table` ([[t, s], …]), found {found}"),
+        );
+        return None;
+    }
+    let t_start = start.map(|s| s.0);
+    if kinds[0] == "table" {
+        if let Some(span) = t.key_span("until") {
+            ctx.error(
+                span,
+                &t.field("until"),
+                "unused: a table ends at its last time",
+            );
+        }
+        return table(ctx, t, start);
+    }
+    let until = ctx.number(t, "until", true, Bound::Positive);
+    if let (Some(u), Some(ts)) = (until, t_start) {
+        if u <= ts {
+            let span = t.get("until").map_or(head.clone(), |i| i.span.clone());
+            ctx.error(
+                span,
+                &t.field("until"),
+                format!("expected a time after the piece's start, t = {ts} s, found {u}"),
+            );
+            return None;
+        }
+    }
+    if kinds[0] == "rate" {
+        let rate = ctx.number(t, "rate", true, Bound::Any)?;
+        Some(Piece::Rate {
+            until: until?,
+            rate,
+        })
+    } else {
+        let coefficient = ctx.number(t, "exponential", true, Bound::Any)?;
+        if let Some((_, s)) = start {
+            if s <= 0.0 && coefficient != 0.0 {
+                let span = t
+                    .get("exponential")
+                    .map_or(head.clone(), |i| i.span.clone());
+                ctx.error(
+                    span,
+                    &t.field("exponential"),
+                    "an exponential piece cannot start from a deployed length of 0: expected a `rate` piece first",
+                );
+                return None;
+            }
+        }
+        Some(Piece::Exponential {
+            until: until?,
+            coefficient,
+        })
+    }
+}
+
+fn table(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
+    let item = t.get("table")?;
+    let field = t.field("table");
+    let Value::Array(rows) = &item.value else {
+        let found = ctx.found(item);
+        ctx.error(
+            item.span.clone(),
+            &field,
+            format!("expected an array of [t, s] pairs, found {found}"),
+        );
+        return None;
+    };
+    if rows.len() < 2 {
+        ctx.error(
+            item.span.clone(),
+            &field,
+            "expected at least two [t, s] pairs",
+        );
+        return None;
+    }
+    let (mut times, mut lengths) = (Vec::new(), Vec::new());
+    let mut ok = true;
+    for (i, r) in rows.iter().enumerate() {
+        let f = format!("{field}[{i}]");
+        match ctx.vector_of(r, &f, Some(2)) {
+            Some(v) => {
+                if let Some(&last) = times.last() {
+                    if v[0] <= last {
+                        ctx.error(
+                            r.span.clone(),
+                            &f,
+                            format!("expected times in increasing order: t = {} s is not after {last} s", v[0]),
+                        );
+                        ok = false;
+                    }
+                }
+                if v[1] < 0.0 {
+                    ctx.error(
+                        r.span.clone(),
+                        &f,
+                        format!("expected a deployed length >= 0, found {}", v[1]),
+                    );
+                    ok = false;
+                }
+                times.push(v[0]);
+                lengths.push(v[1]);
+            }
+            None => ok = false,
+        }
+    }
+    if !ok {
+        return None;
+    }
+    if let Some((ts, ss)) = start {
+        let first = &rows[0];
+        if times[0] != ts {
+            ctx.error(
+                first.span.clone(),
+                &format!("{field}[0]"),
+                format!(
+                    "expected the table to start where its piece does, at t = {ts} s, found t = {}",
+                    times[0]
+                ),
+            );
+            return None;
+        }
+        // The programme is continuous: a table must pick up the length reached.
+        if (lengths[0] - ss).abs() > 1e-9 * ss.abs().max(1.0) {
+            ctx.error(
+                first.span.clone(),
+                &format!("{field}[0]"),
+                format!("expected the deployed length reached at t = {ts} s, s = {ss} m (the programme is continuous), found {}", lengths[0]),
+            );
+            return None;
+        }
+    }
+    let slopes = monotone_slopes(&times, &lengths);
+    Some(Piece::Table {
+        times,
+        lengths,
+        slopes,
+    })
+}
+
+/// Where the deployer's `table` item sits: `[tether.deployer]` of tether `t`.
+pub(super) fn deployer_item<'a>(t: &Tbl<'a>) -> Option<&'a Item> {
+    t.get("deployer")
+}
+
+impl DeployerSpec {
+    /// The checks that need the rest of the tether and the run: the stored
+    /// length against the programme over `[0, t_end]`, and the element
+    /// length against the whole tether.
+    pub(super) fn check_against(
+        &self,
+        ctx: &mut Ctx,
+        total_length: Option<f64>,
+        t_end: Option<f64>,
+    ) -> bool {
+        let mut ok = true;
+        let Some(total) = total_length else {
+            return false;
+        };
+        if let Some(l) = self.element_length {
+            if l > total {
+                ctx.error(
+                    self.head.clone(),
+                    &format!("{}.element_length", self.path),
+                    format!("expected at most the tether's rest_length = {total} m, found {l}"),
+                );
+                ok = false;
+            }
+        }
+        if let Some(s0) = self.initial_length {
+            if s0 > total {
+                ctx.error(
+                    self.initial_span.clone(),
+                    &format!("{}.initial_length", self.path),
+                    format!("expected at most the tether's rest_length = {total} m (deployed and stored), found {s0}"),
+                );
+                return false;
+            }
+        }
+        if let (Some(s0), Some(pieces), Some(t_end)) = (self.initial_length, &self.programme, t_end)
+        {
+            let p = Programme::new(s0, pieces.clone());
+            let ((t_lo, lo), (t_hi, hi)) = p.extremes(t_end);
+            if hi > total * (1.0 + 1e-12) {
+                ctx.error(
+                    self.programme_span.clone(),
+                    &format!("{}.programme", self.path),
+                    format!("the programme asks for s = {hi} m at t = {t_hi} s, more tether than is stored: the tether's rest_length (deployed and stored) is {total} m"),
+                );
+                ok = false;
+            }
+            if lo <= 0.0 {
+                ctx.error(
+                    self.programme_span.clone(),
+                    &format!("{}.programme", self.path),
+                    format!("the programme retrieves the whole tether (s = {lo} m at t = {t_lo} s): expected a deployed length > 0 until solver.t_end = {t_end} s"),
+                );
+                ok = false;
+            }
+        }
+        ok
+    }
+}
+
+/// A sub-table reader for `[[tether]]` entries (kept here so `check.rs`
+/// only calls in).
+pub(super) fn read(ctx: &mut Ctx, t: &Tbl) -> Option<Option<DeployerSpec>> {
+    match deployer_item(t) {
+        None => Some(None),
+        Some(item) => deployer(ctx, item, t.field("deployer")).map(Some),
+    }
+}
+
+/// The checks of every deployer against the rest of the spec: where it
+/// sits, what the tether is made of, how the run starts and what the
+/// programme asks for.
+pub(super) fn deployer_checks(
+    ctx: &mut Ctx,
+    tethers: &[super::TetherSpec],
+    n_anchors: usize,
+    n_points: usize,
+    has_body: bool,
+    t_end: Option<f64>,
+    initial: Option<&crate::system::Initial>,
+) {
+    let mut seen = false;
+    for t in tethers {
+        let Some(d) = &t.deployer else { continue };
+        let field = |k: &str| format!("{}.{k}", d.path);
+        if seen {
+            ctx.error(
+                d.head.clone(),
+                &d.path,
+                "a second deploying tether: one per model for now (docs/deployment.md)",
+            );
+        }
+        seen = true;
+        if has_body {
+            ctx.error(
+                d.head.clone(),
+                &d.path,
+                "deployers on a model with a body are planned (docs/deployment.md) but not built yet: expected a deployer at an anchor",
+            );
+        }
+        let exit = match d.at {
+            End::From => t.from,
+            End::To => t.to,
+        };
+        if let Some(p) = exit {
+            if (n_anchors..n_points).contains(&p) {
+                ctx.error(
+                    d.at_span.clone(),
+                    &field("at"),
+                    "a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
+                );
+            }
+        }
+        if t.mass_per_length == Some(0.0) {
+            ctx.error(
+                t.head.clone(),
+                &d.path,
+                "a deploying tether needs mass: its nodes are born with μ·element_length each (expected mass_per_length > 0 or a density)",
+            );
+        }
+        if matches!(initial, Some(crate::system::Initial::Static { .. })) {
+            ctx.error(
+                d.head.clone(),
+                &d.path,
+                "initial state = \"static\" with a deployer is not built yet: expected state = \"as-given\"",
+            );
+        }
+        d.check_against(ctx, t.rest_length, t_end);
+    }
+}
+
+/// Expands a deploying tether: its material nodes (all it can ever have,
+/// named `<tether>[k]` from the far end; those not yet born wait at the
+/// exit), its nominal elements `<tether>#k` and its exit element
+/// `<tether>#exit`. Dof offsets are set by the caller.
+pub(super) fn expand(
+    ti: usize,
+    t: &super::TetherSpec,
+    d: &DeployerSpec,
+    points: &mut Vec<crate::system::Point>,
+    elements: &mut Vec<crate::system::Element>,
+) -> Option<(crate::deploy::Deployer, crate::system::Tether)> {
+    use crate::deploy::{Deployer, DeployerLaw, ExitKind};
+    use crate::system::{Element, Point, PointKind, PointOrigin, Tether};
+    let name = t.name.as_ref()?.name.clone();
+    let (from, to) = (t.from?, t.to?);
+    let (exit, far) = match d.at {
+        End::From => (from, to),
+        End::To => (to, from),
+    };
+    let (total, ea, mu, law) = (t.rest_length?, t.ea?, t.mass_per_length?, t.law?);
+    let (l, s0) = (d.element_length?, d.initial_length?);
+    // Node n exists once s ≥ n·l; the store can hold ⌊L_tot/l⌋ of them.
+    let capacity = (total / l).floor() as usize;
+    let n0 = ((s0 / l).floor() as usize).min(capacity);
+    let node_mass = mu * l;
+    let (xf, xe) = (points[far].position.clone(), points[exit].position.clone());
+    let (vf, ve) = (points[far].velocity.clone(), points[exit].velocity.clone());
+    let lerp = |a: &[f64], b: &[f64], s: f64| {
+        a.iter()
+            .zip(b)
+            .map(|(u, v)| u + s * (v - u))
+            .collect::<Vec<_>>()
+    };
+    let first_point = points.len();
+    for k in 1..=capacity {
+        // Born nodes on the straight line F → E at their arc length;
+        // the others at the exit.
+        let f = if k <= n0 && s0 > 0.0 {
+            k as f64 * l / s0
+        } else {
+            1.0
+        };
+        points.push(Point {
+            name: format!("{name}[{k}]"),
+            mass: node_mass,
+            position: lerp(&xf, &xe, f),
+            velocity: lerp(&vf, &ve, f),
+            kind: PointKind::Free,
+            dof_offset: 0,
+            origin: PointOrigin::TetherInterior { tether: ti, k },
+        });
+    }
+    points[far].mass += node_mass / 2.0;
+    let point_k = |k: usize| if k == 0 { far } else { first_point + k - 1 };
+    let first_element = elements.len();
+    for k in 1..=capacity {
+        elements.push(Element {
+            name: format!("{name}#{k}"),
+            tether: ti,
+            a: point_k(k - 1),
+            b: point_k(k),
+            rest_length: l,
+            ea,
+            law,
+        });
+    }
+    let exit_element = elements.len();
+    elements.push(Element {
+        name: format!("{name}#exit"),
+        tether: ti,
+        a: point_k(n0),
+        b: exit,
+        rest_length: s0 - n0 as f64 * l,
+        ea,
+        law,
+    });
+    let programme = Programme::new(s0, d.programme.clone()?);
+    let deployer = Deployer {
+        tether: ti,
+        exit,
+        far,
+        element_length: l,
+        exit_softening: d.exit_softening?,
+        initial_length: s0,
+        total_length: total,
+        exit_kind: ExitKind::Spool,
+        law: DeployerLaw::Kinematic(programme),
+        capacity,
+        initial_nodes: n0,
+        first_point,
+        first_dof: 0,
+        first_element,
+        exit_element,
+        node_mass,
+    };
+    let tether = Tether {
+        name,
+        from,
+        to,
+        elements: first_element..elements.len(),
+        interior: first_point..first_point + capacity,
+        rest_length: total,
+        ea,
+        mass_per_length: mu,
+        law,
+    };
+    Some((deployer, tether))
+}

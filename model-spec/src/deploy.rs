@@ -1,0 +1,423 @@
+//! Deployers: the exit of a tether paid out or reeled in during a run, and
+//! the kinematic programme `s(t)` of its deployed length (`docs/deployment.md`).
+//!
+//! The programme is part of a spec's meaning: validation evaluates it (a
+//! programme must not ask for more tether than is stored) and the runtime
+//! drives the exit element with it, so its evaluation lives here, once.
+
+/// What the deployer does at the exit point `E`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Deployer {
+    /// Index into [`crate::System::tethers`].
+    pub tether: usize,
+    /// Point index of the exit point `E` (an anchor).
+    pub exit: usize,
+    /// Point index of the tether's far end `F`.
+    pub far: usize,
+    /// Nominal element length `l` (m): a node is born every `l` of payout.
+    pub element_length: f64,
+    /// `l_s`: the exit element's stiffness is `EA/max(l₁, l_s)`.
+    pub exit_softening: f64,
+    /// Unstretched length deployed at `t = 0` (m).
+    pub initial_length: f64,
+    /// The tether's whole unstretched length, deployed and stored (m).
+    pub total_length: f64,
+    pub exit_kind: ExitKind,
+    pub law: DeployerLaw,
+    /// Most material nodes the tether can have (`⌊L_tot/l⌋`, not counting
+    /// the far end).
+    pub capacity: usize,
+    /// Material nodes deployed at `t = 0`.
+    pub initial_nodes: usize,
+    /// Point index of material node 1; node `k` is point `first_point + k − 1`.
+    pub first_point: usize,
+    /// Dof offset (in `q` and `v`) of node 1; node `k` at `first_dof + (k−1)·d`.
+    pub first_dof: usize,
+    /// Element index of `F–1`; element `(k−1)–k` is `first_element + k − 1`.
+    pub first_element: usize,
+    /// Element index of the exit element `n–E`.
+    pub exit_element: usize,
+    /// Mass of a material node, `μ l` (kg).
+    pub node_mass: f64,
+}
+
+impl Deployer {
+    /// Exit element rest length at `t = 0`: `s₀ − n₀ l`.
+    pub fn initial_exit_length(&self) -> f64 {
+        self.initial_length - self.initial_nodes as f64 * self.element_length
+    }
+}
+
+/// How the tether leaves the deployer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExitKind {
+    /// A stationary spool: the material is at rest inside and leaves at the
+    /// payout rate (a velocity jump at `E`).
+    Spool,
+}
+
+/// What moves the exit.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DeployerLaw {
+    /// `s(t)` prescribed.
+    Kinematic(Programme),
+}
+
+/// One piece of a programme, from the previous piece's end (or `t = 0`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Piece {
+    /// `ṡ = rate` until `until`.
+    Rate { until: f64, rate: f64 },
+    /// `ṡ = c s`, i.e. `s = s_a e^{c (t − t_a)}`, until `until`.
+    Exponential { until: f64, coefficient: f64 },
+    /// `s(t)` through the points `(t_i, s_i)` by monotone cubic Hermite
+    /// interpolation (Fritsch–Carlson slopes: `C¹`, no overshoot between
+    /// points); it ends at its last time.
+    Table {
+        times: Vec<f64>,
+        lengths: Vec<f64>,
+        /// `ṡ` at each point.
+        slopes: Vec<f64>,
+    },
+}
+
+impl Piece {
+    /// The time the piece ends.
+    pub fn until(&self) -> f64 {
+        match self {
+            Piece::Rate { until, .. } | Piece::Exponential { until, .. } => *until,
+            Piece::Table { times, .. } => *times.last().unwrap_or(&0.0),
+        }
+    }
+}
+
+/// A deployed length `s(t)`: pieces one after another from `s(0)`, then a
+/// hold at the last length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Programme {
+    pub pieces: Vec<Piece>,
+    /// `(t_a, s_a)` where each piece starts.
+    starts: Vec<(f64, f64)>,
+    /// `(t, s)` at the end of the last piece.
+    end: (f64, f64),
+}
+
+impl Programme {
+    /// The programme from `s(0) = initial_length`. Tables must start at
+    /// their piece's start time and length (validation checks it).
+    pub fn new(initial_length: f64, pieces: Vec<Piece>) -> Self {
+        let mut starts = Vec::with_capacity(pieces.len());
+        let (mut t, mut s) = (0.0, initial_length);
+        for p in &pieces {
+            starts.push((t, s));
+            s = piece_length(p, (t, s), p.until());
+            t = p.until();
+        }
+        Programme {
+            pieces,
+            starts,
+            end: (t, s),
+        }
+    }
+
+    /// Times at which `ṡ` or `s̈` may jump: piece ends and table points
+    /// (the integrator stops there rather than step across).
+    pub fn breakpoints(&self) -> Vec<f64> {
+        let mut b = Vec::new();
+        for p in &self.pieces {
+            if let Piece::Table { times, .. } = p {
+                b.extend_from_slice(times);
+            }
+            b.push(p.until());
+        }
+        b.dedup();
+        b.retain(|&t| t > 0.0);
+        b
+    }
+
+    /// The piece in force at `t` (pieces hold on `[t_a, until)`), or `None`
+    /// after the last one.
+    pub fn piece_at(&self, t: f64) -> Option<usize> {
+        self.pieces.iter().position(|p| t < p.until())
+    }
+
+    /// `ṡ(t)` by piece `piece`'s formula whatever `t` (`None`: the hold
+    /// after the last piece). An integrator step stays inside one piece,
+    /// and its stages must not switch formula at the piece's end.
+    pub fn rate_in(&self, piece: Option<usize>, t: f64) -> f64 {
+        match piece {
+            Some(i) => piece_rate(&self.pieces[i], self.starts[i], t),
+            None => 0.0,
+        }
+    }
+
+    /// `s(t)` by piece `piece`'s formula (as [`Programme::rate_in`]).
+    pub fn length_in(&self, piece: Option<usize>, t: f64) -> f64 {
+        match piece {
+            Some(i) => piece_length(&self.pieces[i], self.starts[i], t),
+            None => self.end.1,
+        }
+    }
+
+    /// `s(t)`.
+    pub fn length(&self, t: f64) -> f64 {
+        match self.piece_at(t) {
+            Some(i) => piece_length(&self.pieces[i], self.starts[i], t),
+            None => self.end.1,
+        }
+    }
+
+    /// `ṡ(t)` (from the right at a breakpoint).
+    pub fn rate(&self, t: f64) -> f64 {
+        match self.piece_at(t) {
+            Some(i) => piece_rate(&self.pieces[i], self.starts[i], t),
+            None => 0.0,
+        }
+    }
+
+    /// Smallest and largest `s` on `[0, t_end]`, with the times they are
+    /// reached. Every piece is monotone between breakpoints, so the extremes
+    /// are at breakpoints or at `t_end`.
+    pub fn extremes(&self, t_end: f64) -> ((f64, f64), (f64, f64)) {
+        let mut times = vec![0.0];
+        times.extend(self.breakpoints().into_iter().filter(|&t| t < t_end));
+        times.push(t_end);
+        let mut lo = (0.0, self.length(0.0));
+        let mut hi = lo;
+        for &t in &times {
+            // The value reached at a piece's end, approached from the left.
+            let s = self.length_before(t);
+            for s in [s, self.length(t)] {
+                if s < lo.1 {
+                    lo = (t, s);
+                }
+                if s > hi.1 {
+                    hi = (t, s);
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// `s(t⁻)`: the same as [`Programme::length`] (the programme is
+    /// continuous), computed from the piece that ends at `t`.
+    fn length_before(&self, t: f64) -> f64 {
+        match self.pieces.iter().position(|p| t <= p.until()) {
+            Some(i) => piece_length(&self.pieces[i], self.starts[i], t),
+            None => self.end.1,
+        }
+    }
+}
+
+fn piece_length(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
+    match p {
+        Piece::Rate { rate, .. } => sa + rate * (t - ta),
+        Piece::Exponential { coefficient, .. } => sa * (coefficient * (t - ta)).exp(),
+        Piece::Table {
+            times,
+            lengths,
+            slopes,
+        } => hermite(times, lengths, slopes, t).0,
+    }
+}
+
+fn piece_rate(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
+    match p {
+        Piece::Rate { rate, .. } => *rate,
+        Piece::Exponential { coefficient, .. } => coefficient * sa * (coefficient * (t - ta)).exp(),
+        Piece::Table {
+            times,
+            lengths,
+            slopes,
+        } => hermite(times, lengths, slopes, t).1,
+    }
+}
+
+/// Value and derivative of the cubic Hermite interpolant at `t` (clamped
+/// to the table's range).
+fn hermite(x: &[f64], y: &[f64], d: &[f64], t: f64) -> (f64, f64) {
+    let n = x.len();
+    if n == 1 || t <= x[0] {
+        return (y[0], if n == 1 { 0.0 } else { d[0] });
+    }
+    if t >= x[n - 1] {
+        return (y[n - 1], d[n - 1]);
+    }
+    // The interval [x_i, x_{i+1}] holding t.
+    let i = x.partition_point(|&xi| xi <= t) - 1;
+    let h = x[i + 1] - x[i];
+    let s = (t - x[i]) / h;
+    let (s2, s3) = (s * s, s * s * s);
+    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let h10 = s3 - 2.0 * s2 + s;
+    let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
+    let value = h00 * y[i] + h10 * h * d[i] + h01 * y[i + 1] + h11 * h * d[i + 1];
+    let dh00 = (6.0 * s2 - 6.0 * s) / h;
+    let dh10 = 3.0 * s2 - 4.0 * s + 1.0;
+    let dh01 = (-6.0 * s2 + 6.0 * s) / h;
+    let dh11 = 3.0 * s2 - 2.0 * s;
+    let rate = dh00 * y[i] + dh10 * d[i] + dh01 * y[i + 1] + dh11 * d[i + 1];
+    (value, rate)
+}
+
+/// Fritsch–Carlson slopes for monotone cubic Hermite interpolation through
+/// `(x_i, y_i)` (`x` strictly increasing): harmonic-mean interior slopes
+/// (zero where the data turn), one-sided three-point end slopes limited so
+/// that no interval overshoots.
+pub fn monotone_slopes(x: &[f64], y: &[f64]) -> Vec<f64> {
+    let n = x.len();
+    if n < 2 {
+        return vec![0.0; n];
+    }
+    let h: Vec<f64> = (0..n - 1).map(|i| x[i + 1] - x[i]).collect();
+    let delta: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / h[i]).collect();
+    if n == 2 {
+        return vec![delta[0], delta[0]];
+    }
+    let mut d = vec![0.0; n];
+    for i in 1..n - 1 {
+        let (a, b) = (delta[i - 1], delta[i]);
+        if a * b > 0.0 {
+            // Weighted harmonic mean (Fritsch–Butland), as in PCHIP.
+            let w1 = 2.0 * h[i] + h[i - 1];
+            let w2 = h[i] + 2.0 * h[i - 1];
+            d[i] = (w1 + w2) / (w1 / a + w2 / b);
+        }
+    }
+    let end = |h0: f64, h1: f64, d0: f64, d1: f64| {
+        let s = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if s * d0 <= 0.0 {
+            0.0
+        } else if d0 * d1 <= 0.0 && s.abs() > 3.0 * d0.abs() {
+            3.0 * d0
+        } else {
+            s
+        }
+    };
+    d[0] = end(h[0], h[1], delta[0], delta[1]);
+    d[n - 1] = end(h[n - 2], h[n - 3], delta[n - 2], delta[n - 3]);
+    d
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table(times: &[f64], lengths: &[f64]) -> Piece {
+        Piece::Table {
+            times: times.to_vec(),
+            lengths: lengths.to_vec(),
+            slopes: monotone_slopes(times, lengths),
+        }
+    }
+
+    #[test]
+    fn pieces_join_continuously_and_hold_after_the_last() {
+        // 2 m/s for 10 s, then e^{0.1 t} for 5 s, then a table, then a hold.
+        let s1 = 5.0 + 20.0;
+        let s2 = s1 * (0.5f64).exp();
+        let p = Programme::new(
+            5.0,
+            vec![
+                Piece::Rate {
+                    until: 10.0,
+                    rate: 2.0,
+                },
+                Piece::Exponential {
+                    until: 15.0,
+                    coefficient: 0.1,
+                },
+                table(&[15.0, 20.0, 30.0], &[s2, s2 + 10.0, s2 + 12.0]),
+            ],
+        );
+        assert_eq!(p.length(0.0), 5.0);
+        assert_eq!(p.length(4.0), 13.0);
+        assert_eq!(p.rate(4.0), 2.0);
+        assert!((p.length(10.0) - s1).abs() < 1e-12);
+        assert!((p.length(12.0) - s1 * (0.2f64).exp()).abs() < 1e-12);
+        assert!((p.rate(12.0) - 0.1 * s1 * (0.2f64).exp()).abs() < 1e-12);
+        assert!((p.length(15.0) - s2).abs() < 1e-12);
+        assert!((p.length(20.0) - (s2 + 10.0)).abs() < 1e-12);
+        assert_eq!(p.length(40.0), s2 + 12.0);
+        assert_eq!(p.rate(40.0), 0.0);
+        assert_eq!(p.breakpoints(), vec![10.0, 15.0, 20.0, 30.0]);
+        let ((t_lo, lo), (t_hi, hi)) = p.extremes(100.0);
+        assert_eq!((t_lo, lo), (0.0, 5.0));
+        assert_eq!(t_hi, 30.0);
+        assert!((hi - (s2 + 12.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_table_rate_is_the_derivative_of_its_length() {
+        let p = Programme::new(
+            0.0,
+            vec![table(
+                &[0.0, 1.0, 3.0, 4.0, 7.0],
+                &[0.0, 0.5, 3.0, 3.1, 9.0],
+            )],
+        );
+        // Between the points (at a point the second derivative jumps and a
+        // central difference errs by h·|Δs''|/4).
+        for k in 0..700 {
+            let t = k as f64 * 0.01 + 0.005;
+            let h = 1e-6;
+            let fd = (p.length(t + h) - p.length(t - h)) / (2.0 * h);
+            // Central difference error h²·s''' ~ 1e-12 here; rounding
+            // 1e-16·10/1e-6 = 1e-9.
+            assert!(
+                (fd - p.rate(t)).abs() < 1e-7,
+                "t = {t}: {fd} vs {}",
+                p.rate(t)
+            );
+        }
+    }
+
+    #[test]
+    fn monotone_data_give_a_monotone_interpolant_through_the_points() {
+        // A fast-then-slow deployment with a flat stretch: a natural spline
+        // would overshoot the plateau; the monotone one must not.
+        let x = [0.0, 10.0, 20.0, 21.0, 40.0, 50.0];
+        let y = [0.0, 100.0, 105.0, 105.0, 105.0, 300.0];
+        let p = Programme::new(0.0, vec![table(&x, &y)]);
+        for (xi, yi) in x.iter().zip(&y) {
+            assert!((p.length(*xi) - yi).abs() < 1e-12);
+        }
+        let mut last = 0.0;
+        for k in 0..=5000 {
+            let s = p.length(k as f64 * 0.01);
+            assert!(s >= last - 1e-12, "not monotone at t = {}", k as f64 * 0.01);
+            assert!(p.rate(k as f64 * 0.01) >= -1e-12);
+            last = s;
+        }
+        // The plateau stays flat.
+        for k in 0..=1900 {
+            let t = 21.0 + k as f64 * 0.01;
+            assert!((p.length(t) - 105.0).abs() < 1e-12, "t = {t}");
+        }
+    }
+
+    #[test]
+    fn extremes_find_a_retrieval_minimum_between_pieces() {
+        let p = Programme::new(
+            50.0,
+            vec![
+                Piece::Rate {
+                    until: 10.0,
+                    rate: 3.0,
+                },
+                Piece::Rate {
+                    until: 30.0,
+                    rate: -4.0,
+                },
+                Piece::Rate {
+                    until: 40.0,
+                    rate: 1.0,
+                },
+            ],
+        );
+        let ((t_lo, lo), (t_hi, hi)) = p.extremes(35.0);
+        assert_eq!((t_hi, hi), (10.0, 80.0));
+        assert_eq!((t_lo, lo), (30.0, 0.0));
+    }
+}

@@ -1,0 +1,320 @@
+//! Deployment at run time (`docs/deployment.md`): the deployer law's rates
+//! for the exit element's rest length `l₁` and the deployer's work `W_dep`
+//! (two coordinates after the deployed nodes in `q`), the events of births
+//! and captures as impulse exchanges at the exit, and the ledger that keeps
+//! the energy audit closed across them.
+//!
+//! The kernels know the deployed configuration only through the state's
+//! length (`n` material nodes); everything here works on the state vector
+//! `y = [q, v]` and the [`Model`] methods, so compiled and interpreted
+//! kernels deploy alike.
+
+use serde::{Deserialize, Serialize};
+use tros_spec::{Deployer, DeployerLaw, PointKind, Programme, System};
+
+use crate::model::Model;
+
+/// Where a deploying tether's nodes and elements sit (for the outputs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DeployLayout {
+    /// Point index of material node 1.
+    pub first_point: usize,
+    /// Element index of element `F–1`.
+    pub first_element: usize,
+    pub capacity: usize,
+    pub exit_element: usize,
+}
+
+impl DeployLayout {
+    pub fn of(d: &Deployer) -> Self {
+        DeployLayout {
+            first_point: d.first_point,
+            first_element: d.first_element,
+            capacity: d.capacity,
+            exit_element: d.exit_element,
+        }
+    }
+    /// Whether point `p` exists with `n` nodes deployed.
+    pub fn point_exists(&self, p: usize, n: usize) -> bool {
+        !(self.first_point..self.first_point + self.capacity).contains(&p)
+            || p - self.first_point < n
+    }
+    /// Whether element `e` exists with `n` nodes deployed.
+    pub fn element_exists(&self, e: usize, n: usize) -> bool {
+        !(self.first_element..self.first_element + self.capacity).contains(&e)
+            || e - self.first_element < n
+    }
+}
+
+/// The deployer's figures at an output sample.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct DeploySample {
+    /// Material nodes deployed.
+    pub nodes: usize,
+    /// `s = n·l + l₁` (m).
+    pub deployed_length: f64,
+    /// `ṡ` (m/s).
+    pub rate: f64,
+    /// The exit element's tension `N₁` (N): the force on the deployer.
+    pub exit_tension: f64,
+    /// `l₁` (m).
+    pub exit_rest_length: f64,
+    /// `W_dep = ∫ ∂U₁/∂l₁ l̇₁ dt` (J): energy the deployer put in.
+    pub work: f64,
+    /// Σ of the energy changes at births and captures (J).
+    pub event_energy: f64,
+}
+
+/// A birth or a capture.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DeployEvent {
+    pub t: f64,
+    /// Material index `k` of the node (`<tether>[k]`).
+    pub node: usize,
+    /// `true` for a birth, `false` for a capture.
+    pub birth: bool,
+    /// Change of the system's energy at the event (J): for a birth at an
+    /// anchor `½ m u² + m φ(E)` (the node's kinetic and potential energy
+    /// entering), for a capture the node's leaving, less the exit element's.
+    pub energy: f64,
+}
+
+/// What the deployer carries from step to step (checkpointed).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DeployState {
+    /// The programme piece in force (`None` once past the last).
+    pub piece: Option<usize>,
+    pub event_energy: f64,
+    pub births: u64,
+    pub captures: u64,
+    /// Every event, in order (the summary lists them).
+    pub events: Vec<DeployEvent>,
+}
+
+/// The deployer of a system, as the run drives it.
+#[derive(Debug, Clone, Copy)]
+pub struct DeployDriver<'s> {
+    pub system: &'s System,
+    pub deployer: &'s Deployer,
+    programme: &'s Programme,
+}
+
+/// Why a deployment cannot go on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum DeployStop {
+    /// A birth was due but the store is empty.
+    Exhausted { node: usize },
+    /// The far end reached the exit.
+    FullyRetrieved,
+}
+
+impl std::fmt::Display for DeployStop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DeployStop::Exhausted { node } => write!(
+                f,
+                "the stored tether is exhausted: node {node} was due to be born but every node the tether has is deployed"
+            ),
+            DeployStop::FullyRetrieved => write!(
+                f,
+                "the tether is fully retrieved: the far end reached the exit"
+            ),
+        }
+    }
+}
+
+impl<'s> DeployDriver<'s> {
+    /// The deployer of `system`, if it has one.
+    pub fn of(system: &'s System) -> Option<Self> {
+        let deployer = system.deployers.first()?;
+        let DeployerLaw::Kinematic(programme) = &deployer.law;
+        Some(DeployDriver {
+            system,
+            deployer,
+            programme,
+        })
+    }
+
+    pub fn initial_state(&self) -> DeployState {
+        DeployState {
+            piece: self.programme.piece_at(0.0),
+            ..DeployState::default()
+        }
+    }
+
+    /// `l̇₁ = ṡ` at `t` by the piece in force (a step never crosses a piece's
+    /// end: the driver stops there and moves to the next piece).
+    pub fn rate(&self, piece: Option<usize>, t: f64) -> f64 {
+        self.programme.rate_in(piece, t)
+    }
+
+    /// The end of the piece in force, where the run must stop.
+    pub fn piece_end(&self, piece: Option<usize>) -> Option<f64> {
+        piece.map(|i| self.programme.pieces[i].until())
+    }
+
+    /// The piece after `piece` (at its end).
+    pub fn next_piece(&self, piece: Option<usize>) -> Option<usize> {
+        let i = piece? + 1;
+        (i < self.programme.pieces.len()).then_some(i)
+    }
+
+    /// `(nq, nv)` of a state of `y_len` entries.
+    pub fn split(&self, y_len: usize) -> (usize, usize) {
+        let extra = self.system.n_coords - self.system.n_dof;
+        ((y_len + extra) / 2, (y_len - extra) / 2)
+    }
+
+    /// Deployed nodes in a state with `nq` coordinates.
+    pub fn nodes(&self, nq: usize) -> usize {
+        (nq - self.deployer.first_dof - 2) / self.system.dimensions
+    }
+
+    /// The event functions the deployer adds: birth `l₁ − l` (rising),
+    /// capture `l₁` (falling).
+    pub fn events(&self, q: &[f64], g: &mut [f64]) {
+        let l1 = q[q.len() - 2];
+        g[0] = l1 - self.deployer.element_length;
+        g[1] = l1;
+    }
+
+    /// The exit point `E` (an anchor: fixed).
+    fn exit_position(&self) -> &[f64] {
+        &self.system.points[self.deployer.exit].position
+    }
+
+    /// Position of the exit element's node (node `n`, or the far end).
+    fn exit_node_position(&self, q: &[f64], n: usize) -> Vec<f64> {
+        let dim = self.system.dimensions;
+        if n > 0 {
+            let a = self.deployer.first_dof + (n - 1) * dim;
+            return q[a..a + dim].to_vec();
+        }
+        let far = &self.system.points[self.deployer.far];
+        match far.kind {
+            PointKind::Free => q[far.dof_offset..far.dof_offset + dim].to_vec(),
+            _ => far.position.clone(),
+        }
+    }
+
+    /// The figures of the state `y` at `t` for the outputs.
+    pub fn sample(&self, model: &dyn Model, st: &DeployState, t: f64, y: &[f64]) -> DeploySample {
+        let (nq, _) = self.split(y.len());
+        let q = &y[..nq];
+        let n = self.nodes(nq);
+        let exit = model.exit_state(q).unwrap_or_default();
+        let l1 = q[nq - 2];
+        DeploySample {
+            nodes: n,
+            deployed_length: n as f64 * self.deployer.element_length + l1,
+            rate: self.rate(st.piece, t),
+            exit_tension: exit.tension,
+            exit_rest_length: l1,
+            work: q[nq - 1],
+            event_energy: st.event_energy,
+        }
+    }
+
+    /// A birth at `t` (`l₁` has reached `l`): node `n + 1` is created at `E`
+    /// with the payout velocity `u τ` relative to it (`τ` along the old exit
+    /// element), the old exit element becomes element `n–(n+1)` and the new
+    /// one starts at `l₁ − l`. Returns the new state.
+    pub fn birth(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let dim = self.system.dimensions;
+        let (nq, _) = self.split(y.len());
+        let (q, v) = y.split_at(nq);
+        let n = self.nodes(nq);
+        if n + 1 > self.deployer.capacity {
+            return Err(DeployStop::Exhausted { node: n + 1 });
+        }
+        let e = self.exit_position().to_vec();
+        let a = self.exit_node_position(q, n);
+        let d: Vec<f64> = (0..dim).map(|i| a[i] - e[i]).collect();
+        let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+        // Along the exit element; a tether folded onto its exit has no
+        // direction, and the node is then released at rest.
+        let tau: Vec<f64> = if len > 0.0 {
+            d.iter().map(|x| x / len).collect()
+        } else {
+            vec![0.0; dim]
+        };
+        let u = self.rate(st.piece, t);
+        let before = model.energy(q, v).total();
+        let cut = self.deployer.first_dof + n * dim;
+        let mut out = Vec::with_capacity(y.len() + 2 * dim);
+        out.extend_from_slice(&q[..cut]);
+        out.extend_from_slice(&e);
+        out.push(q[nq - 2] - self.deployer.element_length);
+        out.push(q[nq - 1]);
+        out.extend_from_slice(v);
+        // The anchor is at rest: the node leaves at u τ.
+        out.extend(tau.iter().map(|x| u * x));
+        let (q2, v2) = out.split_at(nq + dim);
+        let after = model.energy(q2, v2).total();
+        st.event_energy += after - before;
+        st.births += 1;
+        st.events.push(DeployEvent {
+            t,
+            node: n + 1,
+            birth: true,
+            energy: after - before,
+        });
+        Ok(out)
+    }
+
+    /// A capture at `t` (`l₁` has fallen to 0): node `n` is absorbed where it
+    /// is (the anchor takes its momentum), element `(n−1)–n` becomes the
+    /// exit element with `l₁ + l`. Returns the new state.
+    pub fn capture(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let dim = self.system.dimensions;
+        let (nq, nv) = self.split(y.len());
+        let (q, v) = y.split_at(nq);
+        let n = self.nodes(nq);
+        if n == 0 {
+            return Err(DeployStop::FullyRetrieved);
+        }
+        let before = model.energy(q, v).total();
+        let cut = self.deployer.first_dof + (n - 1) * dim;
+        let mut out = Vec::with_capacity(y.len());
+        out.extend_from_slice(&q[..cut]);
+        out.push(q[nq - 2] + self.deployer.element_length);
+        out.push(q[nq - 1]);
+        out.extend_from_slice(&v[..nv - dim]);
+        let (q2, v2) = out.split_at(nq - dim);
+        let after = model.energy(q2, v2).total();
+        st.event_energy += after - before;
+        st.captures += 1;
+        st.events.push(DeployEvent {
+            t,
+            node: n,
+            birth: false,
+            energy: after - before,
+        });
+        Ok(out)
+    }
+}
+
+/// The deployer's part of a run's record.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct DeployReport {
+    pub births: u64,
+    pub captures: u64,
+    pub events: Vec<DeployEvent>,
+    /// At the end of the run.
+    pub nodes: usize,
+    pub deployed_length: f64,
+    pub work: f64,
+    pub event_energy: f64,
+}
