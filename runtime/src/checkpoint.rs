@@ -20,7 +20,7 @@ use crate::simulate::{DriverState, RunSink};
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 const MAGIC: &[u8; 8] = b"TROSCKPT";
 /// Bumped whenever what a checkpoint holds changes.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 /// What a checkpoint must match to be resumed.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
