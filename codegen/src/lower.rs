@@ -96,14 +96,15 @@ impl PointRun {
 
 /// The exit element of a deploying tether (`docs/deployment.md`): from the
 /// newest material node `n` (the far end while `n = 0`) to the exit point
-/// `E`, rest length `l₁` read from the state, stiffness `EA/max(l₁, l_s)`,
+/// `E`, rest length `l₁` read from the state, stiffness `EA/p(l₁)` (`p`
+/// the softening cubic, `l_s` at `l₁ = 0`, `l₁` at `l₁ = l`),
 /// length regularised as `D = √(|x_E − x_n|² + δ²)` so that a node born
 /// at `E` has finite forces.
 #[derive(Debug, Clone)]
 pub struct ExitKernel {
     pub law: Law,
     pub ea: f64,
-    /// `l_s`.
+    /// `l_s = p(0)`.
     pub softening: f64,
     /// `δ` of the regularised length.
     pub regularisation: f64,
@@ -115,7 +116,7 @@ pub struct ExitKernel {
     pub energy: ExprId,
     pub tension: ExprId,
     pub length: ExprId,
-    /// `(D − l₁)/max(l₁, l_s)`: the strain the tension is `EA` times.
+    /// `(D − l₁)/p(l₁)`: the strain the tension is `EA` times.
     pub strain: ExprId,
     /// `D − l₁` for a tension-only tether.
     pub event: Option<ExprId>,
@@ -478,10 +479,18 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     sq.push(g.constant(delta * delta));
     let s = g.sum(sq);
     let length = g.sqrt(s);
-    let ls = g.constant(d.exit_softening);
-    let over = g.sub(l1, ls);
-    let excess = g.relu(over);
-    let l_eff = g.add(ls, excess);
+    // l_eff = p(l₁): the cubic with p(0) = l_s, p'(0) = 0, p(l) = l,
+    // p'(l) = 1 (docs/deployment.md): smooth in l₁, so the integrator meets
+    // no kink, and the element's own length at a birth.
+    let (l, lsv) = (d.element_length, d.exit_softening);
+    let ls = g.constant(lsv);
+    let ca = g.constant((2.0 * l - 3.0 * lsv) / (l * l));
+    let cb = g.constant((2.0 * lsv - l) / (l * l * l));
+    let l1sq = g.powi(l1, 2);
+    let l1cu = g.powi(l1, 3);
+    let ta = g.mul(ca, l1sq);
+    let tb = g.mul(cb, l1cu);
+    let l_eff = g.sum(vec![ls, ta, tb]);
     let ext = g.sub(length, l1);
     let stretch = match t.law {
         Law::Bilateral => ext,

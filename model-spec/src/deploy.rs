@@ -16,7 +16,8 @@ pub struct Deployer {
     pub far: usize,
     /// Nominal element length `l` (m): a node is born every `l` of payout.
     pub element_length: f64,
-    /// `l_s`: the exit element's stiffness is `EA/max(l₁, l_s)`.
+    /// `l_s`: the exit element's stiffness is `EA/p(l₁)`, `p` the cubic
+    /// from `p(0) = l_s` to `p(l) = l` (`docs/deployment.md`).
     pub exit_softening: f64,
     /// Unstretched length deployed at `t = 0` (m).
     pub initial_length: f64,

@@ -65,7 +65,7 @@ t_end = 1.0
         errors: &[
             "unknown-keys.toml:4:1: model.colour: unknown key; expected one of: name, dimensions, formulation",
             "unknown-keys.toml:12:35: node.ball.constraint.speed: unknown key; expected one of: line, plane",
-            "unknown-keys.toml:21:1: tether.rope.length: unknown key; expected one of: name, from, to, elements, rest_length, young_modulus, area, axial_stiffness, density, mass_per_length, law",
+            "unknown-keys.toml:21:1: tether.rope.length: unknown key; expected one of: name, from, to, elements, rest_length, young_modulus, area, axial_stiffness, density, mass_per_length, law, deployer",
             "unknown-keys.toml:24:2: plot: unknown key; expected one of: model, gravity, body, anchor, node, tether, force, initial, solver, output",
         ],
     },
@@ -1238,6 +1238,107 @@ t_end = 1.0
         errors: &[
             "empty.toml:1:1: model: missing table [model]; expected name and dimensions",
             "empty.toml:1:1: solver.t_end: missing table [solver]; expected at least t_end = <seconds>",
+        ],
+    },
+    Case {
+        file: "deployer-many.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+elements = 3
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+at = "to"
+law = "brake"
+element_length = 0.5
+initial_length = 2.0
+exit_softening = 0.8
+programme = [{ rate = 1.0, until = 5.0 }, { rate = 2.0, until = 4.0 }, { table = [[5.0, 7.0], [6.0, 8.0]] }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-many.toml:15:1: tether.cable.elements: unused: a deploying tether's elements follow from deployer.element_length and the deployed length",
+            "deployer-many.toml:20:6: tether.cable.deployer.at: a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
+            "deployer-many.toml:21:7: tether.cable.deployer.law: the brake law is planned (docs/deployment.md) but not built yet: expected \"kinematic\"",
+            "deployer-many.toml:24:18: tether.cable.deployer.exit_softening: expected at most 2/3 of element_length = 0.5 m (the softened stiffness EA/p(l₁) must grow monotonically to EA/l), found 0.8",
+            "deployer-many.toml:25:65: tether.cable.deployer.programme[1].until: expected a time after the piece's start, t = 5 s, found 4",
+        ],
+    },
+    Case {
+        file: "deployer-greedy.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }, { exponential = 0.5, until = 8.0 }, { rate = -3.0, until = 20.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-greedy.toml:22:13: tether.cable.deployer.programme: the programme asks for s = 31.371823492366453 m at t = 8 s, more tether than is stored: the tether's rest_length (deployed and stored) is 10 m",
+        ],
+    },
+    Case {
+        file: "deployer-at-node.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "load"
+to = "pin"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = -1.0, until = 3.0 }, { rate = 1.0, exponential = 0.1, until = 4.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-at-node.toml:18:1: tether.cable.deployer.at: a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
+            "deployer-at-node.toml:22:44: tether.cable.deployer.programme[1]: expected exactly one of `rate` (m/s), `exponential` (1/s: ṡ = c·s) or `table` ([[t, s], …]), found rate and exponential",
         ],
     },
 ];

@@ -77,6 +77,32 @@ pub struct DeployEvent {
     /// anchor `½ m u² + m φ(E)` (the node's kinetic and potential energy
     /// entering), for a capture the node's leaving, less the exit element's.
     pub energy: f64,
+    /// Linear momentum the deployer (the anchor) received.
+    pub momentum: [f64; 3],
+    /// Angular momentum about the origin the deployer received: the
+    /// impulse's moment at `E` for a birth, the captured node's for a
+    /// capture (taken where the node is).
+    pub angular_momentum: [f64; 3],
+}
+
+/// `m (r × v)` of a point in 2 or 3 dimensions (z alone in 2).
+fn moment(m: f64, r: &[f64], v: &[f64]) -> [f64; 3] {
+    let c = |a: usize, b: usize| {
+        let (ra, rb) = (
+            r.get(a).copied().unwrap_or(0.0),
+            r.get(b).copied().unwrap_or(0.0),
+        );
+        let (va, vb) = (
+            v.get(a).copied().unwrap_or(0.0),
+            v.get(b).copied().unwrap_or(0.0),
+        );
+        m * (ra * vb - rb * va)
+    };
+    [c(1, 2), c(2, 0), c(0, 1)]
+}
+
+fn vec3(x: &[f64], scale: f64) -> [f64; 3] {
+    [0, 1, 2].map(|i| scale * x.get(i).copied().unwrap_or(0.0))
 }
 
 /// What the deployer carries from step to step (checkpointed).
@@ -170,6 +196,9 @@ impl<'s> DeployDriver<'s> {
         (nq - self.deployer.first_dof - 2) / self.system.dimensions
     }
 
+    /// Event functions the deployer adds ([`DeployDriver::events`]).
+    pub const N_EVENTS: usize = 2;
+
     /// The event functions the deployer adds: birth `l₁ − l` (rising),
     /// capture `l₁` (falling).
     pub fn events(&self, q: &[f64], g: &mut [f64]) {
@@ -259,11 +288,16 @@ impl<'s> DeployDriver<'s> {
         let after = model.energy(q2, v2).total();
         st.event_energy += after - before;
         st.births += 1;
+        // The anchor pushes the node out: it receives −m u τ at E.
+        let m = self.deployer.node_mass;
+        let push: Vec<f64> = tau.iter().map(|x| -m * u * x).collect();
         st.events.push(DeployEvent {
             t,
             node: n + 1,
             birth: true,
             energy: after - before,
+            momentum: vec3(&push, 1.0),
+            angular_momentum: moment(1.0, &e, &push),
         });
         Ok(out)
     }
@@ -296,11 +330,15 @@ impl<'s> DeployDriver<'s> {
         let after = model.energy(q2, v2).total();
         st.event_energy += after - before;
         st.captures += 1;
+        let m = self.deployer.node_mass;
+        let (r, vn) = (&q[cut..cut + dim], &v[cut..cut + dim]);
         st.events.push(DeployEvent {
             t,
             node: n,
             birth: false,
             energy: after - before,
+            momentum: vec3(vn, m),
+            angular_momentum: moment(m, r, vn),
         });
         Ok(out)
     }

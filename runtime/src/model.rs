@@ -36,11 +36,12 @@ pub struct ElementState {
 /// The exit element of a deploying tether (`docs/deployment.md`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExitState {
-    /// `N₁ = EA·(D − l₁)/max(l₁, l_s)` (0 when slack, tension-only).
+    /// `N₁ = EA·(D − l₁)/p(l₁)` (0 when slack, tension-only; `p` the
+    /// softening cubic of `docs/deployment.md`).
     pub tension: f64,
     /// Its regularised length `D` (m).
     pub length: f64,
-    /// `(D − l₁)/max(l₁, l_s)`.
+    /// `(D − l₁)/p(l₁)`.
     pub strain: f64,
     /// `l₁` (m).
     pub rest_length: f64,

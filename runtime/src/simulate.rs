@@ -484,7 +484,12 @@ impl OdeSystem for Dynamics<'_> {
         }
     }
     fn n_events(&self) -> usize {
-        self.n_kink_events() + if self.deploy.is_some() { 2 } else { 0 }
+        self.n_kink_events()
+            + if self.deploy.is_some() {
+                DeployDriver::N_EVENTS
+            } else {
+                0
+            }
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
         let q = &y[..self.nq];

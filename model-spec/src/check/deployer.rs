@@ -76,14 +76,15 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         .map_or(head.clone(), |i| i.span.clone());
     let mut exit_softening = ctx.number(&t, "exit_softening", false, Bound::Positive);
     if let (Some(ls), Some(l)) = (exit_softening, element_length) {
-        if ls > l {
+        // The softening cubic p(l₁) is monotone for l_s ≤ 2l/3.
+        if ls > 2.0 * l / 3.0 {
             let span = t
                 .get("exit_softening")
                 .map_or(head.clone(), |i| i.span.clone());
             ctx.error(
                 span,
                 &t.field("exit_softening"),
-                format!("expected at most element_length = {l} m (the exit element is never longer), found {ls}"),
+                format!("expected at most 2/3 of element_length = {l} m (the softened stiffness EA/p(l₁) must grow monotonically to EA/l), found {ls}"),
             );
             exit_softening = None;
         }

@@ -1,0 +1,248 @@
+//! Deployment (docs/deployment.md): a tether paid out and reeled in at an
+//! anchor, nodes born and captured during the run. Checked against what
+//! must hold exactly (angular momentum about the hub in free space, the
+//! deployed length, the node count, the energy ledger) and against the
+//! closed form of a light tether paid out from a spinning hub.
+
+use std::path::Path;
+
+use tros_codegen::Interpreter;
+use tros_runtime::simulate::{run, RunOptions};
+use tros_runtime::{ElementState, Model, Outcome, RunRecord, Sample};
+use tros_spec::System;
+
+/// The kernels of the test spec, compiled into this test by the macro.
+mod free_space {
+    tros_macro::model!("specs/free-space-payout.toml");
+}
+
+const SPEC: &str = "specs/free-space-payout.toml";
+
+fn spec_text() -> String {
+    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(SPEC)).unwrap()
+}
+
+/// The test spec with its programme (and `t_end`) replaced: the kernels do
+/// not depend on the programme, only on the tether.
+fn system_with(programme: &str, t_end: f64) -> System {
+    let text = spec_text()
+        .replace(
+            "programme = [{ rate = 1.0, until = 120.0 }]",
+            &format!("programme = {programme}"),
+        )
+        .replace("t_end = 120.0", &format!("t_end = {t_end:?}"));
+    let mut system = tros_spec::parse(&text, SPEC).unwrap();
+    // The run checks that kernels and spec match; these differ only in
+    // what the kernels do not contain.
+    system.spec_hash = free_space::Kernels.spec_hash().to_string();
+    system
+}
+
+/// Angular momentum about the hub (the origin) of the points that exist.
+fn angular_momentum(system: &System, s: &Sample) -> f64 {
+    let n = s.deployment.unwrap().nodes;
+    (0..system.points.len())
+        .filter(|&p| system.point_exists(p, n))
+        .map(|p| {
+            let m = system.points[p].mass;
+            let (x, v) = (&s.positions[2 * p..], &s.velocities[2 * p..]);
+            m * (x[0] * v[1] - x[1] * v[0])
+        })
+        .sum()
+}
+
+fn run_it(system: &System) -> RunRecord {
+    let rec = run(system, &free_space::Kernels, &RunOptions::default()).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    rec
+}
+
+#[test]
+fn paying_out_from_a_spinning_hub_conserves_what_it_must_and_follows_the_closed_form() {
+    let system = system_with("[{ rate = 1.0, until = 120.0 }]", 120.0);
+    let rec = run_it(&system);
+    let d = &system.deployers[0];
+    let report = rec.deployment.as_ref().unwrap();
+    // s from 10.5 to 130.5 m: a birth at every whole metre from 11 to 130.
+    assert_eq!((report.births, report.captures), (120, 0));
+    assert_eq!(report.nodes, 130);
+
+    let tip = system.points.iter().position(|p| p.name == "tip").unwrap();
+    let m_tip = system.points[tip].mass;
+    let h0 = angular_momentum(&system, &rec.samples[0]);
+    let (mut worst_h, mut worst_s, mut worst_cf) = (0.0f64, 0.0f64, 0.0f64);
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        let s_t = 10.5 + s.t;
+        // l₁ is integrated with the motion (rtol 1e-10 on ~100 m).
+        worst_s = worst_s.max((x.deployed_length - s_t).abs());
+        // n = ⌊s/l⌋ but within an event's location of a whole metre.
+        let frac = s_t - s_t.floor();
+        if frac > 1e-6 && frac < 1.0 - 1e-6 {
+            assert_eq!(x.nodes, s_t.floor() as usize, "t = {}", s.t);
+        }
+        // Every node is born at the hub with a radial velocity, and the
+        // hub's reaction acts at the hub: about it, nothing but the
+        // integrator's error changes the angular momentum.
+        worst_h = worst_h.max((angular_momentum(&system, s) - h0).abs() / h0);
+        // Massless tether: the tip keeps h = m r² φ̇. A straight tether
+        // turning with the tip would hold a share μs/(3m) of h; this one
+        // is born at rest tangentially at the hub and curves, and holds up
+        // to 1.3·μs/m (measured, printed): the bound is 2μs/m (2.6e-3 at
+        // the end).
+        // A massless-tether model error, not the integrator's.
+        let (p, v) = (&s.positions[2 * tip..], &s.velocities[2 * tip..]);
+        let r2 = p[0] * p[0] + p[1] * p[1];
+        let phi_dot = (p[0] * v[1] - p[1] * v[0]) / r2;
+        let closed = h0 / (m_tip * r2);
+        let share = 2.0 * d.node_mass / d.element_length * x.deployed_length / m_tip;
+        let rel = (phi_dot / closed - 1.0).abs();
+        assert!(
+            rel <= share,
+            "t = {}: φ̇ off by {rel:.2e}, bound {share:.2e}",
+            s.t
+        );
+        worst_cf = worst_cf.max(rel / (share / 2.0));
+    }
+    println!(
+        "120 births: |ΔH|/H {worst_h:.2e}, |s − s(t)| {worst_s:.2e} m, φ̇ vs closed form up to {worst_cf:.2}·μs/m; \
+         ledger drift {:.2e} J of peak kinetic {:.3e} J; {} steps",
+        rec.audit.max_abs_drift, rec.audit.peak_kinetic, rec.stats.accepted_steps
+    );
+    // Measured 2.7e-13: DOP853 at rtol 1e-10 over 2e5 steps.
+    assert!(worst_h < 1e-12, "{worst_h:e}");
+    assert!(worst_s < 1e-9, "{worst_s:e}");
+    // The ledger: E − W_dep − Σ event energy. Measured 8e-11 of the peak
+    // kinetic energy; the events' share is computed exactly, so only the
+    // integration errs.
+    assert!(
+        rec.audit.max_abs_drift < 1e-9 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}
+
+#[test]
+fn deploying_then_retrieving_returns_the_nodes_and_closes_the_ledger() {
+    let system = system_with(
+        "[{ rate = 1.0, until = 25.0 }, { rate = -1.0, until = 50.0 }]",
+        50.0,
+    );
+    let rec = run_it(&system);
+    let report = rec.deployment.as_ref().unwrap();
+    assert_eq!(report.births, 25, "{report:?}");
+    assert_eq!(report.captures, 25);
+    assert_eq!(report.nodes, system.deployers[0].initial_nodes);
+    // Each birth injects ½ m u² (the hub is at rest, no gravity): the
+    // events' energy is exact, not integrated; it is the difference of two
+    // totals of ~5 J, so it carries their rounding, ~1e-15 J.
+    let m = system.deployers[0].node_mass;
+    for e in report.events.iter().filter(|e| e.birth) {
+        assert!((e.energy - 0.5 * m).abs() < 1e-14, "{e:?}");
+    }
+    let last = rec.samples.last().unwrap().deployment.unwrap();
+    assert!((last.deployed_length - 10.5).abs() < 1e-9, "{last:?}");
+    assert!(
+        rec.audit.max_abs_drift < 1e-9 * rec.audit.peak_kinetic,
+        "ledger drift {:e} J of {:e}",
+        rec.audit.max_abs_drift,
+        rec.audit.peak_kinetic
+    );
+    // Captures take the node where it is, near the hub: the hub keeps
+    // its momentum; the system's and the hub's together stay h.
+    let h0 = angular_momentum(&system, &rec.samples[0]);
+    let mut worst = 0.0f64;
+    for s in &rec.samples {
+        let hub: f64 = report
+            .events
+            .iter()
+            .filter(|e| e.t <= s.t)
+            .map(|e| e.angular_momentum[2])
+            .sum();
+        worst = worst.max((angular_momentum(&system, s) + hub - h0).abs() / h0);
+    }
+    println!("25 births and 25 captures: |ΔH|/H with the hub's share {worst:.2e}");
+    assert!(worst < 1e-12, "{worst:e}");
+}
+
+/// States of the deployed configuration with `n` nodes: the tip and the
+/// nodes at scattered places, `l₁` and `W` anything.
+fn state(system: &System, n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+    let d = &system.deployers[0];
+    let nv = d.first_dof + 2 * n;
+    let mut x = seed;
+    let mut rnd = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut q: Vec<f64> = (0..nv).map(|i| 3.0 * (i as f64) + rnd()).collect();
+    q.push(0.6 * (rnd() + 0.5)); // l₁ ∈ [0, 0.6)
+    q.push(rnd());
+    let v: Vec<f64> = (0..nv).map(|_| rnd()).collect();
+    (q, v)
+}
+
+#[test]
+fn compiled_and_interpreted_deploying_kernels_agree_bit_for_bit() {
+    let system = tros_spec::parse(&spec_text(), SPEC).unwrap();
+    let interp = Interpreter::new(&system);
+    let k = &free_space::Kernels;
+    let cap = system.deployers[0].capacity;
+    for (seed, n) in [0, 1, 2, 17, 40, cap].into_iter().enumerate() {
+        let (q, v) = state(&system, n, seed as u64 + 1);
+        let nv = v.len();
+        let (mut fa, mut fb) = (vec![0.0; nv], vec![0.0; nv]);
+        k.accelerations(&q, &v, &mut fa);
+        interp.accelerations(&q, &v, &mut fb);
+        assert_eq!(bits(&fa), bits(&fb), "accelerations, n = {n}");
+        let e = k.energy(&q, &v);
+        let ei = interp.energy(&q, &v);
+        assert_eq!(
+            bits(&[e.kinetic, e.elastic, e.gravity, e.external]),
+            bits(&ei),
+            "energy, n = {n}"
+        );
+        let mut states = vec![ElementState::default(); system.elements.len()];
+        k.element_states(&q, &mut states);
+        let si = interp.element_states(&q);
+        for (i, (a, b)) in states.iter().zip(&si).enumerate() {
+            if system.element_exists(i, n) {
+                assert_eq!(
+                    bits(&[a.tension, a.length, a.strain]),
+                    bits(b),
+                    "element {i}, n = {n}"
+                );
+            }
+        }
+        let x = k.exit_state(&q).unwrap();
+        let (xi, ni) = interp.exit_state(&q).unwrap();
+        assert_eq!(ni, n);
+        assert_eq!(x.node, n);
+        assert_eq!(
+            bits(&[x.tension, x.length, x.strain, x.energy_rate]),
+            bits(&xi),
+            "exit state, n = {n}"
+        );
+        // The exit element's force is −∂U₁/∂x of its energy, and its
+        // energy rate ∂U₁/∂l₁: central differences of the elastic energy.
+        let h = 1e-6;
+        let elastic = |q: &[f64]| k.energy(q, &v).elastic;
+        let mut qp = q.clone();
+        let mut qm = q.clone();
+        let l1 = q.len() - 2;
+        qp[l1] += h;
+        qm[l1] -= h;
+        let fd = (elastic(&qp) - elastic(&qm)) / (2.0 * h);
+        assert!(
+            (fd - x.energy_rate).abs() <= 1e-6 * (1.0 + x.energy_rate.abs()),
+            "n = {n}: ∂U/∂l₁ {} vs difference {fd}",
+            x.energy_rate
+        );
+    }
+}
+
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
