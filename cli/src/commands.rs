@@ -678,15 +678,32 @@ pub fn check(specs: &[PathBuf]) -> Result<()> {
     let mut failed = 0;
     for spec in specs {
         match tros_spec::load(spec) {
-            Ok(s) => println!(
-                "{}: ok — model `{}`, {}-D, {} points, {} elements, {} degrees of freedom",
-                spec.display(),
-                s.name,
-                s.dimensions,
-                s.points.len(),
-                s.elements.len(),
-                s.n_dof
-            ),
+            Ok(s) => {
+                // A deploying tether's points are all it can ever have.
+                let deploying = s
+                    .deployers
+                    .iter()
+                    .map(|d| {
+                        format!(
+                            "; tether `{}` deploys from {} m ({} of its {} nodes at t = 0, one every {} m)",
+                            s.tethers[d.tether].name,
+                            d.initial_length,
+                            d.initial_nodes,
+                            d.capacity,
+                            d.element_length
+                        )
+                    })
+                    .collect::<String>();
+                println!(
+                    "{}: ok — model `{}`, {}-D, {} points, {} elements, {} degrees of freedom{deploying}",
+                    spec.display(),
+                    s.name,
+                    s.dimensions,
+                    s.points.len(),
+                    s.elements.len(),
+                    s.n_dof
+                )
+            }
             Err(e) => {
                 failed += 1;
                 eprintln!("{:?}", miette::Report::new(e));

@@ -1447,15 +1447,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             lumped[end] = lumped[end].zip(element_mass).map(|(a, b)| a + b / 2.0);
         }
     }
-    deployer_checks(
-        ctx,
-        &tethers,
-        n_anchors,
-        n_points,
-        has_body,
-        t_end,
-        initial.as_ref(),
-    );
+    deployer_checks(ctx, &tethers, n_anchors, n_points, has_body, t_end);
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(
             n.constraint,

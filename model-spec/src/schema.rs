@@ -246,10 +246,12 @@ struct Tether {
     /// Anchor or node name, or "<body>.<attachment>"; not `from`.
     #[schemars(regex(pattern = r"^[a-z][a-z0-9_-]*(\.[a-z][a-z0-9_-]*)?$"))]
     to: String,
-    /// Number of equal elements, >= 1.
+    /// Number of equal elements, >= 1 (not with a deployer: its element
+    /// count follows from the deployed length).
     #[schemars(range(min = 1))]
-    elements: u64,
-    /// Unstretched length of the whole tether (m), > 0.
+    elements: Option<u64>,
+    /// Unstretched length of the whole tether (m), > 0; with a deployer,
+    /// deployed and stored.
     rest_length: f64,
     /// E (Pa), > 0; EF = young_modulus * area.
     young_modulus: Option<f64>,
@@ -264,6 +266,69 @@ struct Tether {
     mass_per_length: Option<f64>,
     /// Default "bilateral".
     law: Option<LawWord>,
+    /// Paid out or reeled in during the run (docs/deployment.md); then no
+    /// `elements`.
+    deployer: Option<Deployer>,
+}
+
+/// The exit of a deploying tether: at an anchor, paying out nodes of
+/// `element_length` born at the exit.
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct Deployer {
+    /// The end holding the deployer (an anchor); default "from".
+    at: Option<EndWord>,
+    /// "kinematic": s(t) prescribed by `programme`.
+    law: DeployerLawWord,
+    /// "spool" (a stationary spool, the default).
+    exit: Option<ExitWord>,
+    /// Nominal element length l (m), > 0, at most rest_length.
+    element_length: f64,
+    /// Deployed unstretched length at t = 0 (m), >= 0.
+    #[schemars(range(min = 0))]
+    initial_length: f64,
+    /// l_s (m): the exit element's stiffness is EA/p(l₁), p(0) = l_s; > 0,
+    /// at most 2/3 of element_length; default element_length/4.
+    exit_softening: Option<f64>,
+    /// Pieces one after another from t = 0, then a hold; s(t) must stay
+    /// within (0, rest_length] until t_end.
+    #[schemars(length(min = 1))]
+    programme: Vec<PieceSpec>,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum EndWord {
+    From,
+    To,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum DeployerLawWord {
+    Kinematic,
+}
+
+#[derive(JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+enum ExitWord {
+    Spool,
+}
+
+/// Exactly one of `rate` (with `until`), `exponential` (with `until`) or
+/// `table`.
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct PieceSpec {
+    /// ṡ (m/s) until `until`.
+    rate: Option<f64>,
+    /// c (1/s): ṡ = c·s until `until`.
+    exponential: Option<f64>,
+    /// End of the piece (s), after its start.
+    until: Option<f64>,
+    /// [[t, s], …]: s(t) through the points, monotone cubic interpolation;
+    /// starts at the piece's start time and length, ends at its last time.
+    table: Option<Vec<[f64; 2]>>,
 }
 
 #[derive(JsonSchema)]

@@ -356,3 +356,74 @@ pub struct DeployReport {
     pub work: f64,
     pub event_energy: f64,
 }
+
+/// A deploying model seen with `q` of [`Model::n_dof`] entries: the exit
+/// element's `l₁` and `W_dep` appended to every call from `tail`. The
+/// static solver works on the dofs alone.
+pub(crate) struct WithExit<'a> {
+    pub model: &'a dyn Model,
+    pub tail: [f64; 2],
+}
+
+impl WithExit<'_> {
+    fn full(&self, q: &[f64]) -> Vec<f64> {
+        let mut x = Vec::with_capacity(q.len() + 2);
+        x.extend_from_slice(q);
+        x.extend_from_slice(&self.tail);
+        x
+    }
+}
+
+impl Model for WithExit<'_> {
+    fn name(&self) -> &str {
+        self.model.name()
+    }
+    fn spec_hash(&self) -> &str {
+        self.model.spec_hash()
+    }
+    fn dimensions(&self) -> usize {
+        self.model.dimensions()
+    }
+    fn n_dof(&self) -> usize {
+        self.model.n_dof()
+    }
+    fn n_points(&self) -> usize {
+        self.model.n_points()
+    }
+    fn n_elements(&self) -> usize {
+        self.model.n_elements()
+    }
+    fn n_events(&self) -> usize {
+        self.model.n_events()
+    }
+    fn forces(&self, q: &[f64], f: &mut [f64]) {
+        self.model.forces(&self.full(q), f)
+    }
+    fn accelerations(&self, q: &[f64], v: &[f64], a: &mut [f64]) {
+        self.model.accelerations(&self.full(q), v, a)
+    }
+    fn jacobian(&self, q: &[f64], jac: &mut crate::model::Triplets) {
+        self.model.jacobian(&self.full(q), jac)
+    }
+    fn mass_matrix(&self, q: &[f64], m: &mut crate::model::Triplets) {
+        self.model.mass_matrix(&self.full(q), m)
+    }
+    fn energy(&self, q: &[f64], v: &[f64]) -> crate::model::Energy {
+        self.model.energy(&self.full(q), v)
+    }
+    fn element_states(&self, q: &[f64], out: &mut [crate::model::ElementState]) {
+        self.model.element_states(&self.full(q), out)
+    }
+    fn events(&self, q: &[f64], g: &mut [f64]) {
+        self.model.events(&self.full(q), g)
+    }
+    fn event_element(&self, k: usize) -> usize {
+        self.model.event_element(k)
+    }
+    fn positions(&self, q: &[f64], out: &mut [f64]) {
+        self.model.positions(&self.full(q), out)
+    }
+    fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+        self.model.velocities(&self.full(q), v, out)
+    }
+}

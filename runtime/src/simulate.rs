@@ -227,7 +227,19 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
             statics::sag_guess(system, &mut q);
             let free = statics::free_dofs(system, held);
             let opts = StaticOptions::for_system(system);
-            let sol = statics::solve(model, &q, &free, &opts).map_err(|e| {
+            // A deployer's l₁ and W_dep are not unknowns of the statics.
+            let nd = system.n_dof;
+            let with_exit;
+            let (statics_model, q_dofs): (&dyn Model, &[f64]) = if system.deployers.is_empty() {
+                (model, &q)
+            } else {
+                with_exit = crate::deploy::WithExit {
+                    model,
+                    tail: [q[nd], q[nd + 1]],
+                };
+                (&with_exit, &q[..nd])
+            };
+            let sol = statics::solve(statics_model, q_dofs, &free, &opts).map_err(|e| {
                 let point = match &e {
                     StaticError::SingularJacobian { dof, .. } => point_of_dof(system, *dof),
                     StaticError::NonFinite { dof: Some(d), .. } => point_of_dof(system, *d),
@@ -244,7 +256,9 @@ pub fn initial_state(system: &System, model: &dyn Model) -> Result<InitialState,
                     .collect(),
                 ..StaticReport::default()
             };
-            Ok((sol.q, vec![0.0; system.n_dof], Some(report)))
+            let mut q_eq = sol.q;
+            q_eq.extend_from_slice(&q[nd..]);
+            Ok((q_eq, vec![0.0; system.n_dof], Some(report)))
         }
     }
 }

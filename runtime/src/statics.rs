@@ -708,7 +708,11 @@ pub fn sag_guess(system: &System, q: &mut [f64]) {
         // without gravity.
         Gravity::None | Gravity::Central { .. } => vec![0.0; dim],
     };
-    for tether in &system.tethers {
+    for (ti, tether) in system.tethers.iter().enumerate() {
+        // A deploying tether starts straight, its nodes at their arc lengths.
+        if system.deployers.iter().any(|d| d.tether == ti) {
+            continue;
+        }
         let (Some(pa), Some(pb)) = (system.points.get(tether.from), system.points.get(tether.to))
         else {
             continue;

@@ -9,7 +9,7 @@ use std::path::Path;
 use tros_codegen::Interpreter;
 use tros_runtime::simulate::{run, RunOptions};
 use tros_runtime::{ElementState, Model, Outcome, RunRecord, Sample};
-use tros_spec::System;
+use tros_spec::{DeployerLaw, System};
 
 /// The kernels of the test spec, compiled into this test by the macro.
 mod free_space {
@@ -245,4 +245,66 @@ fn compiled_and_interpreted_deploying_kernels_agree_bit_for_bit() {
 
 fn bits(x: &[f64]) -> Vec<u64> {
     x.iter().map(|v| v.to_bits()).collect()
+}
+
+mod crane {
+    tros_macro::model!("specs/crane-test.toml");
+}
+
+#[test]
+fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/crane-test.toml"),
+    )
+    .unwrap();
+    // The first 8 s: from rest, ramping up to 1.05 m/s, three births.
+    let mut system = tros_spec::parse(&text, "specs/crane-test.toml").unwrap();
+    system.solver.t_end = 8.0;
+    let rec = run(&system, &crane::Kernels, &RunOptions::default()).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed);
+    let d = &system.deployers[0];
+    let g = 9.81;
+    // At rest the exit element carries everything below it: the load with
+    // half a nominal element, and the five deployed nodes.
+    let load = system.points.iter().find(|p| p.name == "load").unwrap();
+    let weight = (load.mass + d.initial_nodes as f64 * d.node_mass) * g;
+    let x0 = rec.samples[0].deployment.unwrap();
+    assert!(
+        (x0.exit_tension - weight).abs() < 1e-9 * weight,
+        "exit tension {} vs weight {weight}",
+        x0.exit_tension
+    );
+    let DeployerLaw::Kinematic(p) = &d.law;
+    let report = rec.deployment.as_ref().unwrap();
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        assert!(
+            (x.deployed_length - p.length(s.t)).abs() < 1e-9,
+            "t = {}",
+            s.t
+        );
+        assert_eq!(x.rate, p.rate(s.t), "t = {}", s.t);
+    }
+    assert_eq!(report.births as usize, p.length(8.0).floor() as usize - 5);
+    // Uniform gravity: a birth at the sheave (y = 30 m) brings in the
+    // node's ½ m u² and its potential m g y.
+    for e in &report.events {
+        let u = p.rate(e.t);
+        let expected = 0.5 * d.node_mass * u * u + d.node_mass * g * 30.0;
+        assert!(
+            (e.energy - expected).abs() < 1e-9 * expected,
+            "{e:?}: {expected}"
+        );
+    }
+    println!(
+        "crane: {} births in 8 s, ledger drift {:.2e} J of peak kinetic {:.3e} J",
+        report.births, rec.audit.max_abs_drift, rec.audit.peak_kinetic
+    );
+    // rtol 1e-9 on a total of 1.2e5 J (mostly potential): measured 1.5e-7 J,
+    // 5e-10 of the peak kinetic energy.
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
 }

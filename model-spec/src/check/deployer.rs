@@ -423,7 +423,6 @@ pub(super) fn deployer_checks(
     n_points: usize,
     has_body: bool,
     t_end: Option<f64>,
-    initial: Option<&crate::system::Initial>,
 ) {
     let mut seen = false;
     for t in tethers {
@@ -462,13 +461,6 @@ pub(super) fn deployer_checks(
                 t.head.clone(),
                 &d.path,
                 "a deploying tether needs mass: its nodes are born with μ·element_length each (expected mass_per_length > 0 or a density)",
-            );
-        }
-        if matches!(initial, Some(crate::system::Initial::Static { .. })) {
-            ctx.error(
-                d.head.clone(),
-                &d.path,
-                "initial state = \"static\" with a deployer is not built yet: expected state = \"as-given\"",
             );
         }
         d.check_against(ctx, t.rest_length, t_end);

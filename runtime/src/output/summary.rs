@@ -142,6 +142,33 @@ pub(crate) fn summary_value(
         if let Some(audit) = acc.momentum.audit() {
             map.insert("momentum_audit".into(), value(&audit));
         }
+        if let (Some(d), Some(l)) = (&r.deployment, &r.deploy_layout) {
+            let events: Vec<Value> = d
+                .events
+                .iter()
+                .map(|e| {
+                    json!({
+                        "t": e.t,
+                        "node": r.point_names.get(l.first_point + e.node - 1),
+                        "event": if e.birth { "birth" } else { "capture" },
+                        "energy": e.energy,
+                    })
+                })
+                .collect();
+            map.insert(
+                "deployment".into(),
+                json!({
+                    "births": d.births,
+                    "captures": d.captures,
+                    "nodes": d.nodes,
+                    "capacity": l.capacity,
+                    "deployed_length": d.deployed_length,
+                    "deployer_work": d.work,
+                    "event_energy": d.event_energy,
+                    "events": events,
+                }),
+            );
+        }
         if let Some(track) = libration {
             let list: Vec<Value> = track
                 .tethers
