@@ -37,6 +37,10 @@ pub fn latex_symbol(name: &str) -> String {
         let i = i.parse::<usize>().map_or(0, |i| i + 1);
         return format!("F_{{a{k},{i}}}");
     }
+    // The exit element's rest length (a deploying tether's).
+    if name == "l1" {
+        return "l_1".into();
+    }
     let digits = name.trim_start_matches(|c: char| c.is_ascii_alphabetic());
     let prefix = &name[..name.len() - digits.len()];
     let i = digits.parse::<usize>().map(|i| i + 1).unwrap_or(0);
@@ -319,6 +323,11 @@ fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
             }
             let count: usize = k.runs.iter().map(|r| r.count).sum();
             let first = &system.elements[k.runs[0].element].name;
+            let deployed = if k.runs.iter().any(|r| r.is_dynamic()) {
+                " (a deploying tether's: those whose nodes are born)"
+            } else {
+                ""
+            };
             let law = match k.law {
                 Law::Bilateral => "bilateral",
                 Law::TensionOnly => "tension-only",
@@ -332,7 +341,7 @@ fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
                     end_name(k, 1)
                 ),
                 instances: format!(
-                    "{count} element(s), first `{first}`, in {} run(s).",
+                    "{count} element(s){deployed}, first `{first}`, in {} run(s).",
                     k.runs.len()
                 ),
                 definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
@@ -340,6 +349,56 @@ fn element_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
             }
         })
         .collect()
+}
+
+/// The exit element of a deploying tether: its softened energy in the
+/// node's coordinates and `l₁`, its force on the node and `∂U₁/∂l₁`.
+fn exit_section(ir: &ModelIr, system: &System) -> Option<KindSection> {
+    let d = ir.deploy.as_ref()?;
+    let k = &d.exit;
+    let g = &ir.graph;
+    let mut p = LatexPrinter::new(g);
+    p.name(k.length, "D");
+    p.name(k.tension, "N_1");
+    let mut outputs = vec![k.length, k.tension, k.energy, k.strain, k.energy_rate];
+    outputs.extend(&k.force);
+    let defs = p.share(&outputs);
+    let mut eqs = vec![
+        Eq {
+            lhs: "V_1".into(),
+            rhs: p.latex(k.energy),
+        },
+        Eq {
+            lhs: "\\varepsilon_1".into(),
+            rhs: p.latex(k.strain),
+        },
+        Eq {
+            lhs: "\\frac{\\partial V_1}{\\partial l_1}".into(),
+            rhs: p.latex(k.energy_rate),
+        },
+    ];
+    for (i, f) in k.force.iter().enumerate() {
+        eqs.push(Eq {
+            lhs: format!("F_{{{}}}", latex_symbol(&format!("qa{i}"))),
+            rhs: p.latex(*f),
+        });
+    }
+    let law = match k.law {
+        Law::Bilateral => "bilateral",
+        Law::TensionOnly => "tension-only",
+    };
+    Some(KindSection {
+        title: format!(
+            "exit element, {law}, EF = {} N, l₁ from the state, softened to l_s = {} m, regularised by δ = {:e} m",
+            k.ea, k.softening, k.regularisation
+        ),
+        instances: format!(
+            "1 element, `{}`, from the newest node (of {} the tether can have) to the exit.",
+            system.elements[d.exit_element].name, d.capacity
+        ),
+        definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+        equations: eqs,
+    })
 }
 
 /// `T`, `V_g`, `V_P` (when there is one) and the generalized forces `Q_i`
@@ -548,7 +607,10 @@ pub fn equations_markdown(system: &System) -> String {
         source: ir.source.clone(),
         spec_hash: ir.spec_hash.clone(),
         version: env!("CARGO_PKG_VERSION"),
-        elements: element_sections(&ir, system),
+        elements: element_sections(&ir, system)
+            .into_iter()
+            .chain(exit_section(&ir, system))
+            .collect(),
         points: match &ir.body {
             Some(_) => body_sections(&ir, system),
             None => point_sections(&ir, system),
