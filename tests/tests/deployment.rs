@@ -308,3 +308,59 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         rec.audit.max_abs_drift
     );
 }
+
+/// Keeps the samples and the first checkpoint a run hands it.
+#[derive(Default)]
+struct Keep {
+    samples: Vec<Sample>,
+    first: Option<tros_runtime::simulate::DriverState>,
+}
+
+impl tros_runtime::simulate::RunSink for Keep {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.samples.push(s.clone());
+        Ok(())
+    }
+    fn checkpoint(&mut self, d: &tros_runtime::simulate::DriverState) -> Result<(), String> {
+        self.first.get_or_insert_with(|| d.clone());
+        Ok(())
+    }
+}
+
+#[test]
+fn a_deploying_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
+    use tros_runtime::simulate::{integrator_options, resume_to, run_to};
+    let system = system_with("[{ rate = 1.0, until = 25.0 }]", 25.0);
+    let opts = RunOptions {
+        checkpoint_every: Some(9.3),
+        ..RunOptions::default()
+    };
+    let iopts = integrator_options(&system);
+    let mut whole = Keep::default();
+    run_to(&system, &free_space::Kernels, &opts, &iopts, &mut whole).unwrap();
+    let state = whole.first.clone().expect("a checkpoint");
+    let t_cp = state.stepper.t;
+    // Nine births before the checkpoint: the state there is longer than
+    // at t = 0.
+    assert!(state.stepper.y.len() > system.n_coords + system.n_dof);
+    let mut rest = Keep::default();
+    let rec = resume_to(
+        &system,
+        &free_space::Kernels,
+        &opts,
+        &iopts,
+        state,
+        &mut rest,
+    )
+    .unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed);
+    let after: Vec<&Sample> = whole.samples.iter().filter(|s| s.t > t_cp).collect();
+    assert_eq!(after.len(), rest.samples.len());
+    for (a, b) in after.iter().zip(&rest.samples) {
+        assert_eq!(a.t.to_bits(), b.t.to_bits());
+        assert_eq!(bits(&a.q), bits(&b.q), "t = {}", a.t);
+        assert_eq!(bits(&a.v), bits(&b.v), "t = {}", a.t);
+        assert_eq!(a.deployment, b.deployment, "t = {}", a.t);
+    }
+    assert_eq!(rec.deployment.unwrap().births, 25);
+}
