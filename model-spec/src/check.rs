@@ -1447,7 +1447,14 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             lumped[end] = lumped[end].zip(element_mass).map(|(a, b)| a + b / 2.0);
         }
     }
-    deployer_checks(ctx, &tethers, n_anchors, n_points, has_body, t_end);
+    let free_node = |p: usize| {
+        p >= n_anchors
+            && p < n_points
+            && matches!(nodes[p - n_anchors].constraint, Some(Constraint::Free))
+    };
+    deployer_checks(
+        ctx, &tethers, n_anchors, n_points, has_body, t_end, &free_node,
+    );
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(
             n.constraint,

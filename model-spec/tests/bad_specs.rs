@@ -1341,6 +1341,36 @@ t_end = 10.0
             "deployer-at-node.toml:22:44: tether.cable.deployer.programme[1]: expected exactly one of `rate` (m/s), `exponential` (1/s: ṡ = c·s) or `table` ([[t, s], …]), found rate and exponential",
         ],
     },
+    Case {
+        file: "deployer-far-anchor.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[anchor]]
+name = "load"
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-far-anchor.toml:10:1: tether.cable.deployer: the far end of a deploying tether (the end without the deployer) must be a free node, such as a load or an end mass: it is an anchor or a constrained node",
+        ],
+    },
 ];
 
 #[test]

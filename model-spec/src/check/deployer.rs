@@ -423,6 +423,7 @@ pub(super) fn deployer_checks(
     n_points: usize,
     has_body: bool,
     t_end: Option<f64>,
+    free_node: &dyn Fn(usize) -> bool,
 ) {
     let mut seen = false;
     for t in tethers {
@@ -453,6 +454,21 @@ pub(super) fn deployer_checks(
                     d.at_span.clone(),
                     &field("at"),
                     "a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
+                );
+            }
+        }
+        let far = match d.at {
+            End::From => t.to,
+            End::To => t.from,
+        };
+        // The exit element's far end is a node's coordinates while no node
+        // is deployed.
+        if let Some(p) = far {
+            if !free_node(p) && exit.is_some_and(|e| !(n_anchors..n_points).contains(&e)) {
+                ctx.error(
+                    t.head.clone(),
+                    &d.path,
+                    "the far end of a deploying tether (the end without the deployer) must be a free node, such as a load or an end mass: it is an anchor or a constrained node",
                 );
             }
         }
