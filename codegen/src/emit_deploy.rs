@@ -21,9 +21,9 @@ pub(crate) struct ExitCode {
     pub methods: TokenStream,
 }
 
-/// `qa<i>` → `q[a + i]`, `l1` → the exit rest length slot.
+/// `qa<i>` → `q[a + i]`, `exit_l` → the exit rest length slot.
 fn exit_load(name: &str) -> TokenStream {
-    if name == "l1" {
+    if name == "exit_l" {
         return quote!(q[q.len() - 2]);
     }
     let i: usize = name[2..].parse().expect("symbol index");

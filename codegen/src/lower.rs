@@ -110,7 +110,7 @@ pub struct ExitKernel {
     pub regularisation: f64,
     /// `E` (fixed).
     pub exit_position: Vec<f64>,
-    /// Symbols `qa*` (the node's coordinates) and `l1`.
+    /// Symbols `qa*` (the node's coordinates) and `exit_l` (l₁).
     pub coords: Vec<ExprId>,
     pub rest_length: ExprId,
     pub energy: ExprId,
@@ -465,7 +465,7 @@ pub fn compile(system: &System) -> ModelIr {
 fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usize) -> ExitKernel {
     let t = &system.tethers[d.tether];
     let qa = symbols(g, "qa", dim);
-    let l1 = g.symbol("l1");
+    let l1 = g.symbol("exit_l");
     let e = &system.points[d.exit].position;
     // δ: a nanometre per metre of element; D² = d² + δ² moves a length of
     // d by δ²/2d, below rounding once d ≫ δ.

@@ -37,8 +37,9 @@ pub fn latex_symbol(name: &str) -> String {
         let i = i.parse::<usize>().map_or(0, |i| i + 1);
         return format!("F_{{a{k},{i}}}");
     }
-    // The exit element's rest length (a deploying tether's).
-    if name == "l1" {
+    // The exit element's rest length (a deploying tether's; `l<k>` are a
+    // body's rotation entries).
+    if name == "exit_l" {
         return "l_1".into();
     }
     let digits = name.trim_start_matches(|c: char| c.is_ascii_alphabetic());
