@@ -60,8 +60,15 @@ pub struct BodyIr {
     /// Generalized forces on the body's velocities (gravity and the
     /// attachment forces), in `bq*`, `fa*`.
     pub force: Vec<ExprId>,
-    /// `u̇ = M_B⁻¹ (force − h)`, in `bq*`, `w*`, `fa*`.
+    /// `u̇ − u̇₀ = M_B⁻¹ (force' − h)`, in `bq*`, `w*`, `fa*`: the body's
+    /// accelerations less those of the reference field (what node kernels
+    /// read as `ab*`); `force'` is `force` with the reference field's share
+    /// taken out exactly (Encke's form for the central field).
     pub acceleration: Vec<ExprId>,
+    /// `u̇₀`, in `bq*`: the accelerations a uniform field equal to gravity at
+    /// `R₀` gives the body, `(g(R₀), 0)` in the inertial formulation in the
+    /// exact central field, zero otherwise. `u̇ = acceleration + u̇₀`.
+    pub reference_acceleration: Vec<ExprId>,
     pub kinetic: ExprId,
     pub gravity: ExprId,
     /// Inertial position and velocity of `O` and of the centre of mass.
@@ -110,7 +117,9 @@ pub struct NodeKernel {
     pub force: Vec<ExprId>,
     /// `∂force/∂r`, row-major 3×3 (at a fixed body state).
     pub jacobian: Vec<ExprId>,
-    /// `r̈ = M_ii⁻¹ (force + f − m c − M_ib u̇)`.
+    /// `r̈ = M_ii⁻¹ (force' + f − m c − M_ib (u̇ − u̇₀))`, `force'` the
+    /// node's force less `m g(R₀)` (the reference field's, see
+    /// [`BodyIr::reference_acceleration`]).
     pub acceleration: Vec<ExprId>,
     /// Mass blocks: own (3×3), coupling to the body `M_ib` (3×6) and its
     /// share of the body block `M_bb` (6×6), row-major.
@@ -435,21 +444,7 @@ fn body_gravity(
             linearised: false,
         } => {
             // U = −μ m/R − μ/(2R³) (tr J − 3 nᵀ J n), n = Λ X_c/R.
-            let r2 = g.dot(xc, xc);
-            let r = g.sqrt(r2);
-            let xb = mat_vec(g, lambda, xc);
-            let jcc = consts(g, jc);
-            let jx = mat_vec(g, &v9(&jcc), &xb);
-            let xjx = g.dot(&xb, &jx); // R² nᵀ J n
-            let tr = g.constant(trace);
-            let t1 = g.mul(tr, r2);
-            let three = g.constant(3.0);
-            let t2 = g.mul(three, xjx);
-            let num = g.sub(t1, t2); // R² (tr J − 3 nᵀ J n)
-            let r5 = g.powi(r, 5);
-            let k = g.constant(-0.5 * mu);
-            let quad = g.div(num, r5);
-            let quad = g.mul(k, quad);
+            let (r, quad) = maccullagh(g, *mu, body, lambda, xc);
             let km = g.constant(-mu * m);
             let mono = g.div(km, r);
             g.add(mono, quad)
@@ -494,6 +489,89 @@ fn body_gravity(
             let kr = g.div(k, r);
             g.mul(kr, bracket)
         }
+    }
+}
+
+/// MacCullagh's term `−μ/(2R³) (tr J_c − 3 nᵀ J_c n)` of the body's
+/// potential at its centre of mass `xc` (`n = Λ X_c/R`), and `R = |X_c|`.
+fn maccullagh(g: &mut Graph, mu: f64, body: &Body, lambda: &M3, xc: &V3) -> (ExprId, ExprId) {
+    let jc = &body.inertia;
+    let trace = jc[0] + jc[4] + jc[8];
+    let r2 = g.dot(xc, xc);
+    let r = g.sqrt(r2);
+    let xb = mat_vec(g, lambda, xc);
+    let jcc = consts(g, jc);
+    let jx = mat_vec(g, &v9(&jcc), &xb);
+    let xjx = g.dot(&xb, &jx); // R² nᵀ J n
+    let tr = g.constant(trace);
+    let t1 = g.mul(tr, r2);
+    let three = g.constant(3.0);
+    let t2 = g.mul(three, xjx);
+    let num = g.sub(t1, t2); // R² (tr J − 3 nᵀ J n)
+    let r5 = g.powi(r, 5);
+    let k = g.constant(-0.5 * mu);
+    let quad = g.div(num, r5);
+    (r, g.mul(k, quad))
+}
+
+/// `g(R₀ + d) − g(R₀)` of the central field `g(X) = −μ X/|X|³`, without the
+/// cancellation of two ~μ/R² vectors (Encke's method, Battin's `f(q)`):
+/// with `q = d·(2R₀ + d)/R₀²`, `|X|³ = R₀³ s³` (`s³ = (1 + q)^{3/2}`) and
+/// `1 − s³ = −f`, `f = q (3 + 3q + q²)/(1 + s³)` (an exact rearrangement),
+/// `g(R₀ + d) − g(R₀) = −μ/(R₀³ s³) (d − f R₀)`.
+/// Every term is of the size of the result: its rounding is ε relative to
+/// the tidal acceleration, not to `g`.
+pub(crate) fn encke_difference(g: &mut Graph, mu: f64, r0: &V3, d: &V3) -> V3 {
+    let two = g.constant(2.0);
+    let three = g.constant(3.0);
+    let r0_2 = g.dot(r0, r0);
+    let r0_2d = scale3(g, two, r0);
+    let s = add3(g, &r0_2d, d);
+    let num = g.dot(d, &s);
+    let q = g.div(num, r0_2); // |X|²/R₀² − 1
+    let one_q = g.add(Graph::ONE, q);
+    let root = g.sqrt(one_q);
+    let s3 = g.mul(one_q, root); // (1 + q)^{3/2}
+    let poly = {
+        let q2 = g.powi(q, 2);
+        let tq = g.mul(three, q);
+        let a = g.add(three, tq);
+        g.add(a, q2)
+    };
+    let den = g.add(Graph::ONE, s3);
+    let qp = g.mul(q, poly);
+    let f = g.div(qp, den);
+    let fr0 = scale3(g, f, r0);
+    let bracket = sub3(g, d, &fr0);
+    let r0_3 = {
+        let r = g.sqrt(r0_2);
+        g.mul(r0_2, r)
+    };
+    let x3 = g.mul(r0_3, s3);
+    let kmu = g.constant(-mu);
+    let k = g.div(kmu, x3);
+    scale3(g, k, &bracket)
+}
+
+/// `g(R₀) = −μ R₀/|R₀|³`, the reference field of the inertial formulation in
+/// the exact central field (`None` otherwise: no reference).
+fn reference_gravity(g: &mut Graph, gravity: &Gravity, frame: Formulation, r0: &V3) -> Option<V3> {
+    match (gravity, frame) {
+        (
+            Gravity::Central {
+                mu,
+                linearised: false,
+            },
+            Formulation::Inertial,
+        ) => {
+            let r2 = g.dot(r0, r0);
+            let r = g.sqrt(r2);
+            let r3 = g.mul(r2, r);
+            let kmu = g.constant(-mu);
+            let k = g.div(kmu, r3);
+            Some(scale3(g, k, r0))
+        }
+        _ => None,
     }
 }
 
@@ -595,6 +673,44 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         .into_iter()
         .map(|x| g.neg(x))
         .collect();
+    // The same less the reference field's `(m_B g(R₀), 0)`, term by term:
+    // MacCullagh's term by its potential, the monopole as the force
+    // `m_B (g(X_c) − g(R₀))` at the centre of mass (partial velocity `P_c`).
+    let reference = reference_gravity(g, &system.gravity, frame, &r0);
+    let q_b_rel = match (&reference, &system.gravity) {
+        (Some(_), Gravity::Central { mu, .. }) => {
+            let top_left_is_mass = (0..36).all(|e| {
+                let (i, j) = (e / 6, e % 6);
+                let want = match (i < 3, j < 3) {
+                    (true, true) if i == j => body.mass,
+                    (true, true) | (true, false) | (false, true) => 0.0,
+                    (false, false) => mass_matrix[e],
+                };
+                mass_matrix[e] == want
+            });
+            assert!(
+                top_left_is_mass,
+                "the reference field's u̇₀ = (g(R₀), 0) needs M_B = diag(m_B E, J_c)"
+            );
+            let (_, quad) = maccullagh(g, *mu, body, &lambda, &xc);
+            let grad: Vec<ExprId> = bq.iter().map(|&s| g.diff(quad, s)).collect();
+            let q_quad = transpose_mul(g, &k_b, 6, &grad);
+            let tidal = encke_difference(g, *mu, &r0, &lt_c);
+            let mb = g.constant(body.mass);
+            let f_c = scale3(g, mb, &tidal);
+            let q_mono = transpose_mul(g, &p_c, 6, &f_c);
+            q_quad
+                .iter()
+                .zip(&q_mono)
+                .map(|(&a, &b)| g.sub(b, a))
+                .collect()
+        }
+        _ => q_b.clone(),
+    };
+    let reference_acceleration: Vec<ExprId> = match reference {
+        Some(g0) => g0.iter().copied().chain([Graph::ZERO; 3]).collect(),
+        None => vec![Graph::ZERO; 6],
+    };
 
     // Attachments: frame position, partial velocities, their force share.
     let ctx_o = v3(&symbols(g, "o", 3));
@@ -602,6 +718,7 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
     let mut attachments = Vec::new();
     let mut fa_all = Vec::new();
     let mut force = q_b.clone();
+    let mut force_rel = q_b_rel;
     for (pi, p) in system.points.iter().enumerate() {
         let PointKind::Attached { offset, .. } = p.kind else {
             continue;
@@ -610,9 +727,10 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         let pc: V3 = v3(&consts(g, &offset));
         let fa = v3(&symbols(g, &format!("fa{k}_"), 3));
         let lt_p_ctx = mat_t_vec(g, &ctx_l, &pc);
+        // Inertial formulation: relative to `O`, inertial axes.
         let frame_position = match frame {
             Formulation::BodyFrame => pc.to_vec(),
-            Formulation::Inertial => add3(g, &ctx_o, &lt_p_ctx).to_vec(),
+            Formulation::Inertial => lt_p_ctx.to_vec(),
         };
         let oxp = cross(g, &omega, &pc);
         let (vp, velocity) = match frame {
@@ -633,6 +751,9 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         for (a, b) in force.iter_mut().zip(&share) {
             *a = g.add(*a, *b);
         }
+        for (a, b) in force_rel.iter_mut().zip(&share) {
+            *a = g.add(*a, *b);
+        }
         let lt_p = mat_t_vec(g, &lambda, &pc);
         attachments.push(AttachmentIr {
             point: pi,
@@ -645,7 +766,7 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
     let rhs: Vec<ExprId> = (0..6)
         .map(|i| {
             let h = g.add(h_trans[i], h_rot[i]);
-            g.sub(force[i], h)
+            g.sub(force_rel[i], h)
         })
         .collect();
     let acceleration: Vec<ExprId> = (0..6)
@@ -696,6 +817,7 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         attachment_forces: fa_all,
         force,
         acceleration,
+        reference_acceleration,
         kinetic,
         gravity: u_b,
         origin_velocity: origin_velocity.to_vec(),
@@ -775,7 +897,8 @@ fn node_kernel(
     let (r, rd) = (v3(&q), v3(&v));
     let vt = v3(&w[..3]);
     let omega = v3(&w[3..]);
-    // Position, frame velocity, frame rotation.
+    // Position, frame velocity, frame rotation; `d = X − R₀` (inertial axes)
+    // keeps its digits in both (never a difference of ~7e6 m numbers).
     let (x, d, vel, frame_omega) = match frame {
         Formulation::BodyFrame => {
             let d = mat_t_vec(g, ctx_l, &r);
@@ -785,8 +908,13 @@ fn node_kernel(
             (x, d, add3(g, &s, &rd), omega)
         }
         Formulation::Inertial => {
-            let d = sub3(g, &r, ctx_o);
-            (r, d, rd, [Graph::ZERO; 3])
+            // r = X − R₀, inertial axes: V = Ṙ₀ + ṙ, Ṙ₀ = V_c − Λᵀ(ω × c).
+            let c = v3(&consts(g, &system.bodies[0].centre_of_mass));
+            let oxc = cross(g, &omega, &c);
+            let rot = mat_t_vec(g, ctx_l, &oxc);
+            let r0_rate = sub3(g, &vt, &rot);
+            let x = add3(g, ctx_o, &r);
+            (x, r, add3(g, &r0_rate, &rd), [Graph::ZERO; 3])
         }
     };
     let inertial_velocity = match frame {
@@ -810,6 +938,30 @@ fn node_kernel(
         })
         .collect();
     let jacobian = partials(g, &force, &q);
+    // The force less the reference field's `m g(R₀)` (see `lower_body`).
+    let force_rel: Vec<ExprId> = match (&system.gravity, frame) {
+        (
+            Gravity::Central {
+                mu,
+                linearised: false,
+            },
+            Formulation::Inertial,
+        ) => {
+            let tidal = encke_difference(g, *mu, ctx_o, &r);
+            let mm = g.constant(m);
+            let ext: Vec<ExprId> = match &external_force {
+                Some(f) => consts(g, f),
+                None => vec![Graph::ZERO; 3],
+            };
+            (0..3)
+                .map(|i| {
+                    let t = g.mul(mm, tidal[i]);
+                    g.add(t, ext[i])
+                })
+                .collect()
+        }
+        _ => force.clone(),
+    };
 
     // Kane: partial velocities, mass blocks, velocity terms.
     let p_i = partials(g, &vel, &v);
@@ -825,8 +977,33 @@ fn node_kernel(
     let mass_block = gram(g, m, &p_i, 3, &p_i, 3);
     let coupling = gram(g, m, &p_i, 3, &p_b, 6);
     let body_block = gram(g, m, &p_b, 6, &p_b, 6);
+    if force_rel != force {
+        // The reference field gives the body u̇₀ = (g(R₀), 0); the node's
+        // share of it, P_b u̇₀, must be g(R₀) for its force to drop m g(R₀).
+        let translates = (0..18).all(|e| {
+            let (i, k) = (e / 6, e % 6);
+            let want = if k < 3 && i == k { 1.0 } else { 0.0 };
+            k >= 3 || g.as_const(p_b[e]) == Some(want)
+        });
+        assert!(
+            translates,
+            "a node's partial velocity on the body's translation must be the identity"
+        );
+    }
+    // Velocity terms: the node's own rates and the rates of the context
+    // it reads, `Λ̇ = −ω̃ Λ` (the frame velocity may carry `Λᵀ(ω × c)`).
     let c_i = {
-        let t: Vec<ExprId> = vel.iter().map(|&e| rate(g, e, &q, &v)).collect();
+        let mut xs: Vec<ExprId> = q.clone();
+        let mut rates: Vec<ExprId> = v.clone();
+        for j in 0..3 {
+            let col = [ctx_l[j], ctx_l[3 + j], ctx_l[6 + j]];
+            let wc = cross(g, &omega, &col);
+            for i in 0..3 {
+                xs.push(ctx_l[3 * i + j]);
+                rates.push(g.neg(wc[i]));
+            }
+        }
+        let t: Vec<ExprId> = vel.iter().map(|&e| rate(g, e, &xs, &rates)).collect();
         let oxv = cross(g, &frame_omega, &vel);
         add3(g, &v3(&t), &oxv)
     };
@@ -834,7 +1011,7 @@ fn node_kernel(
     let inv_m = g.constant(1.0 / m);
     let acceleration: Vec<ExprId> = (0..3)
         .map(|i| {
-            let ff = g.add(force[i], fin[i]);
+            let ff = g.add(force_rel[i], fin[i]);
             let a = g.mul(inv_m, ff);
             let pb: Vec<ExprId> = (0..6).map(|k| g.mul(p_b[6 * i + k], ab[k])).collect();
             let pbu = g.sum(pb);
@@ -869,5 +1046,71 @@ fn node_kernel(
         body_block,
         momentum: lin.iter().chain(&ang).copied().collect(),
         runs: Vec::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::tape::Tape;
+
+    /// `encke_difference` evaluated at `(r0, d)` and the naive
+    /// `g(R₀ + d) − g(R₀)` in f64.
+    fn encke_and_naive(mu: f64, r0: [f64; 3], d: [f64; 3]) -> ([f64; 3], [f64; 3]) {
+        let mut g = Graph::new();
+        let rs = v3(&symbols(&mut g, "r", 3));
+        let ds = v3(&symbols(&mut g, "d", 3));
+        let out = encke_difference(&mut g, mu, &rs, &ds);
+        let mut env = vec![0.0; g.symbols().len()];
+        for i in 0..3 {
+            env[g.symbol_index(&format!("r{i}")).unwrap() as usize] = r0[i];
+            env[g.symbol_index(&format!("d{i}")).unwrap() as usize] = d[i];
+        }
+        let e = Tape::new(&g, &out).eval_vec(&env);
+        let field = |x: [f64; 3]| {
+            let r = (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+            x.map(|c| -mu * c / (r * r * r))
+        };
+        let x = [0, 1, 2].map(|i| r0[i] + d[i]);
+        let (gx, g0) = (field(x), field(r0));
+        ([e[0], e[1], e[2]], [0, 1, 2].map(|i| gx[i] - g0[i]))
+    }
+
+    fn norm(a: [f64; 3]) -> f64 {
+        (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+    }
+
+    #[test]
+    fn encke_difference_is_the_field_difference() {
+        // Where the naive difference is accurate (|d| ~ |R₀|: its rounding
+        // is a few ε of |g| ~ |Δg|), the rearrangement must agree to
+        // rounding; 1e-13 of |Δg| fails for any wrong term (the terms of f
+        // are O(q), O(q²), O(q³)). Outward, inward (q < 0), sideways.
+        let mu = 3.986e14;
+        let r0 = [4.0e6, -3.0e6, 2.5e6];
+        for d in [
+            [1.0e6, 2.0e5, -3.0e5],
+            [-2.0e6, 1.5e6, -1.25e6],
+            [0.0, 2.0e6, 2.4e6],
+            [3.0e5, -7.0e5, 9.0e5],
+        ] {
+            let (e, n) = encke_and_naive(mu, r0, d);
+            let rel = norm([0, 1, 2].map(|i| e[i] - n[i])) / norm(n);
+            assert!(rel < 1e-13, "d = {d:?}: {rel:e}");
+        }
+        // In orbit (|d|/R ≈ 1.5e-4) against the tidal expansion to second
+        // order, −(μ/R³)[d − 3aR₀ + R₀(7.5a² − 1.5b) − 3a d], a = ν·d/R,
+        // b = |d|²/R²: the third-order rest is ~(d/R)² ≈ 2e-8 relative.
+        let r0 = [6.0e6, 2.0e6, -2.5e6];
+        let d = [-700.0, 400.0, 500.0];
+        let (e, _) = encke_and_naive(mu, r0, d);
+        let r = norm(r0);
+        let a = (0..3).map(|i| r0[i] * d[i]).sum::<f64>() / (r * r);
+        let b = (0..3).map(|i| d[i] * d[i]).sum::<f64>() / (r * r);
+        let k = -mu / (r * r * r);
+        let series = [0, 1, 2]
+            .map(|i| k * (d[i] - 3.0 * a * r0[i] + r0[i] * (7.5 * a * a - 1.5 * b) - 3.0 * a * d[i]));
+        let rel = norm([0, 1, 2].map(|i| e[i] - series[i])) / norm(series);
+        assert!(rel < 1e-7, "{rel:e}");
     }
 }

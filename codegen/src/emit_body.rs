@@ -264,6 +264,16 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         },
         false,
     ));
+    // The reference field's accelerations of the body, added to `ub` (the
+    // body's accelerations relative to it) in `acc`.
+    let body_acc_reference = body_block(vec_store(
+        &b.reference_acceleration,
+        move |i| {
+            let ix = usize_lit(db + i);
+            quote!(acc[#ix])
+        },
+        true,
+    ));
     let node_acc = nodes_code(ir, b, false, |k| {
         vec_store(
             &k.acceleration,
@@ -571,6 +581,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                 #body_acc
                 #node_acc
                 acc[#n_node_dofs..#n_dof].copy_from_slice(&ub);
+                #body_acc_reference
             }
             fn jacobian(&self, q: &[f64], jac: &mut ::tros_runtime::Triplets) {
                 let ctx = Self::context(q);

@@ -85,6 +85,7 @@ pub struct BodyInterpreter {
     attachments: T,
     body_force: T,
     body_acc: T,
+    body_acc_reference: T,
     body_rates: T,
     body_energy: T,
     body_momentum: T,
@@ -215,6 +216,7 @@ impl BodyInterpreter {
             attachments: T::new(g, &att_frame),
             body_force: T::new(g, &b.force),
             body_acc: T::new(g, &b.acceleration),
+            body_acc_reference: T::new(g, &b.reference_acceleration),
             body_rates: T::new(g, &b.coordinate_rates),
             body_energy: T::new(g, &[b.kinetic, b.gravity]),
             body_momentum: T::new(g, &b.momentum),
@@ -376,7 +378,10 @@ impl BodyInterpreter {
             let a = k.acceleration.eval(&env);
             acc[d..d + 3].copy_from_slice(&a);
         });
-        acc[self.db..self.db + 6].copy_from_slice(&ub);
+        let u0 = self.body_acc_reference.eval(&env);
+        for (a, (u, r)) in acc[self.db..self.db + 6].iter_mut().zip(ub.iter().zip(u0)) {
+            *a = u + r;
+        }
     }
 
     pub fn jacobian(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {

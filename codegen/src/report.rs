@@ -509,6 +509,7 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
     let mut p = LatexPrinter::new(g);
     let mut outputs = b.coordinate_rates.clone();
     outputs.extend(&b.acceleration);
+    outputs.extend(&b.reference_acceleration);
     outputs.extend([b.kinetic, b.gravity]);
     let defs = p.share(&outputs);
     let mut eqs: Vec<Eq> = b
@@ -536,11 +537,24 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
             });
         }
     }
+    let relative = b.reference_acceleration.iter().any(|&e| e != Graph::ZERO);
     for (i, &e) in b.acceleration.iter().enumerate() {
         eqs.push(Eq {
-            lhs: format!("\\dot u_{{{}}}", i + 1),
+            lhs: if relative {
+                format!("\\dot u_{{{}}} - \\dot u_{{0,{}}}", i + 1, i + 1)
+            } else {
+                format!("\\dot u_{{{}}}", i + 1)
+            },
             rhs: p.latex(e),
         });
+    }
+    for (i, &e) in b.reference_acceleration.iter().enumerate() {
+        if e != Graph::ZERO {
+            eqs.push(Eq {
+                lhs: format!("\\dot u_{{0,{}}}", i + 1),
+                rhs: p.latex(e),
+            });
+        }
     }
     out.push(KindSection {
         title: format!(

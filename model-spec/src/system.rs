@@ -58,9 +58,12 @@ pub enum Formulation {
     /// the body's `R₀`, attitude, `v₀ = Λ Ṙ₀` (body axes) and `ω` (body axes).
     #[default]
     BodyFrame,
-    /// Every node in inertial coordinates; the body's `R₀`, attitude, the
-    /// centre of mass's velocity `Ṙ₀ + Λᵀ(ω × c)` (inertial axes) and `ω`
-    /// (body axes): Newton–Euler about the centre of mass for the body.
+    /// Inertial axes: every node's coordinates `x = X − R₀` relative to the
+    /// body's reference point and its rates `ẋ = Ẋ − Ṙ₀` (so that element
+    /// lengths are differences of ~1e3 m numbers, not of ~7e6 m ones in
+    /// orbit); the body's `R₀`, attitude, the centre of mass's velocity
+    /// `Ṙ₀ + Λᵀ(ω × c)` (inertial axes) and `ω` (body axes): Newton–Euler
+    /// about the centre of mass for the body.
     Inertial,
 }
 
@@ -423,19 +426,23 @@ impl System {
     /// In the [`Formulation::BodyFrame`] the translational velocity is
     /// `v₀ = Λ Ṙ₀` (body axes) and a free node's coordinates are
     /// `r = Λ (X − R₀)`, its rates `ṙ = Λ Ẋ − v₀ − ω × r` (relative to the
-    /// body axes, body components); in the [`Formulation::Inertial`] nodes
-    /// are inertial (as without a body) and the translational velocity is the
-    /// centre of mass's, `Ṙ₀ + Λᵀ(ω × c)` (Newton–Euler about it).
+    /// body axes, body components); in the [`Formulation::Inertial`] a free
+    /// node's coordinates are `x = X − R₀` and its rates `ẋ = Ẋ − Ṙ₀`
+    /// (inertial axes) and the translational velocity is the centre of
+    /// mass's, `Ṙ₀ + Λᵀ(ω × c)` (Newton–Euler about it).
     pub fn initial_state(&self) -> (Vec<f64>, Vec<f64>) {
         let mut q = vec![0.0; self.n_coords];
         let mut v = vec![0.0; self.n_dof];
         use crate::attitude::{apply, apply_transpose, cross};
-        // The body frame, when nodes are expressed in it.
+        // The frame nodes are expressed in: its origin's position and
+        // velocity, and its axes (`Λ` for the body's, `E` for inertial ones).
+        let identity = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         let frame = match (self.bodies.first(), self.formulation) {
             (Some(b), Formulation::BodyFrame) => {
                 let lambda = b.attitude_matrix();
-                Some((b, lambda, apply(&lambda, b.velocity)))
+                Some((b, lambda, apply(&lambda, b.velocity), b.angular_velocity))
             }
+            (Some(b), Formulation::Inertial) => Some((b, identity, b.velocity, [0.0; 3])),
             _ => None,
         };
         for b in &self.bodies {
@@ -445,9 +452,9 @@ impl System {
             let d = b.dof_offset;
             // Inertial formulation: the centre of mass's velocity
             // `Ṙ₀ + Λᵀ(ω × c)`, so the body's mass matrix is constant.
-            let translational = match &frame {
-                Some((_, _, v0)) => *v0,
-                None => {
+            let translational = match (&frame, self.formulation) {
+                (Some((_, _, v0, _)), Formulation::BodyFrame) => *v0,
+                _ => {
                     let lambda = b.attitude_matrix();
                     let w = apply_transpose(&lambda, cross(b.angular_velocity, b.centre_of_mass));
                     [0, 1, 2].map(|i| b.velocity[i] + w[i])
@@ -461,12 +468,13 @@ impl System {
             if !self.exists_at_start(i) {
                 continue;
             }
-            if let (Some((b, lambda, v0)), PointKind::Free, 3) = (&frame, &p.kind, p.position.len())
+            if let (Some((b, lambda, v0, omega)), PointKind::Free, 3) =
+                (&frame, &p.kind, p.position.len())
             {
                 let x = [0, 1, 2].map(|i| p.position[i] - b.position[i]);
                 let r = apply(lambda, x);
                 let vx = apply(lambda, [p.velocity[0], p.velocity[1], p.velocity[2]]);
-                let w = cross(b.angular_velocity, r);
+                let w = cross(*omega, r);
                 let rdot = [0, 1, 2].map(|i| vx[i] - v0[i] - w[i]);
                 q[p.dof_offset..p.dof_offset + 3].copy_from_slice(&r);
                 v[p.dof_offset..p.dof_offset + 3].copy_from_slice(&rdot);

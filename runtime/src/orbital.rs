@@ -16,7 +16,9 @@
 //!   rotation);
 //! - inertial formulation: every node's `Ẍ = −Ω² X⊥` (centripetal, `X⊥` the
 //!   part of `X` in the orbit plane), and radially the same for the body's
-//!   centre of mass.
+//!   centre of mass. The nodes' unknowns are `x = X − R₀`, whose model
+//!   acceleration is `ẍ = Ẍ − R̈₀`: the node's condition is taken with the
+//!   body's `R̈₀` added back, `Ẍ + Ω² X⊥ = (ẍ + Ω² x⊥) + (R̈₀ + Ω² R₀⊥)`.
 //!
 //! Newton on the nodes at fixed `Ω` (the nodes' equations with the body's
 //! acceleration taken out, whose Jacobian is exactly the model's node
@@ -75,6 +77,7 @@ impl Problem<'_> {
                 v[db..db + 3].copy_from_slice(&v0);
             }
             Formulation::Inertial => {
+                // ẋ = Ẋ − Ṙ₀ = Ω n × (X − R₀).
                 for &(d, _) in &self.masses {
                     let x = [q[d], q[d + 1], q[d + 2]];
                     v[d..d + 3].copy_from_slice(&cross(w, x));
@@ -118,13 +121,21 @@ impl Problem<'_> {
                 dot(apply(&self.lambda, er), [a[db], a[db + 1], a[db + 2]])
             }
             Formulation::Inertial => {
+                // R̈₀ = V̇_c − Λᵀ(ω̇ × c + ω × (ω × c)) and its own
+                // centripetal balance R̈₀ + Ω² R₀⊥, both ~g: summed first.
+                let c = apply_transpose(&self.lambda, self.centre);
+                let wi = n.map(|x| rate * x);
+                let wdot = apply_transpose(&self.lambda, [a[db + 3], a[db + 4], a[db + 5]]);
+                let rot = cross(wdot, c);
+                let cen = cross(wi, cross(wi, c));
+                let r0p = perp(self.r0);
+                let origin = [0, 1, 2].map(|i| (a[db + i] + w2 * r0p[i]) - rot[i] - cen[i]);
                 for &(d, m) in &self.masses {
                     let xp = perp([q[d], q[d + 1], q[d + 2]]);
                     for i in 0..3 {
-                        res[d + i] = m * (a[d + i] + w2 * xp[i]);
+                        res[d + i] = m * ((a[d + i] + w2 * xp[i]) + origin[i]);
                     }
                 }
-                let c = apply_transpose(&self.lambda, self.centre);
                 let xp = perp([0, 1, 2].map(|i| self.r0[i] + c[i]));
                 dot(er, [0, 1, 2].map(|i| a[db + i] + w2 * xp[i]))
             }
@@ -222,9 +233,9 @@ impl Problem<'_> {
 fn radial_guess(p: &Problem, qn: &mut [f64]) {
     let s = p.system;
     let er = p.r0.map(|x| x / norm(p.r0));
-    let (er_frame, origin) = match s.formulation {
-        Formulation::BodyFrame => (apply(&p.lambda, er), [0.0; 3]),
-        Formulation::Inertial => (er, p.r0),
+    let er_frame = match s.formulation {
+        Formulation::BodyFrame => apply(&p.lambda, er),
+        Formulation::Inertial => er,
     };
     for t in &s.tethers {
         let PointKind::Attached { offset, .. } = s.points[t.from].kind else {
@@ -232,10 +243,7 @@ fn radial_guess(p: &Problem, qn: &mut [f64]) {
         };
         let anchor = match s.formulation {
             Formulation::BodyFrame => offset,
-            Formulation::Inertial => {
-                let d = apply_transpose(&p.lambda, offset);
-                [0, 1, 2].map(|i| origin[i] + d[i])
-            }
+            Formulation::Inertial => apply_transpose(&p.lambda, offset),
         };
         let mut nodes: Vec<usize> = t.interior.clone().collect();
         nodes.push(t.to);
@@ -300,7 +308,7 @@ pub fn relative_equilibrium(
     let g0 = mu / (r * r);
     let weight = p.masses.iter().map(|m| m.1).fold(0.0, f64::max) * g0;
     // Coordinates are only known to ε·|x|: the residual cannot go below
-    // ~16 ε |x| k_max (|x| ≈ 7e6 m in inertial coordinates).
+    // ~16 ε |x| k_max (|x| the nodes' distances from the body's `O`).
     let x_scale = q0[..p.n_nodes].iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let k_max = system
         .elements
