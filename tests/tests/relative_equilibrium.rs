@@ -130,10 +130,13 @@ fn released_from_relative_equilibrium_it_stays_there() {
 
 /// The bundled satellite starts 5° off the vertical with a stiff Kevlar
 /// tether: the solver turns it onto the local vertical first, then finds
-/// the same relative equilibrium in both formulations. Inertial coordinates
-/// of ~7e6 m carry ~1.5e-9 m of rounding, so the inertial solve stops at a
-/// residual of ~1e-6 N (×880 N/m per element) on a 0.077 N tension; the
-/// tension's share of Ω² is T/(m_B R Ω²) ≈ 1.8e-5, so Ω agrees to
+/// the same relative equilibrium in both formulations. Both hold the nodes
+/// relative to the body (~1e3 m, not ~7e6 m inertial coordinates), so both
+/// solves reach ~1e-10 N on a 0.077 N tension (measured 2026-12-18: 7.0e-11 N
+/// each; the body sits on the inertial x axis and its tether along it, so the
+/// two even agree bitwise). The bounds stay those of the old inertial
+/// coordinates, whose ~1.5e-9 m rounding (×880 N/m per element) left ~1e-6 N:
+/// the tension's share of Ω² is T/(m_B R Ω²) ≈ 1.8e-5, so Ω agrees to
 /// ~1e-5 · 1.8e-5 ≈ 2e-10: asserted to 1e-9, positions to 1e-6 m.
 #[test]
 fn the_bundled_satellite_has_one_relative_equilibrium_in_both_formulations() {

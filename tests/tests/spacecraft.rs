@@ -401,9 +401,11 @@ fn tethered_satellite_one_orbit_in_both_formulations() {
     // global error: each run against itself at rtol 1e-12, atol 1e-13
     // (measured with `tros run`, 2026-12-13) differs by 1.6e-5 m (body
     // frame) and 4.3e-5 m (inertial) at the payload, 1.4e-4 m at the worst
-    // (vibrating) interior node; the inertial run carries 7e6 m coordinates,
-    // whose rounding (ε·7e6 ≈ 1.5e-9 m a step over ~3.8e6 steps) is part of
-    // that. The formulations differ by 6.8e-6 m (payload) and 1.3e-4 m.
+    // (vibrating) interior node; the inertial run then carried 7e6 m
+    // coordinates, whose rounding (ε·7e6 ≈ 1.5e-9 m a step over ~3.8e6
+    // steps) was part of that, and the formulations differed by 6.8e-6 m
+    // (payload) and 1.3e-4 m. With nodes relative to O in both (2026-12-18)
+    // they differ by 1.6e-5 m, the payload being the worst node.
     let mut worst = 0.0f64;
     let mut worst_payload = 0.0f64;
     let payload = bf.point_names.iter().position(|n| n == "payload").unwrap();
