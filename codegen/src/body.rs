@@ -1108,8 +1108,9 @@ mod tests {
         let a = (0..3).map(|i| r0[i] * d[i]).sum::<f64>() / (r * r);
         let b = (0..3).map(|i| d[i] * d[i]).sum::<f64>() / (r * r);
         let k = -mu / (r * r * r);
-        let series = [0, 1, 2]
-            .map(|i| k * (d[i] - 3.0 * a * r0[i] + r0[i] * (7.5 * a * a - 1.5 * b) - 3.0 * a * d[i]));
+        let series = [0, 1, 2].map(|i| {
+            k * (d[i] - 3.0 * a * r0[i] + r0[i] * (7.5 * a * a - 1.5 * b) - 3.0 * a * d[i])
+        });
         let rel = norm([0, 1, 2].map(|i| e[i] - series[i])) / norm(series);
         assert!(rel < 1e-7, "{rel:e}");
     }
