@@ -288,7 +288,7 @@ fn body_frame_rates_vanish_for_a_rigidly_co_rotating_start() {
 }
 
 #[test]
-fn inertial_formulation_keeps_nodes_inertial() {
+fn inertial_formulation_holds_nodes_relative_to_the_body_in_inertial_axes() {
     let a = draft("tethered-satellite-body-frame.toml");
     let s = draft("tethered-satellite-inertial.toml");
     assert_eq!(s.formulation, Formulation::Inertial);
@@ -296,12 +296,15 @@ fn inertial_formulation_keeps_nodes_inertial() {
     assert_eq!(a.points, s.points);
     assert_eq!(a.bodies, s.bodies);
     let (q, v) = s.initial_state();
+    // x = X − R₀, ẋ = Ẋ − Ṙ₀ (inertial axes): the differences themselves.
+    let b = &s.bodies[0];
     for p in s.points.iter().filter(|p| p.kind == PointKind::Free) {
-        assert_eq!(&q[p.dof_offset..p.dof_offset + 3], &p.position[..]);
-        assert_eq!(&v[p.dof_offset..p.dof_offset + 3], &p.velocity[..]);
+        let x: Vec<f64> = (0..3).map(|i| p.position[i] - b.position[i]).collect();
+        let xdot: Vec<f64> = (0..3).map(|i| p.velocity[i] - b.velocity[i]).collect();
+        assert_eq!(&q[p.dof_offset..p.dof_offset + 3], &x[..], "{}", p.name);
+        assert_eq!(&v[p.dof_offset..p.dof_offset + 3], &xdot[..], "{}", p.name);
     }
     // The translational velocity is the centre of mass's: Ṙ₀ + Λᵀ(ω × c).
-    let b = &s.bodies[0];
     let w = attitude::apply_transpose(
         &b.attitude_matrix(),
         attitude::cross(b.angular_velocity, b.centre_of_mass),
