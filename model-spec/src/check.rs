@@ -74,7 +74,7 @@ const MIN_MAGNITUDE: f64 = 1e-50;
 const MAX_BODY_OFFSET_RATIO: f64 = 1e12;
 /// Most output samples a run may have (`t_end / interval`).
 const MAX_OUTPUT_SAMPLES: f64 = 1e7;
-const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots"];
+const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots", "nodes", "interior_stride"];
 
 /// Most errors listed for one file; the rest are counted.
 const MAX_ERRORS: usize = 1000;
@@ -1404,11 +1404,35 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                 (interval, shape_times, plots)
             }
         };
-        if let (Some(interval), Some(shape_times), Some(plots)) = (interval, shape_times, plots) {
+        let nodes = match &out_tbl {
+            None => Some(NodeSelection::default()),
+            Some(t) => {
+                let names = match t.get("nodes") {
+                    None => Some(None),
+                    Some(item) => {
+                        output_nodes(ctx, item, &points_by_name, &tethers).map(Some)
+                    }
+                };
+                let stride = match t.get("interior_stride") {
+                    None => Some(1),
+                    Some(_) => ctx
+                        .integer(t, "interior_stride", false, 1)
+                        .map(|k| usize::try_from(k).unwrap_or(usize::MAX)),
+                };
+                names.zip(stride).map(|(names, interior_stride)| NodeSelection {
+                    names,
+                    interior_stride,
+                })
+            }
+        };
+        if let (Some(interval), Some(shape_times), Some(plots), Some(nodes)) =
+            (interval, shape_times, plots, nodes)
+        {
             output = Some(Output {
                 interval,
                 shape_times,
                 plots,
+                nodes,
             });
         }
     }
@@ -1650,6 +1674,135 @@ fn shape_times(ctx: &mut Ctx, item: &Item, t_end: Option<f64>) -> Option<Vec<f64
         };
         match (x, out.as_mut()) {
             (Some(x), Some(v)) => v.push(x),
+            _ => out = None,
+        }
+    }
+    out
+}
+
+/// `[output] nodes`: names of points (anchors, nodes, body attachments,
+/// interior nodes `<tether>[k]`) and tethers, as `nodes.csv` and `tros check`
+/// name them. Every bad entry is reported; names that cannot be checked
+/// because their tether is itself wrong are skipped without a second error.
+fn output_nodes(
+    ctx: &mut Ctx,
+    item: &Item,
+    points_by_name: &HashMap<String, usize>,
+    tethers: &[TetherSpec],
+) -> Option<Vec<NodeRef>> {
+    let Value::Array(items) = &item.value else {
+        let found = ctx.found(item);
+        ctx.error(
+            item.span.clone(),
+            "output.nodes",
+            format!("expected an array of point or tether names, found {found}"),
+        );
+        return None;
+    };
+    let tether_index = |name: &str| {
+        tethers
+            .iter()
+            .position(|t| t.name.as_ref().is_some_and(|n| n.name == name))
+    };
+    let point_name = |i: usize| {
+        points_by_name
+            .iter()
+            .find(|(_, &j)| j == i)
+            .map_or("?".to_string(), |(n, _)| n.clone())
+    };
+    let interior_range = |name: &str, n: usize| match n {
+        1 => format!("tether {name} has no interior nodes (elements = 1)"),
+        2 => format!("tether {name} has one interior node, {name}[1]"),
+        _ => format!(
+            "tether {name} has the interior nodes {name}[1] … {name}[{}]",
+            n - 1
+        ),
+    };
+    let mut out = Some(Vec::new());
+    for (i, it) in items.iter().enumerate() {
+        let field = format!("output.nodes[{i}]");
+        let Some(n) = ctx.string_of(it, &field) else {
+            out = None;
+            continue;
+        };
+        let resolved = if let Some(&p) = points_by_name.get(&n.name) {
+            Some(NodeRef::Point(p))
+        } else if let Some(t) = tether_index(&n.name) {
+            Some(NodeRef::Tether(t))
+        } else if let Some((t, k)) = n
+            .name
+            .strip_suffix(']')
+            .and_then(|s| s.split_once('['))
+            .and_then(|(tn, k)| Some((tether_index(tn)?, k)))
+        {
+            let spec = &tethers[t];
+            let tname = spec.name.as_ref().map_or("?", |x| x.name.as_str());
+            // The name as nodes.csv writes it: decimal digits, no leading 0.
+            let k = k.parse::<usize>().ok().filter(|v| v.to_string() == k);
+            match (spec.elements, k) {
+                (None, _) => {
+                    // its `elements` is wrong, and said so
+                    out = None;
+                    continue;
+                }
+                (Some(e), Some(k)) if (1..e).contains(&k) => {
+                    Some(NodeRef::Interior { tether: t, k })
+                }
+                (Some(e), k) => {
+                    let end = match k {
+                        Some(0) => spec.from.map(|p| ("from", point_name(p))),
+                        Some(k) if k == e => spec.to.map(|p| ("to", point_name(p))),
+                        _ => None,
+                    };
+                    let hint = match end {
+                        Some((which, p)) => {
+                            format!(" (\"{}\" is its `{which}` end: name it \"{p}\")", n.name)
+                        }
+                        None => String::new(),
+                    };
+                    ctx.error(
+                        n.span.clone(),
+                        &field,
+                        format!(
+                            "{}; found \"{}\"{hint}",
+                            interior_range(tname, e),
+                            n.name
+                        ),
+                    );
+                    None
+                }
+            }
+        } else {
+            let mut known: Vec<String> = {
+                let mut v: Vec<(&String, &usize)> = points_by_name.iter().collect();
+                v.sort_by_key(|(_, &i)| i);
+                v.into_iter().map(|(n, _)| n.clone()).collect()
+            };
+            for t in tethers {
+                if let Some(name) = &t.name {
+                    known.push(name.name.clone());
+                    match t.elements {
+                        Some(2) => known.push(format!("{}[1]", name.name)),
+                        Some(e) if e > 2 => {
+                            known.push(format!("{0}[1] … {0}[{1}]", name.name, e - 1))
+                        }
+                        _ => {}
+                    }
+                }
+            }
+            ctx.error(
+                n.span.clone(),
+                &field,
+                format!(
+                    "no point or tether is named \"{}\"; expected an anchor, node, body attachment <body>.<attachment>, tether (all its points) or interior node <tether>[k]; known: {}",
+                    n.name,
+                    known.join(", ")
+                ),
+            );
+            None
+        };
+        match (resolved, out.as_mut()) {
+            (Some(r), Some(v)) => v.push(r),
             _ => out = None,
         }
     }

@@ -428,6 +428,15 @@ struct Output {
     shape_times: Option<Vec<f64>>,
     /// Default true.
     plots: Option<bool>,
+    /// The points nodes.csv writes: anchors, nodes, body attachments
+    /// `<body>.<attachment>`, interior nodes `<tether>[k]`, or a tether's
+    /// name for all its points; default every point.
+    nodes: Option<Vec<String>>,
+    /// Integer >= 1; default 1: of each selected tether's interior nodes
+    /// only every k-th (`<tether>[k]`, k a multiple of it) goes to
+    /// nodes.csv; end points always do.
+    #[schemars(range(min = 1))]
+    interior_stride: Option<u64>,
 }
 
 pub(crate) fn json_schema() -> String {

@@ -406,6 +406,121 @@ pub struct Output {
     pub shape_times: Vec<f64>,
     /// Whether plots are drawn.
     pub plots: bool,
+    /// The points `nodes.csv` writes (`nodes`, `interior_stride`); every
+    /// other table and the plots have every point.
+    pub nodes: NodeSelection,
+}
+
+/// Which points `nodes.csv` writes, as a rule on a point's identity — a
+/// declared point, a tether, or an interior node by its material index `k`
+/// along its tether — rather than a frozen list of indices into
+/// [`System::points`]: when tethers deploy (nodes born at a deployer and
+/// absorbed during a run) the set of interior nodes changes, and the same
+/// rule still says which of the nodes existing at a time are written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSelection {
+    /// `[output] nodes`: the points and tethers named; `None` (the default)
+    /// selects every point.
+    pub names: Option<Vec<NodeRef>>,
+    /// `[output] interior_stride` (≥ 1): of a selected tether's interior
+    /// nodes only those whose `k` is a multiple of it; its end points are
+    /// always written. An interior node named explicitly is written whatever
+    /// its `k`.
+    pub interior_stride: usize,
+}
+
+impl Default for NodeSelection {
+    fn default() -> Self {
+        NodeSelection {
+            names: None,
+            interior_stride: 1,
+        }
+    }
+}
+
+/// A name in `[output] nodes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum NodeRef {
+    /// An anchor, node or body attachment: its index in [`System::points`]
+    /// (these come first and never change during a run).
+    Point(usize),
+    /// A tether (index into [`System::tethers`]): its end points and its
+    /// interior nodes (these thinned by the stride).
+    Tether(usize),
+    /// Interior node `k` (material index, 1-based from the `from` end) of a
+    /// tether.
+    Interior { tether: usize, k: usize },
+}
+
+impl NodeSelection {
+    /// Whether every point is written (no subset, stride 1).
+    pub fn is_all(&self) -> bool {
+        self.names.is_none() && self.interior_stride <= 1
+    }
+
+    /// Whether point `p` of `system` is written to `nodes.csv`.
+    pub fn writes(&self, system: &System, p: usize) -> bool {
+        Rule::new(self, system).writes(system, p)
+    }
+
+    /// The indices of the points written, in point order (the order of
+    /// `nodes.csv`'s rows within a sample).
+    pub fn points(&self, system: &System) -> Vec<usize> {
+        if self.is_all() {
+            return (0..system.points.len()).collect();
+        }
+        let rule = Rule::new(self, system);
+        (0..system.points.len())
+            .filter(|&p| rule.writes(system, p))
+            .collect()
+    }
+}
+
+/// A [`NodeSelection`] with its names in a set, for asking about many points.
+struct Rule {
+    names: Option<std::collections::HashSet<NodeRef>>,
+    stride: usize,
+    /// Points that are an end of a named tether.
+    ends: std::collections::HashSet<usize>,
+}
+
+impl Rule {
+    fn new(sel: &NodeSelection, system: &System) -> Self {
+        let names: Option<std::collections::HashSet<NodeRef>> =
+            sel.names.as_ref().map(|n| n.iter().copied().collect());
+        let mut ends = std::collections::HashSet::new();
+        if let Some(names) = &names {
+            for (i, t) in system.tethers.iter().enumerate() {
+                if names.contains(&NodeRef::Tether(i)) {
+                    ends.extend([t.from, t.to]);
+                }
+            }
+        }
+        Rule {
+            names,
+            stride: sel.interior_stride.max(1),
+            ends,
+        }
+    }
+
+    fn writes(&self, system: &System, p: usize) -> bool {
+        let Some(point) = system.points.get(p) else {
+            return false;
+        };
+        let Some(names) = &self.names else {
+            return match point.origin {
+                PointOrigin::TetherInterior { k, .. } => k.is_multiple_of(self.stride),
+                _ => true,
+            };
+        };
+        match point.origin {
+            PointOrigin::TetherInterior { tether, k } => {
+                names.contains(&NodeRef::Interior { tether, k })
+                    || (names.contains(&NodeRef::Tether(tether)) && k.is_multiple_of(self.stride))
+            }
+            _ => names.contains(&NodeRef::Point(p)) || self.ends.contains(&p),
+        }
+    }
 }
 
 impl System {

@@ -488,6 +488,104 @@ shape_times = [0.0, 12.0, 12.5, -1.0]
         ],
     },
     Case {
+        file: "output-nodes.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[anchor]]
+name = "hook"
+position = [4.0, 0.0]
+[[node]]
+name = "payload"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "payload"
+elements = 4
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[[tether]]
+name = "rope"
+from = "hook"
+to = "payload"
+elements = 1
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+[output]
+nodes = ["payload", "payloda", "cable[4]", "cable[x]", 3, "cable[0]", "rope[1]", "cable[2]", "rope"]
+interior_stride = 0
+"#,
+        errors: &[
+            "output-nodes.toml:33:21: output.nodes[1]: no point or tether is named \"payloda\"; expected an anchor, node, body attachment <body>.<attachment>, tether (all its points) or interior node <tether>[k]; known: pin, hook, payload, cable, cable[1] … cable[3], rope",
+            "output-nodes.toml:33:32: output.nodes[2]: tether cable has the interior nodes cable[1] … cable[3]; found \"cable[4]\" (\"cable[4]\" is its `to` end: name it \"payload\")",
+            "output-nodes.toml:33:44: output.nodes[3]: tether cable has the interior nodes cable[1] … cable[3]; found \"cable[x]\"",
+            "output-nodes.toml:33:56: output.nodes[4]: expected a string, found 3",
+            "output-nodes.toml:33:59: output.nodes[5]: tether cable has the interior nodes cable[1] … cable[3]; found \"cable[0]\" (\"cable[0]\" is its `from` end: name it \"pin\")",
+            "output-nodes.toml:33:71: output.nodes[6]: tether rope has no interior nodes (elements = 1); found \"rope[1]\" (\"rope[1]\" is its `to` end: name it \"payload\")",
+            "output-nodes.toml:34:19: output.interior_stride: expected an integer >= 1, found 0",
+        ],
+    },
+    Case {
+        file: "output-nodes-types.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ball"
+mass = 1.0
+position = [2.0, 0.0]
+[solver]
+t_end = 1.0
+[output]
+nodes = "ball"
+interior_stride = 2.5
+"#,
+        errors: &[
+            "output-nodes-types.toml:11:9: output.nodes: expected an array of point or tether names, found \"ball\"",
+            "output-nodes-types.toml:12:19: output.interior_stride: expected an integer >= 1, found 2.5",
+        ],
+    },
+    Case {
+        // a wrong `elements` is reported once: its interior nodes are not
+        // checked against it
+        file: "output-nodes-unknown-tether-size.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "payload"
+mass = 1.0
+position = [2.0, 0.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "payload"
+elements = 0
+rest_length = 2.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+[output]
+nodes = ["cable[7]"]
+"#,
+        errors: &[
+            "output-nodes-unknown-tether-size.toml:15:12: tether.cable.elements: expected an integer >= 1, found 0",
+        ],
+    },
+    Case {
         file: "t-end-missing.toml",
         text: r#"[model]
 name = "m"

@@ -355,3 +355,89 @@ fn solver_method_names() {
         Method::Rkf45
     );
 }
+
+/// `[output] nodes` and `interior_stride`: which points nodes.csv writes,
+/// by name, for a spec with two tethers of 6 and 3 elements.
+#[test]
+fn output_node_selection_names_and_stride() {
+    let spec = |output: &str| {
+        format!(
+            r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "mid"
+mass = 1.0
+position = [6.0, 0.0]
+[[node]]
+name = "end"
+mass = 1.0
+position = [9.0, 0.0]
+[[tether]]
+name = "a"
+from = "pin"
+to = "mid"
+elements = 6
+rest_length = 6.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[[tether]]
+name = "b"
+from = "mid"
+to = "end"
+elements = 3
+rest_length = 3.0
+axial_stiffness = 100.0
+mass_per_length = 0.5
+[solver]
+t_end = 1.0
+{output}
+"#
+        )
+    };
+    let written = |output: &str| -> Vec<String> {
+        let s = parse(&spec(output), "m.toml").unwrap_or_else(|e| panic!("{e}"));
+        s.output
+            .nodes
+            .points(&s)
+            .into_iter()
+            .map(|p| s.points[p].name.clone())
+            .collect()
+    };
+    let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let all = names(&[
+        "pin", "mid", "end", "a[1]", "a[2]", "a[3]", "a[4]", "a[5]", "b[1]", "b[2]",
+    ]);
+    assert_eq!(written(""), all);
+    assert_eq!(written("[output]\ninterval = 0.1"), all);
+    // the stride thins every tether's interior; ends and nodes stay
+    assert_eq!(
+        written("[output]\ninterior_stride = 2"),
+        names(&["pin", "mid", "end", "a[2]", "a[4]", "b[2]"])
+    );
+    // a tether's name is its ends and interior; rows in point order,
+    // whatever the order of the list
+    assert_eq!(
+        written("[output]\nnodes = [\"b\"]"),
+        names(&["mid", "end", "b[1]", "b[2]"])
+    );
+    // subset and stride together: the stride thins the named tethers'
+    // interiors, an interior node named explicitly is kept whatever its k
+    assert_eq!(
+        written("[output]\nnodes = [\"a[5]\", \"a\", \"end\"]\ninterior_stride = 3"),
+        names(&["pin", "mid", "end", "a[3]", "a[5]"])
+    );
+    // overlapping names write a point once
+    assert_eq!(
+        written("[output]\nnodes = [\"end\", \"end\", \"b[2]\", \"b\"]\ninterior_stride = 5"),
+        names(&["mid", "end", "b[2]"])
+    );
+    assert_eq!(written("[output]\nnodes = []"), Vec::<String>::new());
+    let s = parse(&spec("[output]\ninterior_stride = 2"), "m.toml").unwrap();
+    assert_eq!(s.output.nodes.interior_stride, 2);
+    assert_eq!(s.output.nodes.names, None);
+    assert!(parse(&spec(""), "m.toml").unwrap().output.nodes.is_all());
+}

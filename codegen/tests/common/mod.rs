@@ -144,6 +144,7 @@ fn empty(name: &str, dim: usize, gravity: Gravity) -> System {
             interval: 0.01,
             shape_times: vec![],
             plots: false,
+            nodes: Default::default(),
         },
         n_dof: 0,
         n_coords: 0,

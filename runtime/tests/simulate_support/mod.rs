@@ -164,6 +164,7 @@ impl SpringNet {
                 interval: 0.1,
                 shape_times: vec![],
                 plots: false,
+                nodes: Default::default(),
             },
             n_dof: self.n_dof,
             n_coords: self.n_dof,
