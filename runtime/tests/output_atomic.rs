@@ -12,6 +12,7 @@ fn opts() -> OutputOptions {
     OutputOptions {
         plots: false,
         shape_times: vec![],
+        nodes: None,
     }
 }
 

@@ -28,6 +28,7 @@ fn with_plots(shape_times: Vec<f64>) -> OutputOptions {
     OutputOptions {
         plots: true,
         shape_times,
+        nodes: None,
     }
 }
 

@@ -16,6 +16,7 @@ fn written_summary(rec: &tros_runtime::RunRecord) -> (tempfile::TempDir, Value, 
         &OutputOptions {
             plots: false,
             shape_times: vec![],
+            nodes: None,
         },
     )
     .unwrap();

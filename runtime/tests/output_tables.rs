@@ -27,6 +27,7 @@ fn no_plots() -> OutputOptions {
     OutputOptions {
         plots: false,
         shape_times: vec![],
+        nodes: None,
     }
 }
 

@@ -97,6 +97,7 @@ fn opts(system: &tros_spec::System) -> OutputOptions {
     OutputOptions {
         plots: false,
         shape_times: system.output.shape_times.clone(),
+        nodes: (!system.output.nodes.is_all()).then(|| system.output.nodes.points(system)),
     }
 }
 
@@ -143,6 +144,37 @@ fn without_wall_time(summary: &str) -> String {
 #[test]
 fn a_run_stopped_while_locating_a_kink_resumes_to_the_same_bytes() {
     let system = common::load("falling-5kg-tension-only");
+    stopped_and_resumed_writes_the_same_bytes(&system);
+}
+
+/// The same with nodes.csv coarsened (`[output] nodes`, `interior_stride`):
+/// the resumed writer keeps the checkpoint's subset.
+#[test]
+fn a_run_with_a_node_subset_resumes_to_the_same_bytes() {
+    let mut system = common::load("falling-5kg-tension-only");
+    let payload = system.point_index("payload").unwrap();
+    system.output.nodes = tros_spec::NodeSelection {
+        names: Some(vec![
+            tros_spec::NodeRef::Point(payload),
+            tros_spec::NodeRef::Tether(0),
+        ]),
+        interior_stride: 4,
+    };
+    let rows = stopped_and_resumed_writes_the_same_bytes(&system);
+    // pin, payload and cable[4], [8], …, [20] per sample
+    let per_sample = 2 + (system.tethers[0].interior.len()) / 4;
+    assert_eq!(per_sample, 7);
+    assert!(
+        rows > 0 && rows % per_sample == 0,
+        "{rows} nodes.csv rows, not whole samples of {per_sample}"
+    );
+}
+
+/// Runs `system` whole and stopped at its first slack element then
+/// resumed; asserts the tables and summary agree. Returns the data rows of
+/// nodes.csv.
+fn stopped_and_resumed_writes_the_same_bytes(system: &tros_spec::System) -> usize {
+    let system = system.clone();
     let model = common::compiled(&system);
     let tmp = tempfile::tempdir().unwrap();
     let (whole, parts) = (tmp.path().join("whole"), tmp.path().join("parts"));
@@ -232,6 +264,11 @@ fn a_run_stopped_while_locating_a_kink_resumes_to_the_same_bytes() {
     );
     assert_eq!(without_wall_time(&a), without_wall_time(&b));
     assert!(!parts.join(CHECKPOINT_FILE).exists());
+    std::fs::read_to_string(whole.join("nodes.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1
 }
 
 #[test]

@@ -605,6 +605,7 @@ pub(crate) mod tests {
         let opts = OutputOptions {
             plots: true,
             shape_times: vec![],
+            nodes: None,
         };
         let written = write_run(&r, &out, &opts).unwrap();
         let names: Vec<String> = written

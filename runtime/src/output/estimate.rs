@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use tros_spec::System;
+use tros_spec::{NodeSelection, System};
 
 /// The estimate of a run's outputs.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,6 +21,8 @@ pub struct SizeEstimate {
     pub bytes_per_sample: u64,
     /// `nodes.csv`'s share of `bytes`.
     pub node_bytes: u64,
+    /// Points `nodes.csv` writes per sample.
+    pub node_points: u64,
 }
 
 /// Characters a number takes in the tables, with its comma: the estimate
@@ -31,14 +33,21 @@ const NUMBER: u64 = 20;
 /// Estimates the tables of a run of `system` (`samples` from the output
 /// grid).
 pub fn estimate(system: &System, samples: u64) -> SizeEstimate {
+    estimate_with(system, samples, &system.output.nodes)
+}
+
+/// [`estimate`] with `nodes` selecting the points of `nodes.csv`.
+fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEstimate {
     let name_bytes =
         |names: &mut dyn Iterator<Item = &str>| -> u64 { names.map(|n| n.len() as u64 + 1).sum() };
     let n_points = system.points.len() as u64;
     let n_elements = system.elements.len() as u64;
     // t, name, 2·dims numbers, the missing components as `0,`, newline
     let dims = system.dimensions.min(3) as u64;
-    let node_bytes = n_points * (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1)
-        + name_bytes(&mut system.points.iter().map(|p| p.name.as_str()));
+    // only the points `[output] nodes` / `interior_stride` select
+    let written = nodes.points(system);
+    let node_bytes = written.len() as u64 * (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1)
+        + name_bytes(&mut written.iter().map(|&p| system.points[p].name.as_str()));
     let element_bytes = n_elements * (4 * NUMBER + 1)
         + name_bytes(&mut system.elements.iter().map(|e| e.name.as_str()));
     let body = !system.bodies.is_empty();
@@ -55,7 +64,49 @@ pub fn estimate(system: &System, samples: u64) -> SizeEstimate {
         bytes: per.saturating_mul(samples),
         bytes_per_sample: per,
         node_bytes: node_bytes.saturating_mul(samples),
+        node_points: written.len() as u64,
     }
+}
+
+/// An `[output] interior_stride` (the smallest, but for the odd byte of
+/// node names) under which the estimate of a run of `system` (`samples`
+/// from the output grid) is at most `target` bytes, the rest of the spec's
+/// node selection kept; `None` when no stride does (a stride of a tether's
+/// element count already leaves only its ends).
+pub fn stride_to_fit(system: &System, samples: u64, target: u64) -> Option<usize> {
+    let at = |k: usize| {
+        let nodes = NodeSelection {
+            interior_stride: k,
+            ..system.output.nodes.clone()
+        };
+        estimate_with(system, samples, &nodes).bytes
+    };
+    let most = system
+        .tethers
+        .iter()
+        .map(|t| t.elements.len())
+        .max()
+        .unwrap_or(1)
+        .max(1);
+    if at(most) > target {
+        return None;
+    }
+    // the estimate falls as the stride grows (fewer interior nodes; only the
+    // lengths of their names can go the other way, by a byte): bisect, `hi`
+    // always fitting
+    let (mut lo, mut hi) = (system.output.nodes.interior_stride.max(1), most);
+    if at(lo) <= target {
+        return Some(lo);
+    }
+    while hi - lo > 1 {
+        let mid = lo + (hi - lo) / 2;
+        if at(mid) <= target {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
 }
 
 /// Bytes available to this user on the file system that will hold `dir`

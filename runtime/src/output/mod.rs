@@ -52,6 +52,12 @@ pub struct OutputOptions {
     /// means five samples spread evenly over the run (`orbital-shape`: eight,
     /// also when the times pick fewer than two samples).
     pub shape_times: Vec<f64>,
+    /// The points `nodes.csv` writes (indices into the record's points, in
+    /// point order), from the spec's `[output] nodes` and `interior_stride`
+    /// ([`tros_spec::NodeSelection::points`]); `None` writes every point.
+    /// Only `nodes.csv` is thinned: the other tables, the summary and the
+    /// plots have every point.
+    pub nodes: Option<Vec<usize>>,
 }
 
 /// Where a run was written.
@@ -191,6 +197,10 @@ pub(crate) struct Layout {
     pub tethers: Vec<body::Tether>,
     /// A deploying tether: which nodes and elements exist is per sample.
     pub deploy: Option<crate::deploy::DeployLayout>,
+    /// The points of `nodes.csv`'s rows ([`OutputOptions::nodes`]); `None`
+    /// (and in checkpoints written before it existed) every point.
+    #[serde(default)]
+    pub node_points: Option<Vec<usize>>,
 }
 
 impl Layout {
@@ -209,6 +219,14 @@ impl Layout {
             has_momentum: first.is_some_and(|s| s.momentum.is_some()),
             tethers: body::tethers(r),
             deploy: r.deploy_layout,
+            node_points: None,
+        }
+    }
+    /// The points of `nodes.csv`'s rows, in order.
+    pub(crate) fn node_rows(&self) -> Vec<usize> {
+        match &self.node_points {
+            Some(p) => p.clone(),
+            None => (0..self.point_names.len()).collect(),
         }
     }
     /// The libration track of a body on an orbit.
@@ -334,6 +352,7 @@ impl RunWriter {
         opts: &OutputOptions,
     ) -> Result<Self, OutputError> {
         check_destination(dir)?;
+        check_node_points(header, opts)?;
         let parent = parent_of(dir);
         fs::create_dir_all(&parent).map_err(io_err(&parent))?;
         let tmp = in_progress_dir(dir)?;
@@ -375,6 +394,14 @@ impl RunWriter {
                 "the checkpoint has no table layout".into(),
             ));
         };
+        if let Some(points) = &layout.node_points {
+            let n = layout.point_names.len();
+            if points.iter().any(|&p| p >= n) {
+                return Err(OutputError::InvalidRecord(format!(
+                    "the checkpoint's nodes.csv rows name points beyond its {n}"
+                )));
+            }
+        }
         for &(kind, written) in &state.written {
             tables.push(tables::Table::reopen(tmp, kind, layout, written)?);
         }
@@ -422,7 +449,8 @@ impl RunWriter {
     /// Writes one output sample (the first one fixes the tables).
     pub fn sample(&mut self, s: &Sample) -> Result<(), OutputError> {
         if self.layout.is_none() {
-            let layout = Layout::from_first(&self.header, Some(s));
+            let mut layout = Layout::from_first(&self.header, Some(s));
+            layout.node_points = self.opts.nodes.clone();
             for kind in tables::Kind::all(&layout) {
                 self.tables
                     .push(tables::Table::create(&self.tmp, kind, &layout)?);
@@ -550,7 +578,8 @@ impl RunWriter {
                 .collect(),
             None => {
                 // No sample: empty tables with their headers.
-                let layout = Layout::from_first(&self.header, None);
+                let mut layout = Layout::from_first(&self.header, None);
+                layout.node_points = self.opts.nodes.clone();
                 let kinds = tables::Kind::all(&layout);
                 for kind in &kinds {
                     tables::Table::create(&self.tmp, *kind, &layout)?.flush()?;
@@ -656,6 +685,26 @@ fn header_of(r: &RunRecord) -> RunRecord {
         deploy_layout: r.deploy_layout,
         deployment: r.deployment.clone(),
     }
+}
+
+/// Refuses a `nodes.csv` subset naming points the run does not have, or
+/// not in point order.
+fn check_node_points(header: &RunRecord, opts: &OutputOptions) -> Result<(), OutputError> {
+    let Some(points) = &opts.nodes else {
+        return Ok(());
+    };
+    let n = header.point_names.len();
+    if let Some(&p) = points.iter().find(|&&p| p >= n) {
+        return Err(OutputError::InvalidRecord(format!(
+            "nodes.csv is to write point {p}, but there are {n} points"
+        )));
+    }
+    if points.windows(2).any(|w| w[0] >= w[1]) {
+        return Err(OutputError::InvalidRecord(
+            "the points of nodes.csv are not in increasing order".into(),
+        ));
+    }
+    Ok(())
 }
 
 /// Refuses a destination that exists and is not a folder.

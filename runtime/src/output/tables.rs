@@ -146,6 +146,8 @@ pub(crate) struct Table {
     buf: Vec<u8>,
     /// The name cell of each row of a sample (points, elements, tethers).
     names: Vec<Vec<u8>>,
+    /// `nodes.csv`: the point of each row (the run's subset of points).
+    points: Vec<usize>,
     /// Bytes in the file.
     pub written: u64,
 }
@@ -199,8 +201,16 @@ impl Table {
     }
 
     fn over(kind: Kind, layout: &Layout, path: PathBuf, file: File, written: u64) -> Self {
+        let points = match kind {
+            Kind::Nodes => layout.node_rows(),
+            _ => Vec::new(),
+        };
         let names: Vec<Vec<u8>> = match kind {
-            Kind::Nodes | Kind::Orbital => layout.point_names.iter().map(|n| cell(n)).collect(),
+            Kind::Nodes => points
+                .iter()
+                .map(|&p| cell(&layout.point_names[p]))
+                .collect(),
+            Kind::Orbital => layout.point_names.iter().map(|n| cell(n)).collect(),
             Kind::Elements => layout.element_names.iter().map(|n| cell(n)).collect(),
             Kind::Libration => layout.tethers.iter().map(|t| cell(&t.name)).collect(),
             Kind::Energy | Kind::Body | Kind::Deployment => Vec::new(),
@@ -211,6 +221,7 @@ impl Table {
             file,
             buf: Vec::with_capacity(1 << 16),
             names,
+            points,
             written,
         }
     }
@@ -259,7 +270,7 @@ impl Table {
             Kind::Nodes => {
                 let d = layout.dimensions;
                 let n = s.deployment.map_or(0, |x| x.nodes);
-                for (p, name) in self.names.iter().enumerate() {
+                for (&p, name) in self.points.iter().zip(&self.names) {
                     // Only the nodes that exist (a deploying tether's).
                     if layout.deploy.is_some_and(|l| !l.point_exists(p, n)) {
                         continue;
