@@ -59,6 +59,7 @@ fn main() {
                 &OutputOptions {
                     plots: false,
                     shape_times: vec![],
+                    nodes: None,
                 },
             )
             .unwrap();

@@ -112,6 +112,8 @@ pub struct RunArgs {
     pub checkpoint_every: Option<f64>,
     /// Do not locate peaks (faster; `max_tension` from the samples).
     pub no_peaks: bool,
+    /// Overrides `[output] interior_stride`.
+    pub interior_stride: Option<usize>,
 }
 
 /// The output a run may write without `--max-output`: 2 GB.
@@ -168,6 +170,8 @@ struct StoredArgs {
     checkpoint_every: Option<f64>,
     #[serde(default)]
     no_peaks: bool,
+    #[serde(default)]
+    interior_stride: Option<usize>,
 }
 
 impl StoredArgs {
@@ -204,6 +208,7 @@ impl StoredArgs {
             interpret: a.interpret,
             checkpoint_every: a.checkpoint_every,
             no_peaks: a.no_peaks,
+            interior_stride: a.interior_stride,
         }
     }
     fn to_args(&self, quiet: bool) -> RunArgs {
@@ -234,6 +239,7 @@ impl StoredArgs {
             max_output: None,
             checkpoint_every: self.checkpoint_every,
             no_peaks: self.no_peaks,
+            interior_stride: self.interior_stride,
         }
     }
 }
@@ -313,17 +319,21 @@ fn check_output_size(system: &System, dir: &Path, limit: u64) -> Result<()> {
     use tros_runtime::output::estimate::{available_space, estimate, human_bytes};
     let grid = simulate::OutputGrid::new(system);
     let e = estimate(system, grid.len_total());
+    let of_points = if e.node_points == system.points.len() as u64 {
+        format!("{} points", e.node_points)
+    } else {
+        format!("{} of {} points", e.node_points, system.points.len())
+    };
     let how = format!(
-        "{} samples at [output] interval = {} s, about {} each, {} of it nodes.csv ({} points)",
+        "{} samples at [output] interval = {} s, about {} each, {} of it nodes.csv ({of_points})",
         e.samples,
         system.output.interval,
         human_bytes(e.bytes_per_sample),
         human_bytes(e.node_bytes),
-        system.points.len()
     );
-    let coarsen =
-        "coarsen the output: a larger `[output] interval` in the spec (or a shorter --t-end)";
+    let coarsen = |target: u64| coarsen_hint(system, &e, target);
     if e.bytes > limit {
+        let coarsen = coarsen(limit);
         return Err(miette!(
             "the outputs would take about {} ({how}), above the limit of {}: {coarsen}, or raise the limit with --max-output {}",
             human_bytes(e.bytes),
@@ -333,6 +343,7 @@ fn check_output_size(system: &System, dir: &Path, limit: u64) -> Result<()> {
     }
     if let Some(free) = available_space(dir) {
         if e.bytes > free {
+            let coarsen = coarsen(free);
             return Err(miette!(
                 "the outputs would take about {} ({how}), but the disk of {} has only {} free: {coarsen}, or write elsewhere with --out",
                 human_bytes(e.bytes),
@@ -344,11 +355,76 @@ fn check_output_size(system: &System, dir: &Path, limit: u64) -> Result<()> {
     Ok(())
 }
 
+/// How to bring a run's outputs (estimated `e`) under `target` bytes: a
+/// larger `[output] interval` (with the value that would do), and fewer
+/// points in nodes.csv (`interior_stride`, with the stride that would do
+/// when one does, and `nodes`).
+fn coarsen_hint(
+    system: &System,
+    e: &tros_runtime::output::estimate::SizeEstimate,
+    target: u64,
+) -> String {
+    use tros_runtime::output::estimate::{human_bytes, stride_to_fit};
+    // The samples that fit; the grid has floor(t_end / dt) + 1 of them
+    // on multiples of dt, at most one at t_end and one per shape time more:
+    // the interval that fits, rounded up to two significant digits.
+    let fit = target / e.bytes_per_sample.max(1);
+    let off_grid = 1 + system.output.shape_times.len() as u64;
+    let interval = if fit > 1 + off_grid {
+        let dt = system.solver.t_end / (fit - 1 - off_grid) as f64;
+        let magnitude = dt.log10().floor();
+        let scale = 10f64.powf(magnitude - 1.0);
+        let digits = (1.0 - magnitude).clamp(0.0, 20.0) as usize;
+        format!(
+            "`[output] interval = {:.*}` in the spec (now {} s; or a shorter --t-end)",
+            digits,
+            (dt / scale).ceil() * scale,
+            system.output.interval
+        )
+    } else {
+        "a shorter --t-end (no `[output] interval` fits: the samples at 0, t_end and the shape times alone would not)"
+            .to_string()
+    };
+    let has_interior = system
+        .tethers
+        .iter()
+        .any(|t| t.interior.len() > system.output.nodes.interior_stride.max(1) - 1);
+    let stride = if has_interior {
+        match stride_to_fit(system, e.samples, target) {
+            Some(k) => format!(
+                "`[output] interior_stride = {k}` (or --interior-stride {k}) would fit: of each tether's interior nodes `<tether>[k]` only those with k a multiple of {k} are written, its ends always"
+            ),
+            None => "`[output] interior_stride` alone cannot: a stride of a tether's element count leaves only its ends".to_string(),
+        }
+    } else {
+        "`[output] interior_stride = k` writes every k-th interior node of each tether".to_string()
+    };
+    // an example subset: the declared nodes (the payloads), a few
+    let example: Vec<String> = system
+        .points
+        .iter()
+        .filter(|p| p.origin == tros_spec::PointOrigin::Node)
+        .take(3)
+        .map(|p| format!("\"{}\"", p.name))
+        .collect();
+    let example = if example.is_empty() {
+        "\"<point>\", \"<tether>\"".to_string()
+    } else {
+        example.join(", ")
+    };
+    format!(
+        "coarsen the output: {interval}; or fewer points in nodes.csv ({} of the {} per sample): {stride}; `[output] nodes = [{example}]` writes only the points and tethers named",
+        human_bytes(e.node_bytes / e.samples.max(1)),
+        human_bytes(e.bytes_per_sample)
+    )
+}
+
 /// `tros run`: simulate, streaming the results into the output folder (put
 /// in place when the run ends).
 pub fn run(spec: &Path, args: &RunArgs) -> Result<()> {
     let mut system = load(spec)?;
     args.solver.apply(&mut system)?;
+    apply_interior_stride(&mut system, args.interior_stride)?;
     let dir = args
         .out
         .clone()
@@ -415,6 +491,21 @@ fn output_options(system: &System, plots: bool) -> OutputOptions {
     OutputOptions {
         plots: plots && system.output.plots,
         shape_times: system.output.shape_times.clone(),
+        nodes: (!system.output.nodes.is_all()).then(|| system.output.nodes.points(system)),
+    }
+}
+
+/// `--interior-stride`: overrides `[output] interior_stride`.
+fn apply_interior_stride(system: &mut System, stride: Option<usize>) -> Result<()> {
+    match stride {
+        None => Ok(()),
+        Some(0) => Err(miette!(
+            "--interior-stride: expected an integer >= 1 (every k-th interior node), found 0"
+        )),
+        Some(k) => {
+            system.output.nodes.interior_stride = k;
+            Ok(())
+        }
     }
 }
 
@@ -537,6 +628,7 @@ pub fn resume(dir: &Path, quiet: bool) -> Result<()> {
         ));
     }
     args.solver.apply(&mut system)?;
+    apply_interior_stride(&mut system, args.interior_stride)?;
     let (model, backend) = kernels_for(&system, args.interpret);
     if backend_name(&backend) != meta.backend {
         return refuse(format!(
@@ -694,8 +786,16 @@ pub fn check(specs: &[PathBuf]) -> Result<()> {
                         )
                     })
                     .collect::<String>();
+                let coarse = if s.output.nodes.is_all() {
+                    String::new()
+                } else {
+                    format!(
+                        "; nodes.csv writes {} of the points",
+                        s.output.nodes.points(&s).len()
+                    )
+                };
                 println!(
-                    "{}: ok — model `{}`, {}-D, {} points, {} elements, {} degrees of freedom{deploying}",
+                    "{}: ok — model `{}`, {}-D, {} points, {} elements, {} degrees of freedom{deploying}{coarse}",
                     spec.display(),
                     s.name,
                     s.dimensions,

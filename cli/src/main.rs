@@ -46,6 +46,10 @@ enum Command {
         /// summary's max_tension is then the largest at the output samples).
         #[arg(long)]
         no_peaks: bool,
+        /// Write every K-th interior node of each tether to nodes.csv (tether
+        /// ends always; overrides output.interior_stride).
+        #[arg(long, value_name = "K")]
+        interior_stride: Option<usize>,
         #[command(flatten)]
         solver: SolverArgs,
     },
@@ -141,6 +145,7 @@ fn main() -> ExitCode {
             max_output,
             checkpoint_every,
             no_peaks,
+            interior_stride,
             solver,
         } => tros::commands::run(
             &spec,
@@ -152,6 +157,7 @@ fn main() -> ExitCode {
                 max_output,
                 checkpoint_every,
                 no_peaks,
+                interior_stride,
                 solver: tros::commands::SolverOverrides {
                     method: solver.method.map(|m| match m {
                         MethodArg::Rkf45 => tros_spec::Method::Rkf45,

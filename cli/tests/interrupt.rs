@@ -256,3 +256,116 @@ fn outputs_above_the_limit_are_refused_before_anything_is_made() {
     assert!(!o.status.success());
     assert!(!tmp.path().join("x").exists());
 }
+
+/// A miette report as one line: its frame (`×`, `│`) and its wrapping
+/// undone (a line broken after a hyphen is joined without a space).
+fn unwrapped(report: &str) -> String {
+    let mut out = String::new();
+    for line in report.lines() {
+        let text = line.trim_start().trim_start_matches(['×', '│']).trim();
+        if !(out.is_empty() || out.ends_with('-')) {
+            out.push(' ');
+        }
+        out.push_str(text);
+    }
+    out
+}
+
+/// The refusal names the `[output] interior_stride` that would fit, and a
+/// run with it (`--interior-stride K`) passes the same limit and writes
+/// only the cable's ends and every K-th interior node to nodes.csv.
+#[test]
+fn the_refusal_suggests_a_stride_that_fits() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("coarse");
+    let run = |extra: &[&str]| {
+        tros()
+            .args(["run", bundled("falling-5kg").to_str().unwrap()])
+            .args(["--t-end", "0.5", "--no-plots", "--quiet"])
+            .args(["--max-output", "200kB", "--out", out.to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let o = run(&[]);
+    let stderr = unwrapped(&String::from_utf8_lossy(&o.stderr));
+    assert!(!o.status.success(), "{stderr}");
+    for needle in ["[output] nodes = [\"payload\"]", "--interior-stride"] {
+        assert!(stderr.contains(needle), "`{needle}` missing from: {stderr}");
+    }
+    // the interval suggested fits too (a copy of the spec with it, run by
+    // the interpreter)
+    let interval: f64 = stderr
+        .split("`[output] interval = ")
+        .nth(1)
+        .and_then(|s| s.split('`').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no interval suggested in: {stderr}"));
+    assert!(interval > 0.01 && interval < 0.02, "{stderr}");
+    let text: String = std::fs::read_to_string(bundled("falling-5kg"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            if l.starts_with("interval =") {
+                format!("interval = {interval}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
+        .collect();
+    assert!(text.contains(&format!("\ninterval = {interval}\n")));
+    let spec = tmp.path().join("falling-5kg.toml");
+    std::fs::write(&spec, text).unwrap();
+    let o = tros()
+        .args(["run", spec.to_str().unwrap()])
+        .args([
+            "--t-end",
+            "0.5",
+            "--no-plots",
+            "--quiet",
+            "--max-output",
+            "200kB",
+        ])
+        .args(["--out", tmp.path().join("sparse").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let k: usize = stderr
+        .split("`[output] interior_stride = ")
+        .nth(1)
+        .and_then(|s| s.split('`').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no stride suggested in: {stderr}"));
+    assert!(k >= 2, "{stderr}");
+    assert!(!out.exists(), "a refused run creates nothing");
+    let o = run(&["--interior-stride", &k.to_string()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let nodes = std::fs::read_to_string(out.join("nodes.csv")).unwrap();
+    let first: Vec<&str> = nodes
+        .lines()
+        .skip(1)
+        .filter(|l| l.starts_with("0,"))
+        .map(|l| l.split(',').nth(1).unwrap())
+        .collect();
+    let mut want = vec!["pin".to_string(), "payload".to_string()];
+    want.extend(
+        (1..22)
+            .filter(|j| j % k == 0)
+            .map(|j| format!("cable[{j}]")),
+    );
+    assert_eq!(first, want);
+    // the stride one below does not fit: the suggestion is the smallest
+    // (but for the odd byte of names, which 200 kB is far from)
+    let o = run(&["--interior-stride", &(k - 1).to_string()]);
+    assert!(
+        !o.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = run(&["--interior-stride", "0"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("--interior-stride: expected an integer >= 1"),
+        "{stderr}"
+    );
+}
