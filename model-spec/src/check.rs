@@ -74,7 +74,13 @@ const MIN_MAGNITUDE: f64 = 1e-50;
 const MAX_BODY_OFFSET_RATIO: f64 = 1e12;
 /// Most output samples a run may have (`t_end / interval`).
 const MAX_OUTPUT_SAMPLES: f64 = 1e7;
-const OUTPUT_KEYS: &[&str] = &["interval", "shape_times", "plots", "nodes", "interior_stride"];
+const OUTPUT_KEYS: &[&str] = &[
+    "interval",
+    "shape_times",
+    "plots",
+    "nodes",
+    "interior_stride",
+];
 
 /// Most errors listed for one file; the rest are counted.
 const MAX_ERRORS: usize = 1000;
@@ -1409,9 +1415,7 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             Some(t) => {
                 let names = match t.get("nodes") {
                     None => Some(None),
-                    Some(item) => {
-                        output_nodes(ctx, item, &points_by_name, &tethers).map(Some)
-                    }
+                    Some(item) => output_nodes(ctx, item, &points_by_name, &tethers).map(Some),
                 };
                 let stride = match t.get("interior_stride") {
                     None => Some(1),
@@ -1419,10 +1423,12 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
                         .integer(t, "interior_stride", false, 1)
                         .map(|k| usize::try_from(k).unwrap_or(usize::MAX)),
                 };
-                names.zip(stride).map(|(names, interior_stride)| NodeSelection {
-                    names,
-                    interior_stride,
-                })
+                names
+                    .zip(stride)
+                    .map(|(names, interior_stride)| NodeSelection {
+                        names,
+                        interior_stride,
+                    })
             }
         };
         if let (Some(interval), Some(shape_times), Some(plots), Some(nodes)) =
@@ -1763,11 +1769,7 @@ fn output_nodes(
                     ctx.error(
                         n.span.clone(),
                         &field,
-                        format!(
-                            "{}; found \"{}\"{hint}",
-                            interior_range(tname, e),
-                            n.name
-                        ),
+                        format!("{}; found \"{}\"{hint}", interior_range(tname, e), n.name),
                     );
                     None
                 }

@@ -14,9 +14,13 @@ use tros_runtime::RunRecord;
 
 /// `system`'s spec text with `keys` added to its `[output]` table.
 fn with_output_keys(name: &str, keys: &str) -> tros_spec::System {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../model-spec/models/{name}.toml"));
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../model-spec/models/{name}.toml"));
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.contains("\n[output]\n"), "{name} has an [output] table");
+    assert!(
+        text.contains("\n[output]\n"),
+        "{name} has an [output] table"
+    );
     let text = text.replace("\n[output]\n", &format!("\n[output]\n{keys}\n"));
     tros_spec::parse(&text, &format!("{name}.toml")).unwrap_or_else(|e| panic!("{e}"))
 }
@@ -71,7 +75,10 @@ fn full_and_coarse(
         if f == "nodes.csv" {
             continue;
         }
-        let (x, y) = (std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap());
+        let (x, y) = (
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+        );
         assert!(x == y, "{}: {f} differs with a node subset", full.name);
     }
     let header = |d: &Path| {
@@ -113,7 +120,14 @@ fn a_subset_with_a_stride_writes_the_full_runs_rows_of_its_points() {
     let samples = a.len() / full.points.len();
     assert_eq!(samples, 51);
     // the cable's ends (pin, payload) and cable[k] for k a multiple of 5
-    let kept = ["pin", "payload", "cable[5]", "cable[10]", "cable[15]", "cable[20]"];
+    let kept = [
+        "pin",
+        "payload",
+        "cable[5]",
+        "cable[10]",
+        "cable[15]",
+        "cable[20]",
+    ];
     check_rows(&a, &b, &kept, samples);
 }
 
