@@ -1686,6 +1686,17 @@ fn shape_times(ctx: &mut Ctx, item: &Item, t_end: Option<f64>) -> Option<Vec<f64
     out
 }
 
+/// The largest `k` of a tether's interior nodes `<tether>[k]` (0: none),
+/// if its numbers are known: `elements − 1`, or for a deploying tether the
+/// material nodes it can ever have, ⌊rest_length / element_length⌋ as its
+/// expansion counts them.
+fn last_interior(t: &TetherSpec) -> Option<usize> {
+    match &t.deployer {
+        None => t.elements.map(|e| e.saturating_sub(1)),
+        Some(d) => Some((t.rest_length? / d.element_length?).floor() as usize),
+    }
+}
+
 /// `[output] nodes`: names of points (anchors, nodes, body attachments,
 /// interior nodes `<tether>[k]`) and tethers, as `nodes.csv` and `tros check`
 /// name them. Every bad entry is reported; names that cannot be checked
@@ -1716,12 +1727,13 @@ fn output_nodes(
             .find(|(_, &j)| j == i)
             .map_or("?".to_string(), |(n, _)| n.clone())
     };
-    let interior_range = |name: &str, n: usize| match n {
-        1 => format!("tether {name} has no interior nodes (elements = 1)"),
-        2 => format!("tether {name} has one interior node, {name}[1]"),
-        _ => format!(
-            "tether {name} has the interior nodes {name}[1] … {name}[{}]",
-            n - 1
+    let interior_range = |name: &str, last: usize, deploying: bool| match (last, deploying) {
+        (0, false) => format!("tether {name} has no interior nodes (elements = 1)"),
+        (0, true) => format!("tether {name} can deploy no material node"),
+        (1, false) => format!("tether {name} has one interior node, {name}[1]"),
+        (_, false) => format!("tether {name} has the interior nodes {name}[1] … {name}[{last}]"),
+        (_, true) => format!(
+            "tether {name} deploys at most the material nodes {name}[1] … {name}[{last}]"
         ),
     };
     let mut out = Some(Vec::new());
@@ -1745,19 +1757,25 @@ fn output_nodes(
             let tname = spec.name.as_ref().map_or("?", |x| x.name.as_str());
             // The name as nodes.csv writes it: decimal digits, no leading 0.
             let k = k.parse::<usize>().ok().filter(|v| v.to_string() == k);
-            match (spec.elements, k) {
-                (None, _) => {
-                    // its `elements` is wrong, and said so
-                    out = None;
-                    continue;
-                }
-                (Some(e), Some(k)) if (1..e).contains(&k) => {
-                    Some(NodeRef::Interior { tether: t, k })
-                }
-                (Some(e), k) => {
-                    let end = match k {
-                        Some(0) => spec.from.map(|p| ("from", point_name(p))),
-                        Some(k) if k == e => spec.to.map(|p| ("to", point_name(p))),
+            let Some(last) = last_interior(spec) else {
+                // its `elements` (or deployer) is wrong, and said so
+                out = None;
+                continue;
+            };
+            match k {
+                Some(k) if (1..=last).contains(&k) => Some(NodeRef::Interior { tether: t, k }),
+                k => {
+                    // k = 0 (and k = n of a fixed tether) are its end points
+                    let far = spec.deployer.as_ref().map(|d| match d.at {
+                        deployer::End::From => spec.to,
+                        deployer::End::To => spec.from,
+                    });
+                    let end = match (k, far) {
+                        (Some(0), Some(far)) => far.map(|p| ("far", point_name(p))),
+                        (Some(0), None) => spec.from.map(|p| ("from", point_name(p))),
+                        (Some(k), None) if k == last + 1 => {
+                            spec.to.map(|p| ("to", point_name(p)))
+                        }
                         _ => None,
                     };
                     let hint = match end {
@@ -1769,7 +1787,11 @@ fn output_nodes(
                     ctx.error(
                         n.span.clone(),
                         &field,
-                        format!("{}; found \"{}\"{hint}", interior_range(tname, e), n.name),
+                        format!(
+                            "{}; found \"{}\"{hint}",
+                            interior_range(tname, last, spec.deployer.is_some()),
+                            n.name
+                        ),
                     );
                     None
                 }
@@ -1783,10 +1805,10 @@ fn output_nodes(
             for t in tethers {
                 if let Some(name) = &t.name {
                     known.push(name.name.clone());
-                    match t.elements {
-                        Some(2) => known.push(format!("{}[1]", name.name)),
-                        Some(e) if e > 2 => {
-                            known.push(format!("{0}[1] … {0}[{1}]", name.name, e - 1))
+                    match last_interior(t) {
+                        Some(1) => known.push(format!("{}[1]", name.name)),
+                        Some(last) if last > 1 => {
+                            known.push(format!("{0}[1] … {0}[{last}]", name.name))
                         }
                         _ => {}
                     }

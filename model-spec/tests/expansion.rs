@@ -441,3 +441,41 @@ t_end = 1.0
     assert_eq!(s.output.nodes.names, None);
     assert!(parse(&spec(""), "m.toml").unwrap().output.nodes.is_all());
 }
+
+/// A deploying tether's nodes are named `<tether>[k]` by material index
+/// for their whole life: `[output] nodes` and `interior_stride` select by
+/// that index, over every node it can ever have.
+#[test]
+fn output_node_selection_of_a_deploying_tether() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/specs/free-space-payout.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let with = |keys: &str| text.replace("\n[output]\n", &format!("\n[output]\n{keys}\n"));
+    let s = parse(
+        &with("nodes = [\"line\", \"line[7]\"]\ninterior_stride = 50"),
+        "p.toml",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<&str> = s
+        .output
+        .nodes
+        .points(&s)
+        .into_iter()
+        .map(|p| s.points[p].name.as_str())
+        .collect();
+    assert_eq!(
+        names,
+        ["hub", "tip", "line[7]", "line[50]", "line[100]", "line[150]", "line[200]"]
+    );
+    let e = parse(&with("nodes = [\"line[201]\", \"line[0]\"]"), "p.toml")
+        .unwrap_err()
+        .lines();
+    assert_eq!(e.len(), 2, "{e:?}");
+    assert!(
+        e[0].contains("output.nodes[0]: tether line deploys at most the material nodes line[1] … line[200]; found \"line[201]\""),
+        "{e:?}"
+    );
+    assert!(
+        e[1].ends_with("output.nodes[1]: tether line deploys at most the material nodes line[1] … line[200]; found \"line[0]\" (\"line[0]\" is its `far` end: name it \"tip\")"),
+        "{e:?}"
+    );
+}
