@@ -1732,9 +1732,9 @@ fn output_nodes(
         (0, true) => format!("tether {name} can deploy no material node"),
         (1, false) => format!("tether {name} has one interior node, {name}[1]"),
         (_, false) => format!("tether {name} has the interior nodes {name}[1] … {name}[{last}]"),
-        (_, true) => format!(
-            "tether {name} deploys at most the material nodes {name}[1] … {name}[{last}]"
-        ),
+        (_, true) => {
+            format!("tether {name} deploys at most the material nodes {name}[1] … {name}[{last}]")
+        }
     };
     let mut out = Some(Vec::new());
     for (i, it) in items.iter().enumerate() {
@@ -1773,9 +1773,7 @@ fn output_nodes(
                     let end = match (k, far) {
                         (Some(0), Some(far)) => far.map(|p| ("far", point_name(p))),
                         (Some(0), None) => spec.from.map(|p| ("from", point_name(p))),
-                        (Some(k), None) if k == last + 1 => {
-                            spec.to.map(|p| ("to", point_name(p)))
-                        }
+                        (Some(k), None) if k == last + 1 => spec.to.map(|p| ("to", point_name(p))),
                         _ => None,
                     };
                     let hint = match end {

@@ -464,7 +464,15 @@ fn output_node_selection_of_a_deploying_tether() {
         .collect();
     assert_eq!(
         names,
-        ["hub", "tip", "line[7]", "line[50]", "line[100]", "line[150]", "line[200]"]
+        [
+            "hub",
+            "tip",
+            "line[7]",
+            "line[50]",
+            "line[100]",
+            "line[150]",
+            "line[200]"
+        ]
     );
     let e = parse(&with("nodes = [\"line[201]\", \"line[0]\"]"), "p.toml")
         .unwrap_err()

@@ -307,6 +307,52 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         "{:e}",
         rec.audit.max_abs_drift
     );
+
+/// `[output] interior_stride` on a deploying tether picks material nodes by
+/// their index `k`: nodes.csv holds exactly the full run's rows of the
+/// nodes `line[k]`, k a multiple of 4, that exist at each sample (and the
+/// hub and tip), so the rows per sample grow as nodes are born.
+#[test]
+fn a_stride_on_a_deploying_tether_keeps_the_material_nodes_that_exist() {
+    use tros_runtime::output::{write_run, OutputOptions};
+    let mut system = system_with("[{ rate = 1.0, until = 120.0 }]", 8.0);
+    let record = run_it(&system);
+    let tmp = tempfile::tempdir().unwrap();
+    let opts = OutputOptions {
+        plots: false,
+        shape_times: vec![],
+        nodes: None,
+    };
+    write_run(&record, &tmp.path().join("full"), &opts).unwrap();
+    system.output.nodes.interior_stride = 4;
+    let coarse = OutputOptions {
+        nodes: Some(system.output.nodes.points(&system)),
+        ..opts
+    };
+    write_run(&record, &tmp.path().join("coarse"), &coarse).unwrap();
+    let rows = |d: &str| -> Vec<String> {
+        std::fs::read_to_string(tmp.path().join(d).join("nodes.csv"))
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect()
+    };
+    let kept = |row: &String| {
+        let name = row.split(',').nth(1).unwrap();
+        match name.strip_prefix("line[").and_then(|k| k.strip_suffix(']')) {
+            Some(k) => k.parse::<usize>().unwrap() % 4 == 0,
+            None => true, // the header, hub and tip
+        }
+    };
+    let full: Vec<String> = rows("full").into_iter().filter(kept).collect();
+    assert_eq!(rows("coarse"), full);
+    // 10 nodes at the start, 18 at the end: line[4], [8] then [12], [16]
+    let at = |t: &str| {
+        full.iter()
+            .filter(|r| r.split(',').next() == Some(t))
+            .count()
+    };
+    assert_eq!((at("0"), at("8")), (4, 6));
 }
 
 /// Keeps the samples and the first checkpoint a run hands it.

@@ -3,7 +3,10 @@
 //! per number (the tables write shortest round-trip digits: at most 24
 //! characters, typically 17–20 for a moving coordinate). On the bundled
 //! runs it is 1.24–1.26× what they write (falling-5kg: 4.9 kB estimated
-//! against 3.9 kB written per sample; `tests/tests/output_estimate.rs`).
+//! against 3.9 kB written per sample; `tests/tests/output_estimate.rs`),
+//! 1.22–1.29× with `nodes.csv` coarsened (`[output] nodes`,
+//! `interior_stride`: only the points selected are counted). A deploying
+//! tether is counted at its capacity, every node it can ever have.
 
 use std::path::Path;
 
