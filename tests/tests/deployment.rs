@@ -340,7 +340,7 @@ fn a_stride_on_a_deploying_tether_keeps_the_material_nodes_that_exist() {
     let kept = |row: &String| {
         let name = row.split(',').nth(1).unwrap();
         match name.strip_prefix("line[").and_then(|k| k.strip_suffix(']')) {
-            Some(k) => k.parse::<usize>().unwrap() % 4 == 0,
+            Some(k) => k.parse::<usize>().unwrap().is_multiple_of(4),
             None => true, // the header, hub and tip
         }
     };

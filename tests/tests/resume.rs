@@ -165,7 +165,7 @@ fn a_run_with_a_node_subset_resumes_to_the_same_bytes() {
     let per_sample = 2 + (system.tethers[0].interior.len()) / 4;
     assert_eq!(per_sample, 7);
     assert!(
-        rows > 0 && rows % per_sample == 0,
+        rows > 0 && rows.is_multiple_of(per_sample),
         "{rows} nodes.csv rows, not whole samples of {per_sample}"
     );
 }
