@@ -307,6 +307,7 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         "{:e}",
         rec.audit.max_abs_drift
     );
+}
 
 /// `[output] interior_stride` on a deploying tether picks material nodes by
 /// their index `k`: nodes.csv holds exactly the full run's rows of the
