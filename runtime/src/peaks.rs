@@ -118,12 +118,17 @@ use crate::model::{ElementState, Model};
 
 /// `ε / h_ref` of the forward difference along the flow (module docs).
 pub const FLOW_STEP: f64 = 1e-4;
-/// `δ / h` of the central difference on the dense output (module docs).
-pub const DENSE_STEP: f64 = 1e-2;
-/// Root tolerance of the refinement, relative to the step.
-const ROOT_TOL: f64 = 1e-6;
+/// The interior nodes of a step's shared search, as fractions of the step
+/// (module docs): with the two ends, five real states of the method.
+pub const NODES: [f64; 3] = [0.25, 0.5, 0.75];
+/// A rate that changes over one node interval by more than this many times
+/// its change over either neighbouring interval has a kink inside.
+const KINK_RATIO: f64 = 4.0;
+/// Root tolerance on a node interpolant, relative to the step (its
+/// iterations cost no evaluation of the quantities).
+const ROOT_TOL: f64 = 1e-12;
 /// Iterations of one root search at most.
-const MAX_ITERATIONS: usize = 40;
+const MAX_ITERATIONS: usize = 60;
 /// An extremum inside a step is refined only if its bound beats the running
 /// one by more than this fraction of `rtol·|running|` (plus the quantity's
 /// resolution): a gain below 1 % of the integrator's own relative accuracy
@@ -153,6 +158,31 @@ pub trait Quantities {
     /// every other step would look like it holds an extremum.
     fn resolution(&self, out: &mut [f64]) {
         out.iter_mut().for_each(|r| *r = 0.0);
+    }
+    /// Writes `s(y)` into `out` and the rates along the flow `ṡ = (∂s/∂y)·f`
+    /// into `rates` (`f = ẏ` at `y`) and returns true; or returns false
+    /// (the default) having written nothing, and the tracker takes the
+    /// rates from a forward difference `(s(y + εf) − s(y))/ε`, a second
+    /// evaluation. `eps` is that `ε`, for quantities that have closed forms
+    /// for only some of their rates.
+    fn eval_with_rates(
+        &mut self,
+        y: &[f64],
+        f: &[f64],
+        eps: f64,
+        out: &mut [f64],
+        rates: &mut [f64],
+    ) -> bool {
+        let _ = (y, f, eps, out, rates);
+        false
+    }
+    /// After [`Quantities::eval_with_rates`] returned true at the end of a
+    /// step that ended on an event: changes `rates` to the one-sided rates
+    /// from inside the step, whose start had the values `start` (a quantity
+    /// whose law kinks there, a tension-only element's tension, has another
+    /// rate on each side). Nothing by default.
+    fn rates_inside(&mut self, start: &[f64], rates: &mut [f64]) {
+        let _ = (start, rates);
     }
 }
 
@@ -228,31 +258,36 @@ pub struct TrackerStats {
     pub switches_located: u64,
 }
 
-/// A pending root search of one index's derivative in the current step:
-/// `fa`, `fb` of opposite signs at `a < b`.
-#[derive(Debug, Clone, Copy)]
-struct Bracket {
-    index: usize,
-    max: bool,
-    a: f64,
-    fa: f64,
-    b: f64,
-    fb: f64,
-    done: bool,
-}
-
 /// Buffers reused from step to step (no allocation per step).
 #[derive(Debug, Clone, Default)]
 struct Scratch {
     y: Vec<f64>,
     y2: Vec<f64>,
+    f: Vec<f64>,
     s1: Vec<f64>,
     sp: Vec<f64>,
     sm: Vec<f64>,
     dl: Vec<f64>,
     dr: Vec<f64>,
-    pending: Vec<Bracket>,
-    solved: Vec<f64>,
+    /// Values and rates at the interior nodes of the step, node `j` at
+    /// `j·m .. (j + 1)·m`.
+    node_s: Vec<f64>,
+    node_r: Vec<f64>,
+    nodes: NodeState,
+    /// The Hermite interpolant of one quantity: doubled nodes, Newton
+    /// coefficients.
+    z: Vec<f64>,
+    c: Vec<f64>,
+}
+
+/// Whether the interior nodes of the current step were taken.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum NodeState {
+    #[default]
+    NotYet,
+    Taken,
+    /// No dense output and no real step: none can be.
+    Unavailable,
 }
 
 /// Scratch carries no state: every tracker's is equal to every other's.
@@ -264,7 +299,7 @@ impl PartialEq for Scratch {
 
 impl Scratch {
     fn ensure(&mut self, n: usize, m: usize) {
-        for v in [&mut self.y, &mut self.y2] {
+        for v in [&mut self.y, &mut self.y2, &mut self.f] {
             if v.len() != n {
                 v.resize(n, 0.0);
             }
@@ -278,6 +313,11 @@ impl Scratch {
         ] {
             if v.len() != m {
                 v.resize(m, 0.0);
+            }
+        }
+        for v in [&mut self.node_s, &mut self.node_r] {
+            if v.len() != NODES.len() * m {
+                v.resize(NODES.len() * m, 0.0);
             }
         }
     }
@@ -429,6 +469,15 @@ fn secant(a: f64, fa: f64, b: f64, fb: f64) -> f64 {
     }
 }
 
+/// The intersection `(τ, U)` of the tangent lines at the two ends of an arc
+/// of length `h` (values `s0`, `s1`, rates `d0`, `d1`), when it lies over
+/// the arc: a concave arc (convex for a minimum) lies between its larger
+/// end value and `U` (module docs).
+fn tangent_meet(s0: f64, d0: f64, s1: f64, d1: f64, h: f64) -> Option<(f64, f64)> {
+    let tau = (s1 - s0 - d1 * h) / (d0 - d1);
+    (0.0..=h).contains(&tau).then(|| (tau, s0 + d0 * tau))
+}
+
 /// Whether an extremum inside a step could beat the running one, `current`,
 /// by more than `margin` (tangent bound, module docs). `max` for a maximum
 /// (`d0 > 0 > d1`), else a minimum.
@@ -446,21 +495,134 @@ fn could_beat(
     if !current.is_finite() {
         return true;
     }
-    let tau = (s1 - s0 - d1 * h) / (d0 - d1);
-    let bound = if (0.0..=h).contains(&tau) {
-        s0 + d0 * tau
-    } else if max {
+    let bound = match tangent_meet(s0, d0, s1, d1, h) {
+        Some((_, u)) => u,
         // Ends inconsistent with a concave arc: the loose bound of the
         // steeper tangent over the whole step.
-        s0.max(s1) + d0.abs().max(d1.abs()) * h
-    } else {
-        s0.min(s1) - d0.abs().max(d1.abs()) * h
+        None if max => s0.max(s1) + d0.abs().max(d1.abs()) * h,
+        None => s0.min(s1) - d0.abs().max(d1.abs()) * h,
     };
     if max {
         bound > current + margin
     } else {
         bound < current - margin
     }
+}
+
+/// The Hermite interpolant of values `v` and slopes `d` at the nodes `x`, in
+/// Newton form on the doubled nodes: `z` (the nodes, each twice) and the
+/// divided differences `c`, both `2·x.len()` long.
+fn hermite(x: &[f64], v: &[f64], d: &[f64], z: &mut [f64], c: &mut [f64]) {
+    let n = 2 * x.len();
+    for k in 0..x.len() {
+        (z[2 * k], z[2 * k + 1]) = (x[k], x[k]);
+        (c[2 * k], c[2 * k + 1]) = (v[k], v[k]);
+    }
+    // First order (top down, so c[i − 1] is still a value): the slope at a
+    // doubled node, else the difference quotient.
+    for i in (1..n).rev() {
+        c[i] = if i % 2 == 1 {
+            d[i / 2]
+        } else {
+            (c[i] - c[i - 1]) / (z[i] - z[i - 1])
+        };
+    }
+    for j in 2..n {
+        for i in (j..n).rev() {
+            c[i] = (c[i] - c[i - 1]) / (z[i] - z[i - j]);
+        }
+    }
+}
+
+/// `(p(x), p'(x))` of the Newton form `z`, `c` (nested multiplication).
+fn newton_eval(z: &[f64], c: &[f64], x: f64) -> (f64, f64) {
+    let n = c.len();
+    let (mut p, mut dp) = (c[n - 1], 0.0);
+    for k in (0..n - 1).rev() {
+        dp = dp * (x - z[k]) + p;
+        p = p * (x - z[k]) + c[k];
+    }
+    (p, dp)
+}
+
+/// A root of `g` between `a` and `b` (`g(a)`, `g(b)` of opposite signs) by
+/// Illinois, to `tol`.
+fn illinois(
+    mut g: impl FnMut(f64) -> f64,
+    mut a: f64,
+    mut fa: f64,
+    mut b: f64,
+    mut fb: f64,
+    tol: f64,
+) -> f64 {
+    let mut side = 0i8;
+    for _ in 0..MAX_ITERATIONS {
+        if b - a <= tol {
+            break;
+        }
+        let c = secant(a, fa, b, fb);
+        let fc = g(c);
+        if fc == 0.0 || fc.is_nan() {
+            return c;
+        }
+        if (fc < 0.0) == (fa < 0.0) {
+            (a, fa) = (c, fc);
+            if side == -1 {
+                fb *= 0.5;
+            }
+            side = -1;
+        } else {
+            (b, fb) = (c, fc);
+            if side == 1 {
+                fa *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    secant(a, fa, b, fb)
+}
+
+/// `s(y + λ f)` into `out`.
+fn eval_along<Q: Quantities + ?Sized>(
+    quantities: &mut Q,
+    y: &[f64],
+    f: &[f64],
+    lambda: f64,
+    y2: &mut [f64],
+    out: &mut [f64],
+) {
+    for ((y2, y), f) in y2.iter_mut().zip(y).zip(f) {
+        *y2 = y + lambda * f;
+    }
+    quantities.eval(y2, out);
+}
+
+/// Values into `s` and rates along `f` into `r` at `y`: the quantities'
+/// closed forms, else a central difference `(s(y + εf) − s(y − εf))/2ε`
+/// (module docs). Returns the number of evaluations and whether the rates
+/// are closed forms.
+#[allow(clippy::too_many_arguments)]
+fn values_and_rates<Q: Quantities + ?Sized>(
+    quantities: &mut Q,
+    y: &[f64],
+    f: &[f64],
+    eps: f64,
+    s: &mut [f64],
+    r: &mut [f64],
+    y2: &mut [f64],
+    sm: &mut [f64],
+) -> (u64, bool) {
+    if quantities.eval_with_rates(y, f, eps, s, r) {
+        return (1, true);
+    }
+    quantities.eval(y, s);
+    eval_along(quantities, y, f, eps, y2, r);
+    eval_along(quantities, y, f, -eps, y2, sm);
+    let inv = 0.5 / eps;
+    for (r, sm) in r.iter_mut().zip(sm.iter()) {
+        *r = (*r - sm) * inv;
+    }
+    (3, false)
 }
 
 impl PeakTracker {
@@ -656,6 +818,7 @@ impl PeakTracker {
         let span = t1 - t0;
         let n = stepper.y().len();
         self.w.ensure(n, self.m);
+        self.w.nodes = NodeState::NotYet;
         self.stats.steps += 1;
         if span <= 0.0 || span.is_nan() {
             // Nothing between the ends: the end is a candidate.
@@ -684,55 +847,78 @@ impl PeakTracker {
         quantities.set_reference(Some(&self.s));
         let w = &mut self.w;
 
-        // The start derivative, when none was carried: from the dense output.
+        // The start rates, when none were carried: at the step's start
+        // (the dense output there is the start state) with `f` there.
         if !self.d_valid {
-            let e0 = FLOW_STEP * span;
-            if stepper.interpolate(t0 + e0, &mut w.y) {
-                quantities.eval(&w.y, &mut w.sp);
-                self.stats.evaluations += 1;
-                for ((d, sp), s) in self.d.iter_mut().zip(&w.sp).zip(&self.s) {
-                    *d = (sp - s) / e0;
-                }
+            if stepper.interpolate(t0, &mut w.y) {
+                stepper.probe_derivative(t0, &w.y, &mut w.f);
+                let mut s0 = std::mem::take(&mut w.s1);
+                let (evaluations, _) = values_and_rates(
+                    quantities,
+                    &w.y,
+                    &w.f,
+                    eps,
+                    &mut s0,
+                    &mut self.d,
+                    &mut w.y2,
+                    &mut w.sm,
+                );
+                w.s1 = s0;
+                self.stats.evaluations += evaluations;
             } else {
                 self.d.iter_mut().for_each(|d| *d = 0.0);
             }
             self.d_valid = true;
         }
 
-        // The end: values, and derivatives along the flow.
+        // The end: values, and rates along the flow.
         w.y.copy_from_slice(stepper.y());
-        quantities.eval(&w.y, &mut w.s1);
-        let f = stepper.derivative();
-        for ((y2, y), f) in w.y2.iter_mut().zip(&w.y).zip(f) {
-            *y2 = y + eps * f;
-        }
-        quantities.eval(&w.y2, &mut w.sp);
-        self.stats.evaluations += 2;
-        let inv = 1.0 / eps;
-        for ((d, sp), s) in w.dr.iter_mut().zip(&w.sp).zip(&w.s1) {
-            *d = (sp - s) * inv;
-        }
-        if info.event.is_some() {
-            let f = stepper.derivative();
-            for ((y2, y), f) in w.y2.iter_mut().zip(&w.y).zip(f) {
-                *y2 = y - eps * f;
-            }
-            quantities.eval(&w.y2, &mut w.sm);
+        w.f.copy_from_slice(stepper.derivative());
+        let event = info.event.is_some();
+        if quantities.eval_with_rates(&w.y, &w.f, eps, &mut w.s1, &mut w.dr) {
             self.stats.evaluations += 1;
-            for ((d, sm), s) in w.dl.iter_mut().zip(&w.sm).zip(&w.s1) {
-                *d = (s - sm) * inv;
+            if event {
+                // The rates from inside the step, which differ at a kink.
+                w.dl.copy_from_slice(&w.dr);
+                quantities.rates_inside(&self.s, &mut w.dl);
+            }
+        } else if event {
+            // A kink may sit at t₁: one-sided second-order differences,
+            // `dr` from after it, `dl` from before (the located state is only
+            // `10⁻¹⁰ h` past it, so `y₁ − εf` is on the old side).
+            quantities.eval(&w.y, &mut w.s1);
+            eval_along(quantities, &w.y, &w.f, eps, &mut w.y2, &mut w.sp);
+            eval_along(quantities, &w.y, &w.f, 2.0 * eps, &mut w.y2, &mut w.dr);
+            eval_along(quantities, &w.y, &w.f, -eps, &mut w.y2, &mut w.sm);
+            eval_along(quantities, &w.y, &w.f, -2.0 * eps, &mut w.y2, &mut w.dl);
+            self.stats.evaluations += 5;
+            let inv = 0.5 / eps;
+            for (((dr, dl), (sp, sm)), s) in
+                w.dr.iter_mut()
+                    .zip(w.dl.iter_mut())
+                    .zip(w.sp.iter().zip(&w.sm))
+                    .zip(&w.s1)
+            {
+                *dr = (4.0 * sp - 3.0 * s - *dr) * inv;
+                *dl = (3.0 * s - 4.0 * sm + *dl) * inv;
             }
         } else {
-            // One derivative at t₁: `dl` is it (swapped back below).
+            let (evaluations, _) = values_and_rates(
+                quantities, &w.y, &w.f, eps, &mut w.s1, &mut w.dr, &mut w.y2, &mut w.sm,
+            );
+            self.stats.evaluations += evaluations;
+        }
+        if !event {
+            // One rate at t₁: `dl` is it (swapped back below).
             std::mem::swap(&mut w.dl, &mut w.dr);
         }
 
         let s1 = std::mem::take(&mut self.w.s1);
         self.candidates(t1, &s1);
         self.w.s1 = s1;
-        self.switches(stepper, info, quantities);
+        self.switches(stepper, info, quantities, eps);
         let rtol = stepper.options().rtol;
-        self.refine(stepper, t0, t1, rtol, quantities);
+        self.refine(stepper, t0, t1, rtol, eps, quantities);
 
         // Carry the end into the next step.
         std::mem::swap(&mut self.s, &mut self.w.s1);
@@ -744,6 +930,82 @@ impl PeakTracker {
         self.t = t1;
     }
 
+    /// The real states of the method at the interior [`NODES`] of the step
+    /// `t0 → t0 + h` ([`Stepper::solve_at`], the dense output where that is
+    /// not finite), their values and rates into `w.node_s`, `w.node_r`, each
+    /// a candidate: taken once per step, on first need, for all indices.
+    /// False if there are none.
+    fn ensure_nodes<S: OdeSystem, Q: Quantities + ?Sized>(
+        &mut self,
+        stepper: &mut Stepper<S>,
+        quantities: &mut Q,
+        t0: f64,
+        h: f64,
+        eps: f64,
+    ) -> bool {
+        match self.w.nodes {
+            NodeState::Taken => return true,
+            NodeState::Unavailable => return false,
+            NodeState::NotYet => {}
+        }
+        let m = self.m;
+        let mut node_s = std::mem::take(&mut self.w.node_s);
+        let mut node_r = std::mem::take(&mut self.w.node_r);
+        let mut ok = true;
+        for (j, c) in NODES.iter().enumerate() {
+            let t = t0 + c * h;
+            let w = &mut self.w;
+            let solved = stepper.solve_at(t, &mut w.y) && w.y.iter().all(|v| v.is_finite());
+            if !solved && !stepper.interpolate(t, &mut w.y) {
+                ok = false;
+                break;
+            }
+            self.stats.solves += u64::from(solved);
+            stepper.probe_derivative(t, &w.y, &mut w.f);
+            let (s, r) = (
+                &mut node_s[j * m..(j + 1) * m],
+                &mut node_r[j * m..(j + 1) * m],
+            );
+            let (evaluations, _) =
+                values_and_rates(quantities, &w.y, &w.f, eps, s, r, &mut w.y2, &mut w.sm);
+            self.stats.evaluations += evaluations;
+            self.candidates(t, s);
+        }
+        self.w.node_s = node_s;
+        self.w.node_r = node_r;
+        self.w.nodes = if ok {
+            NodeState::Taken
+        } else {
+            NodeState::Unavailable
+        };
+        ok
+    }
+
+    /// Index `i`'s values and rates at the step's nodes `0, NODES…, 1`
+    /// (fractions of the step `h`), rates as slopes in that variable.
+    fn node_data(
+        &self,
+        i: usize,
+        h: f64,
+    ) -> (
+        [f64; NODES.len() + 2],
+        [f64; NODES.len() + 2],
+        [f64; NODES.len() + 2],
+    ) {
+        let (m, k) = (self.m, NODES.len() + 1);
+        let mut x = [0.0; NODES.len() + 2];
+        let mut v = x;
+        let mut d = x;
+        x[1..k].copy_from_slice(&NODES);
+        x[k] = 1.0;
+        (v[0], d[0]) = (self.s[i], self.d[i] * h);
+        for j in 0..NODES.len() {
+            (v[j + 1], d[j + 1]) = (self.w.node_s[j * m + i], self.w.node_r[j * m + i] * h);
+        }
+        (v[k], d[k]) = (self.w.s1[i], self.w.dl[i] * h);
+        (x, v, d)
+    }
+
     /// Sign changes of the interval quantities over the step `t → t1`
     /// (values `self.s` → `w.s1`).
     fn switches<S: OdeSystem, Q: Quantities + ?Sized>(
@@ -751,13 +1013,15 @@ impl PeakTracker {
         stepper: &mut Stepper<S>,
         info: &StepInfo,
         quantities: &mut Q,
+        eps: f64,
     ) {
         let evented = info
             .event
             .and_then(|k| self.event_index.get(k).copied().flatten());
+        let (t0, h) = (info.t_start, info.t - info.t_start);
         for k in 0..self.interval_index.len() {
             let i = self.interval_index[k];
-            let (s0, s1) = (self.s[i], self.w.s1[i]);
+            let s1 = self.w.s1[i];
             let was = self.intervals[k].open;
             let marked = evented == Some(i);
             let now = if s1 < 0.0 {
@@ -776,7 +1040,11 @@ impl PeakTracker {
                 info.t
             } else {
                 self.stats.switches_located += 1;
-                self.locate_zero(stepper, quantities, i, info.t_start, s0, info.t, s1)
+                if self.ensure_nodes(stepper, quantities, t0, h, eps) {
+                    t0 + h * self.zero_on_nodes(i, h, now)
+                } else {
+                    info.t
+                }
             };
             let iv = &mut self.intervals[k];
             if now {
@@ -787,81 +1055,33 @@ impl PeakTracker {
         }
     }
 
-    /// The zero of `s_i` on the dense output between `(a, fa)` and `(b, fb)`
-    /// (Illinois), `b` if there is no dense output.
-    #[allow(clippy::too_many_arguments)]
-    fn locate_zero<S: OdeSystem, Q: Quantities + ?Sized>(
-        &mut self,
-        stepper: &mut Stepper<S>,
-        quantities: &mut Q,
-        i: usize,
-        mut a: f64,
-        mut fa: f64,
-        mut b: f64,
-        mut fb: f64,
-    ) -> f64 {
-        if fa == 0.0 {
-            return a;
+    /// Where (as a fraction of the step) index `i` turns negative
+    /// (`negative`) or non-negative on the Hermite interpolant of its node
+    /// values and rates: the first node interval with that sign change, the
+    /// step's end if none has it.
+    fn zero_on_nodes(&mut self, i: usize, h: f64, negative: bool) -> f64 {
+        let (x, v, d) = self.node_data(i, h);
+        let Some(k) =
+            (0..x.len() - 1).find(|&k| (v[k] < 0.0) != negative && (v[k + 1] < 0.0) == negative)
+        else {
+            return 1.0;
+        };
+        if v[k + 1] == 0.0 || !v.iter().chain(&d).all(|u| u.is_finite()) {
+            return x[k + 1];
         }
-        if fa * fb > 0.0 {
-            return b;
-        }
-        let tol = ROOT_TOL * (b - a);
-        let mut side = 0i8;
-        for _ in 0..MAX_ITERATIONS {
-            if b - a <= tol {
-                break;
-            }
-            let c = secant(a, fa, b, fb);
-            if !stepper.interpolate(c, &mut self.w.y) {
-                return b;
-            }
-            quantities.eval(&self.w.y, &mut self.w.sm);
-            self.stats.evaluations += 1;
-            let fc = self.w.sm[i];
-            if fc == 0.0 || fc.is_nan() {
-                return c;
-            }
-            if (fc < 0.0) == (fa < 0.0) {
-                a = c;
-                fa = fc;
-                if side == -1 {
-                    fb *= 0.5;
-                }
-                side = -1;
-            } else {
-                b = c;
-                fb = fc;
-                if side == 1 {
-                    fa *= 0.5;
-                }
-                side = 1;
-            }
-        }
-        secant(a, fa, b, fb)
-    }
-
-    /// `ṡ(c)` of all quantities by a central difference on the dense output
-    /// into `w.sp`; false without dense output.
-    fn dense_derivative<S: OdeSystem, Q: Quantities + ?Sized>(
-        &mut self,
-        stepper: &mut Stepper<S>,
-        quantities: &mut Q,
-        c: f64,
-        delta: f64,
-    ) -> bool {
         let w = &mut self.w;
-        if !stepper.interpolate(c + delta, &mut w.y) {
-            return false;
-        }
-        quantities.eval(&w.y, &mut w.sp);
-        stepper.interpolate(c - delta, &mut w.y);
-        quantities.eval(&w.y, &mut w.sm);
-        self.stats.evaluations += 2;
-        for (p, m) in w.sp.iter_mut().zip(&w.sm) {
-            *p = (*p - m) / (2.0 * delta);
-        }
-        true
+        w.z.resize(2 * x.len(), 0.0);
+        w.c.resize(2 * x.len(), 0.0);
+        hermite(&x, &v, &d, &mut w.z, &mut w.c);
+        let (z, c) = (&w.z, &w.c);
+        illinois(
+            |u| newton_eval(z, c, u).0,
+            x[k],
+            v[k],
+            x[k + 1],
+            v[k + 1],
+            ROOT_TOL,
+        )
     }
 
     /// Extrema inside the step `t0 → t1` (module docs, 3 and 4).
@@ -871,11 +1091,12 @@ impl PeakTracker {
         t0: f64,
         t1: f64,
         rtol: f64,
+        eps: f64,
         quantities: &mut Q,
     ) {
         let h = t1 - t0;
         let gain = GAIN_REL * rtol;
-        // Most steps hold no sign change of any derivative: one cheap pass.
+        // Most steps hold no sign change of any rate: one cheap pass.
         let mut any = false;
         for (a, b) in self.d.iter().zip(&self.w.dl) {
             any |= a * b < 0.0;
@@ -883,14 +1104,13 @@ impl PeakTracker {
         if !any {
             return;
         }
-        let mut pending = std::mem::take(&mut self.w.pending);
-        pending.clear();
+        // The brackets worth refining; the nodes are taken once for all.
+        let mut taken = false;
         for i in 0..self.m {
             let (d0, d1) = (self.d[i], self.w.dl[i]);
             if d0 * d1 >= 0.0 {
                 continue;
             }
-            let (s0, s1) = (self.s[i], self.w.s1[i]);
             let max = if d0 > 0.0 && d1 < 0.0 {
                 true
             } else if self.track_min[i] && d0 < 0.0 && d1 > 0.0 {
@@ -898,110 +1118,90 @@ impl PeakTracker {
             } else {
                 continue;
             };
+            let (s0, s1) = (self.s[i], self.w.s1[i]);
             let current = if max { self.hi[i] } else { self.lo[i] };
             let margin = self.resolution[i] + gain * current.abs();
-            if could_beat(current, margin, max, s0, d0, s1, d1, h) {
-                pending.push(Bracket {
-                    index: i,
-                    max,
-                    a: t0,
-                    fa: d0,
-                    b: t1,
-                    fb: d1,
-                    done: false,
-                });
-            }
-        }
-        if pending.is_empty() {
-            self.w.pending = pending;
-            return;
-        }
-        let tol = ROOT_TOL * h;
-        let delta = DENSE_STEP * h;
-        let mut solved = std::mem::take(&mut self.w.solved);
-        solved.clear();
-        for p in 0..pending.len() {
-            let br = pending[p];
-            let i = br.index;
-            // Earlier samples of this step may have settled it.
-            let current = if br.max { self.hi[i] } else { self.lo[i] };
-            let margin = self.resolution[i] + gain * current.abs();
-            let (s0, d0, s1, d1) = (self.s[i], self.d[i], self.w.s1[i], self.w.dl[i]);
-            if !could_beat(current, margin, br.max, s0, d0, s1, d1, h) {
-                pending[p].done = true;
+            if !could_beat(current, margin, max, s0, d0, s1, d1, h) {
                 continue;
+            }
+            if !taken {
+                if !self.ensure_nodes(stepper, quantities, t0, h, eps) {
+                    return;
+                }
+                taken = true;
             }
             self.stats.refinements += 1;
-            let mut side = 0i8;
-            let mut exact: Option<f64> = None;
-            for _ in 0..MAX_ITERATIONS {
-                let Bracket { a, fa, b, fb, .. } = pending[p];
-                if b - a <= tol {
-                    break;
-                }
-                let c = secant(a, fa, b, fb);
-                if !self.dense_derivative(stepper, quantities, c, delta) {
-                    break;
-                }
-                // Narrow every pending bracket holding c.
-                for (r, q) in pending.iter_mut().enumerate() {
-                    if q.done || !(c > q.a && c < q.b) {
-                        continue;
-                    }
-                    let fc = self.w.sp[q.index];
-                    if fc.is_nan() {
-                        continue;
-                    }
-                    if fc == 0.0 {
-                        (q.a, q.b) = (c, c);
-                        if r == p {
-                            exact = Some(c);
-                        }
-                    } else if (fc < 0.0) == (q.fa < 0.0) {
-                        q.a = c;
-                        q.fa = fc;
-                        if r == p {
-                            if side == -1 {
-                                q.fb *= 0.5;
-                            }
-                            side = -1;
-                        }
-                    } else {
-                        q.b = c;
-                        q.fb = fc;
-                        if r == p {
-                            if side == 1 {
-                                q.fa *= 0.5;
-                            }
-                            side = 1;
-                        }
-                    }
-                }
-                if exact.is_some() {
-                    break;
-                }
-            }
-            pending[p].done = true;
-            let Bracket { a, fa, b, fb, .. } = pending[p];
-            let ts = exact.unwrap_or_else(|| if a == b { a } else { secant(a, fa, b, fb) });
-            if solved.iter().any(|&u| (u - ts).abs() <= tol) {
-                continue;
-            }
-            solved.push(ts);
-            let w = &mut self.w;
-            let ok = stepper.solve_at(ts, &mut w.y) && w.y.iter().all(|v| v.is_finite());
-            if !ok && !stepper.interpolate(ts, &mut w.y) {
-                continue;
-            }
-            self.stats.solves += u64::from(ok);
-            quantities.eval(&w.y, &mut w.sm);
-            self.stats.evaluations += 1;
-            let sm = std::mem::take(&mut self.w.sm);
-            self.candidates(ts, &sm);
-            self.w.sm = sm;
+            self.refine_index(i, max, t0, h, gain);
         }
-        self.w.pending = pending;
-        self.w.solved = solved;
+    }
+
+    /// The extrema of index `i` (maxima if `max`, else minima) between the
+    /// step's nodes: each node interval whose rates change sign the right
+    /// way and whose tangent bound could beat the running extremum is
+    /// searched on the Hermite interpolant of the node values and rates
+    /// (module docs, 4). No evaluation of the quantities.
+    fn refine_index(&mut self, i: usize, max: bool, t0: f64, h: f64, gain: f64) {
+        let (x, v, d) = self.node_data(i, h);
+        if !v.iter().chain(&d).all(|u| u.is_finite()) {
+            return;
+        }
+        let mut built = false;
+        for k in 0..x.len() - 1 {
+            let (da, db) = (d[k], d[k + 1]);
+            let turns = if max {
+                da > 0.0 && db < 0.0
+            } else {
+                da < 0.0 && db > 0.0
+            };
+            if !turns {
+                continue;
+            }
+            let current = if max { self.hi[i] } else { self.lo[i] };
+            let margin = self.resolution[i] + gain * current.abs();
+            let dx = x[k + 1] - x[k];
+            // Slopes per unit of x: the bound in the same variable.
+            if !could_beat(current, margin, max, v[k], da, v[k + 1], db, dx) {
+                continue;
+            }
+            let w = &mut self.w;
+            if !built {
+                w.z.resize(2 * x.len(), 0.0);
+                w.c.resize(2 * x.len(), 0.0);
+                hermite(&x, &v, &d, &mut w.z, &mut w.c);
+                built = true;
+            }
+            let (z, c) = (&w.z, &w.c);
+            let xs = illinois(|u| newton_eval(z, c, u).1, x[k], da, x[k + 1], db, ROOT_TOL);
+            let mut value = newton_eval(z, c, xs).0;
+            let mut at = xs;
+            // A kink stepped across: the rate jumps inside one node
+            // interval, by far more than it changes over the next ones (on a
+            // resolved smooth arc the changes over equal intervals agree to
+            // first order). The interpolant rounds the kink off; the
+            // tangents' meeting point is exact for two straight pieces.
+            // Likewise when the interpolant leaves the interval between the
+            // larger end value and that point, where every concave arc's
+            // maximum lies.
+            let jump = (db - da).abs();
+            let before = if k > 0 { (da - d[k - 1]).abs() } else { 0.0 };
+            let after = if k + 2 < x.len() {
+                (d[k + 2] - db).abs()
+            } else {
+                0.0
+            };
+            let kink = jump > KINK_RATIO * before.max(after);
+            if let Some((tau, u)) = tangent_meet(v[k], da, v[k + 1], db, dx) {
+                if kink || (max && value > u) || (!max && value < u) {
+                    (value, at) = (u, x[k] + tau);
+                }
+            }
+            let t = t0 + at * h;
+            if max && value > self.hi[i] {
+                (self.hi[i], self.hi_t[i]) = (value, t);
+            } else if !max && value < self.lo[i] {
+                (self.lo[i], self.lo_t[i]) = (value, t);
+            }
+        }
     }
 
     /// The report of a model run from its [`ModelQuantities`].
@@ -1095,6 +1295,24 @@ pub struct ModelQuantities<'a> {
     elements: Vec<ElementState>,
     velocities: Vec<f64>,
     positions: Vec<f64>,
+    /// Closed-form rates (module docs): each element's end points and
+    /// `EA/l` and `1/l`, when the system describes every element (else the
+    /// rates are differenced).
+    ends: Option<Vec<(usize, usize)>>,
+    ea_per_length: Vec<f64>,
+    inv_rest: Vec<f64>,
+    /// Whether the points' velocities depend on `q` (a body): their rates,
+    /// and the libration angles', are then differenced.
+    moving_frame: bool,
+    /// `dL/dt` of each element at the last [`Quantities::eval_with_rates`].
+    length_rates: Vec<f64>,
+    /// Point accelerations, or velocities and positions at `y + εf`, and
+    /// that state.
+    accelerations: Vec<f64>,
+    positions2: Vec<f64>,
+    y2: Vec<f64>,
+    speeds2: Vec<f64>,
+    libration2: Vec<f64>,
 }
 
 /// [`Quantities::resolution`] of the libration angles (degrees).
@@ -1187,6 +1405,15 @@ impl<'a> ModelQuantities<'a> {
                 }
             }
         }
+        let ends = (system.elements.len() == ne && system.points.len() == np)
+            .then(|| {
+                system
+                    .elements
+                    .iter()
+                    .map(|x| (x.a, x.b))
+                    .collect::<Vec<_>>()
+            })
+            .filter(|ends| ends.iter().all(|&(a, b)| a < np && b < np));
         let layout = Layout {
             n_elements: ne,
             strain,
@@ -1213,6 +1440,20 @@ impl<'a> ModelQuantities<'a> {
             elements: vec![ElementState::default(); ne],
             velocities: vec![0.0; np * dims],
             positions,
+            ends,
+            ea_per_length: (0..ne)
+                .map(|e| element(e).map_or(f64::NAN, |x| x.ea / x.rest_length))
+                .collect(),
+            inv_rest: (0..ne)
+                .map(|e| element(e).map_or(f64::NAN, |x| 1.0 / x.rest_length))
+                .collect(),
+            moving_frame: !system.bodies.is_empty(),
+            length_rates: vec![0.0; ne],
+            accelerations: vec![0.0; np * dims],
+            positions2: vec![0.0; np * dims],
+            y2: Vec::new(),
+            speeds2: Vec::new(),
+            libration2: Vec::new(),
         }
     }
 
@@ -1369,6 +1610,104 @@ impl<'a> ModelQuantities<'a> {
     }
 }
 
+/// Squared speeds `|v|²` of the runs `(first point, first index, count)`
+/// of points with velocities `vel` (`d` components each) into `out`.
+fn squared_speeds(runs: &[(usize, usize, usize)], d: usize, vel: &[f64], out: &mut [f64]) {
+    for &(p, i, c) in runs {
+        let (out, vel) = (&mut out[i..i + c], &vel[d * p..d * (p + c)]);
+        match d {
+            2 => {
+                for (o, v) in out.iter_mut().zip(vel.chunks_exact(2)) {
+                    *o = v[0] * v[0] + v[1] * v[1];
+                }
+            }
+            3 => {
+                for (o, v) in out.iter_mut().zip(vel.chunks_exact(3)) {
+                    *o = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                }
+            }
+            _ => {
+                for (o, v) in out.iter_mut().zip(vel.chunks_exact(d)) {
+                    *o = v.iter().map(|x| x * x).sum();
+                }
+            }
+        }
+    }
+}
+
+impl ModelQuantities<'_> {
+    /// The libration angles at `(q, v)` with the points at `positions`,
+    /// `(in-plane, out-of-plane)` per tether into `out`, each in-plane angle
+    /// on the branch nearest to `reference` where given.
+    fn libration_angles(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        positions: &[f64],
+        reference: Option<&[f64]>,
+        out: &mut [f64],
+    ) {
+        let axes = self
+            .model
+            .body_state(q, v)
+            .and_then(|b| attitude::orbital_axes(b.position, b.velocity));
+        for (k, &(_, from, to, sign)) in self.tethers.iter().enumerate() {
+            let (a, b) = match &axes {
+                Some(c) => {
+                    let d = sub(point3(positions, to), point3(positions, from));
+                    let [d_r, d_t, d_n] = attitude::apply(c, d);
+                    let mut a = d_t.atan2(sign * d_r).to_degrees();
+                    if let Some(r) = reference.map(|r| r[k]) {
+                        if r.is_finite() && a.is_finite() {
+                            a += 360.0 * ((r - a) / 360.0).round();
+                        }
+                    }
+                    (a, d_n.atan2(d_r.hypot(d_t)).to_degrees())
+                }
+                None => (f64::NAN, f64::NAN),
+            };
+            (out[2 * k], out[2 * k + 1]) = (a, b);
+        }
+    }
+
+    /// The squared speeds (into their slots of `speeds`, with a body) and
+    /// the libration angles (into `angles`, in-plane ones on the branches of
+    /// `here`) at the state `y + λ f`.
+    fn shifted(
+        &mut self,
+        y: &[f64],
+        f: &[f64],
+        lambda: f64,
+        here: &[f64],
+        speeds: &mut [f64],
+        angles: &mut [f64],
+    ) {
+        let mut y2 = std::mem::take(&mut self.y2);
+        y2.clear();
+        y2.extend(y.iter().zip(f).map(|(y, f)| y + lambda * f));
+        let (q2, v2) = y2.split_at(self.nq);
+        let v2 = &v2[..self.nv];
+        if self.moving_frame {
+            self.model.velocities(q2, v2, &mut self.accelerations);
+            squared_speeds(&self.speed_runs, self.dims, &self.accelerations, speeds);
+        }
+        if !self.tethers.is_empty() {
+            let mut positions2 = std::mem::take(&mut self.positions2);
+            self.model.positions(q2, &mut positions2);
+            self.libration_angles(q2, v2, &positions2, Some(here), angles);
+            self.positions2 = positions2;
+        }
+        self.y2 = y2;
+    }
+
+    /// The angles' slots of `out`, which follow each other from
+    /// [`Layout::libration`].
+    fn libration_slots<'o>(&self, out: &'o mut [f64]) -> &'o mut [f64] {
+        let first = self.layout.libration;
+        &mut out[first..first + 2 * self.tethers.len()]
+    }
+}
+
 impl Quantities for ModelQuantities<'_> {
     fn len(&self) -> usize {
         self.layout.len()
@@ -1384,54 +1723,129 @@ impl Quantities for ModelQuantities<'_> {
             out[i] = self.elements[e].strain;
         }
         self.model.velocities(q, v, &mut self.velocities);
-        let d = self.dims;
-        for &(p, i, c) in &self.speed_runs {
-            let (out, vel) = (&mut out[i..i + c], &self.velocities[d * p..d * (p + c)]);
-            match d {
-                2 => {
-                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(2)) {
-                        *o = v[0] * v[0] + v[1] * v[1];
-                    }
-                }
-                3 => {
-                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(3)) {
-                        *o = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-                    }
-                }
-                _ => {
-                    for (o, v) in out.iter_mut().zip(vel.chunks_exact(d)) {
-                        *o = v.iter().map(|x| x * x).sum();
-                    }
-                }
-            }
-        }
+        squared_speeds(&self.speed_runs, self.dims, &self.velocities, out);
         if self.tethers.is_empty() {
             return;
         }
-        let axes = self
-            .model
-            .body_state(q, v)
-            .and_then(|b| attitude::orbital_axes(b.position, b.velocity));
         self.model.positions(q, &mut self.positions);
-        let l = &self.layout;
-        for (k, &(_, from, to, sign)) in self.tethers.iter().enumerate() {
-            let (a, b) = match &axes {
-                Some(c) => {
-                    let d = sub(point3(&self.positions, to), point3(&self.positions, from));
-                    let [d_r, d_t, d_n] = attitude::apply(c, d);
-                    let mut a = d_t.atan2(sign * d_r).to_degrees();
-                    if self.has_reference {
-                        let r = self.reference[k];
-                        if r.is_finite() && a.is_finite() {
-                            a += 360.0 * ((r - a) / 360.0).round();
-                        }
-                    }
-                    (a, d_n.atan2(d_r.hypot(d_t)).to_degrees())
-                }
-                None => (f64::NAN, f64::NAN),
+        let reference = self.has_reference.then_some(&self.reference[..]);
+        let mut angles = std::mem::take(&mut self.libration2);
+        angles.resize(2 * self.tethers.len(), 0.0);
+        self.libration_angles(q, v, &self.positions, reference, &mut angles);
+        self.libration_slots(out).copy_from_slice(&angles);
+        self.libration2 = angles;
+    }
+    /// Closed forms (module docs): an element's `dL/dt = (Δr·Δv)/L` from
+    /// its end points' positions and velocities, its tension's
+    /// `(EA/l)·dL/dt` (0 while a tension-only element is slack), its
+    /// strain's `(dL/dt)/l`; a point's `d|v|²/dt = 2 v·a`, with `a` the
+    /// velocity map applied to the accelerations `v̇` of `f` (the map of a
+    /// point system is linear in `v` and does not depend on `q`). With a
+    /// body the velocity map turns with the body, and the libration angles
+    /// are taken in the orbital axes, whose rates would need the body's
+    /// angular acceleration and the orbit's turning: those rates are a
+    /// forward difference of the velocities and angles alone (not of the
+    /// element states).
+    fn eval_with_rates(
+        &mut self,
+        y: &[f64],
+        f: &[f64],
+        eps: f64,
+        out: &mut [f64],
+        rates: &mut [f64],
+    ) -> bool {
+        if self.ends.is_none() {
+            return false;
+        }
+        self.eval(y, out);
+        let q = &y[..self.nq];
+        let vdot = &f[self.nq..self.nq + self.nv];
+        if self.tethers.is_empty() {
+            // (eval computed them only for the angles)
+            self.model.positions(q, &mut self.positions);
+        }
+        let d = self.dims;
+        let (pos, vel) = (&self.positions, &self.velocities);
+        let ends = self.ends.as_deref().unwrap_or_default();
+        for (e, &(a, b)) in ends.iter().enumerate() {
+            let mut dot = 0.0;
+            for k in 0..d {
+                dot += (pos[d * b + k] - pos[d * a + k]) * (vel[d * b + k] - vel[d * a + k]);
+            }
+            let st = &self.elements[e];
+            let l_rate = dot / st.length;
+            self.length_rates[e] = l_rate;
+            let taut = st.strain > 0.0 || !self.tension_only[e];
+            rates[e] = if taut {
+                self.ea_per_length[e] * l_rate
+            } else {
+                0.0
             };
-            out[l.in_plane(k)] = a;
-            out[l.out_of_plane(k)] = b;
+        }
+        for &(e, i) in &self.strains {
+            rates[i] = self.length_rates[e] * self.inv_rest[e];
+        }
+        if !self.moving_frame {
+            self.model.velocities(q, vdot, &mut self.accelerations);
+            for &(p, i) in &self.speeds {
+                let (v, a) = (
+                    &self.velocities[d * p..d * p + d],
+                    &self.accelerations[d * p..d * p + d],
+                );
+                rates[i] = 2.0 * v.iter().zip(a).map(|(v, a)| v * a).sum::<f64>();
+            }
+        }
+        if self.moving_frame || !self.tethers.is_empty() {
+            // Central differences along f of what has no closed form here.
+            let inv = 0.5 / eps;
+            let here: Vec<f64> = (0..self.tethers.len())
+                .map(|k| out[self.layout.in_plane(k)])
+                .collect();
+            let mut speeds = std::mem::take(&mut self.speeds2);
+            let mut angles = std::mem::take(&mut self.libration2);
+            angles.resize(2 * self.tethers.len(), 0.0);
+            speeds.resize(out.len(), 0.0);
+            for side in [1.0, -1.0] {
+                self.shifted(y, f, side * eps, &here, &mut speeds, &mut angles);
+                if self.moving_frame {
+                    for &(_, i) in &self.speeds {
+                        rates[i] = if side > 0.0 {
+                            speeds[i]
+                        } else {
+                            (rates[i] - speeds[i]) * inv
+                        };
+                    }
+                }
+                let first = self.layout.libration;
+                for (j, a) in angles.iter().enumerate() {
+                    rates[first + j] = if side > 0.0 {
+                        *a
+                    } else {
+                        (rates[first + j] - a) * inv
+                    };
+                }
+            }
+            self.speeds2 = speeds;
+            self.libration2 = angles;
+        }
+        true
+    }
+    /// A tension-only element that switched at the event: its tension's
+    /// rate inside the step is that of the state it had at the step's start
+    /// (slack: 0; taut: `(EA/l)·dL/dt`, `dL/dt` being continuous).
+    fn rates_inside(&mut self, start: &[f64], rates: &mut [f64]) {
+        for &(e, i) in &self.strains {
+            if !self.tension_only[e] {
+                continue;
+            }
+            let (before, now) = (start[i] > 0.0, self.elements[e].strain > 0.0);
+            if before != now {
+                rates[e] = if before {
+                    self.ea_per_length[e] * self.length_rates[e]
+                } else {
+                    0.0
+                };
+            }
         }
     }
     /// Angles to 10⁻⁶ degrees (1.7·10⁻⁸ rad, 0.2 mm across a 10 km tether).

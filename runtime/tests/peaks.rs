@@ -12,7 +12,7 @@ use support::SpringNet;
 use tros_runtime::integrate::{
     FnSystem, Method, OdeSystem, Options, StepInfo, StepResult, Stepper,
 };
-use tros_runtime::peaks::{ModelQuantities, PeakTracker, Quantities, TrackerState};
+use tros_runtime::peaks::{ModelQuantities, PeakTracker, Quantities, TrackerState, NODES};
 use tros_runtime::Model;
 
 const METHODS: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Dop853];
@@ -218,11 +218,14 @@ fn only_extrema_that_could_beat_the_running_one_are_refined() {
     assert!((min.value + (-g * t1).exp()).abs() < 1e-9, "{min:?}");
     assert!((min.t - t1).abs() < 1e-7, "{min:?} vs {t1}");
     assert_eq!(stats.refinements, 1);
-    assert_eq!(stats.solves, 1);
-    // 2 evaluations per step, 1 more at the start derivative of the first
-    // step and the refinement's few
-    assert!(
-        stats.evaluations <= 2 * stats.steps + 1 + 2 * 40 + 1,
+    // the one refined step's interior nodes, each a real step
+    assert_eq!(stats.solves, NODES.len() as u64);
+    // a closure has no closed-form rates: 3 evaluations (value and a
+    // central difference) per step end, at the start (1 for the value, 3
+    // for its rates) and at each node of the refined step
+    assert_eq!(
+        stats.evaluations,
+        3 * stats.steps + 1 + 3 + 3 * NODES.len() as u64,
         "{stats:?}"
     );
 }
@@ -414,8 +417,12 @@ fn a_maximum_on_a_kink_is_found_with_and_without_the_event() {
         let m = tr.max(0).unwrap();
         eprintln!("locate {locate}: {m:?}, {:?}", tr.stats());
         // x is exact up to rounding (a linear solution); the event lands
-        // 1e-10·h past the root, the search to 1e-6·h of it
-        assert!(m.value <= 0.0 && m.value > -1e-6 * 0.3, "{m:?}");
+        // 1e-10·h past the root. Stepped across, the kink is the meeting
+        // point of the tangents at the ends of its node interval, whose
+        // rates are central differences with ε = 1e-4·h: rounding of
+        // u/ε ≈ 4e-12 in the slopes, ≤ 1e-13 in the meeting point's height
+        // over an interval of h/4 ≤ 0.075.
+        assert!(m.value <= 1e-13 && m.value > -1e-6 * 0.3, "{m:?}");
         assert!((m.t - 1.0).abs() < 1e-6 * 0.3, "{m:?}");
         assert_eq!(tr.stats().refinements, if locate { 0 } else { 1 });
     }
@@ -836,4 +843,148 @@ fn model_quantities_libration_of_a_tether_on_an_orbit() {
             assert_eq!(lib.t_in_plane, t_end);
         }
     }
+}
+
+/// `m` phases of one harmonic motion, `s_i = x cos φ_i − (v/ω) sin φ_i =
+/// A cos(ωt + φ_i)` for `x = A cos ωt`, with closed-form rates (the same
+/// combination of `f = (ẋ, v̇)`), counting its evaluations.
+struct Phases {
+    w: f64,
+    phases: Vec<f64>,
+    evaluations: u64,
+}
+
+impl Quantities for Phases {
+    fn len(&self) -> usize {
+        self.phases.len()
+    }
+    fn eval(&mut self, y: &[f64], out: &mut [f64]) {
+        self.evaluations += 1;
+        for (o, p) in out.iter_mut().zip(&self.phases) {
+            *o = y[0] * p.cos() - y[1] / self.w * p.sin();
+        }
+    }
+    fn eval_with_rates(
+        &mut self,
+        y: &[f64],
+        f: &[f64],
+        _eps: f64,
+        out: &mut [f64],
+        rates: &mut [f64],
+    ) -> bool {
+        self.eval(y, out);
+        for (r, p) in rates.iter_mut().zip(&self.phases) {
+            *r = f[0] * p.cos() - f[1] / self.w * p.sin();
+        }
+        true
+    }
+}
+
+/// A step costs a bounded number of evaluations of the quantities however
+/// many of them hold an extremum inside it (the search is shared): with
+/// 2000 phases spread over a period, every step brackets a maximum or a
+/// minimum of dozens of them, and still costs one evaluation at its end
+/// and one at each interior node (plus one at the start of the run and one
+/// for the first step's start rates). Every maximum and minimum is `±A`.
+#[test]
+fn evaluations_per_step_do_not_grow_with_the_number_of_brackets() {
+    let (w, a) = (1.3f64, 2.0f64);
+    let t_end = 12.0; // 2.5 periods: every phase peaks at least twice
+    for m in [3usize, 2000] {
+        let sys = FnSystem::new(2, move |_t, y: &[f64], dy: &mut [f64]| {
+            dy[0] = y[1];
+            dy[1] = -w * w * y[0];
+        });
+        let y0 = [a, 0.0];
+        let mut st = Stepper::new(sys, 0.0, &y0, t_end, &options(Method::Rkf45, 1e-10)).unwrap();
+        let phases: Vec<f64> = (0..m).map(|i| 2.0 * PI * i as f64 / m as f64).collect();
+        let mut q = Phases {
+            w,
+            phases,
+            evaluations: 0,
+        };
+        let all: Vec<usize> = (0..m).collect();
+        let mut tr = PeakTracker::new(m, &all);
+        tr.start(0.0, &y0, &mut q);
+        let mut err = 0.0f64;
+        drive(&mut st, &mut tr, &mut q, |st, info| {
+            let x = a * (w * info.t).cos();
+            err = err.max((st.y()[0] - x).abs());
+        });
+        let stats = tr.stats();
+        eprintln!("m = {m}: {stats:?}, global error {err:.1e}");
+        let nodes = NODES.len() as u64;
+        assert_eq!(q.evaluations, stats.evaluations);
+        assert!(
+            stats.evaluations <= 2 + stats.steps * (1 + nodes),
+            "{stats:?}"
+        );
+        assert!(stats.solves <= stats.steps * nodes, "{stats:?}");
+        if m > 3 {
+            // the bound is not vacuous: many brackets per step
+            assert!(stats.refinements > 10 * stats.steps, "{stats:?}");
+        }
+        for i in 0..m {
+            // |s_i| ≤ A(1 + err/A·√2): the state's error moves s_i by at
+            // most √2·err; the node interpolant adds ~1e-15 here
+            let (hi, lo) = (tr.max(i).unwrap(), tr.min(i).unwrap());
+            assert!((hi.value - a).abs() <= 2.0 * err + 1e-13, "{i}: {hi:?}");
+            assert!((lo.value + a).abs() <= 2.0 * err + 1e-13, "{i}: {lo:?}");
+        }
+    }
+}
+
+/// The closed-form rates of [`ModelQuantities`] (tension and strain from
+/// `dL/dt = Δr·Δv/L`, speeds from the accelerations) agree with a central
+/// difference of its values along the flow, on a net with a taut bilateral
+/// spring, a taut and a slack tension-only one, a constrained-free mix of
+/// points and gravity.
+#[test]
+fn model_quantities_rates_agree_with_a_central_difference() {
+    let mut net = SpringNet::new([0.0, -9.8]);
+    let pin = net.add_point("pin", 0.0, Some([0.0, 0.0]));
+    let p1 = net.add_point("p1", 1.5, None);
+    let p2 = net.add_point("p2", 0.7, None);
+    let p3 = net.add_point("p3", 2.0, None);
+    net.add_spring(pin, p1, 1.0, 3000.0);
+    net.add_spring(p1, p2, 0.8, 1500.0);
+    net.add_spring(p2, p3, 2.0, 800.0);
+    net.springs[1].tension_only = true;
+    net.springs[2].tension_only = true;
+    // p1 stretched, p2 past p1's spring's rest length (taut), p3 closer
+    // than 2 m to p2 (slack); all moving
+    let q0 = [1.1, 0.2, 1.9, 0.5, 2.5, -0.9];
+    let v0 = [0.3, -1.2, 2.0, 0.4, -0.7, 1.1];
+    let system = net.system(&q0, &v0, &[]);
+    let y: Vec<f64> = q0.iter().chain(&v0).copied().collect();
+    let mut sys = Dynamics(&net);
+    let mut f = vec![0.0; y.len()];
+    sys.rhs(0.0, &y, &mut f);
+    let mut q = ModelQuantities::new(&net, &system, &y);
+    let m = q.len();
+    let (mut s, mut r) = (vec![0.0; m], vec![0.0; m]);
+    assert!(q.eval_with_rates(&y, &f, 1e-6, &mut s, &mut r));
+    let eps = 1e-6;
+    let (mut sp, mut sm) = (vec![0.0; m], vec![0.0; m]);
+    let shifted = |l: f64| y.iter().zip(&f).map(|(y, f)| y + l * f).collect::<Vec<_>>();
+    q.eval(&shifted(eps), &mut sp);
+    q.eval(&shifted(-eps), &mut sm);
+    let l = q.layout().clone();
+    assert_eq!(
+        l.strain(2).map(|i| s[i] < 0.0),
+        Some(true),
+        "p3's spring is slack"
+    );
+    assert!(s[l.tension(1)] > 0.0, "p2's spring is taut");
+    for i in 0..m {
+        let central = (sp[i] - sm[i]) / (2.0 * eps);
+        // the difference errs by ε²|s⃛|/6 (|s⃛| ≲ 1e6 here: ~1e-7) plus
+        // u·|s|/ε (tensions ~1e3: ~1e-7)
+        let tol = 1e-6 * (1.0 + central.abs());
+        eprintln!("{i}: closed {:.12e}, central {central:.12e}", r[i]);
+        assert!((r[i] - central).abs() <= tol, "{i}: {} vs {central}", r[i]);
+    }
+    // the slack spring's tension does not change; the others do
+    assert_eq!(r[l.tension(2)], 0.0);
+    assert!(r[l.tension(0)].abs() > 1.0 && r[l.tension(1)].abs() > 1.0);
 }

@@ -693,6 +693,15 @@ impl<S: OdeSystem> Stepper<S> {
         true
     }
 
+    /// `f(t, y)` of the system at any state (a state from
+    /// [`Stepper::solve_at`], say), counted in
+    /// [`Stepper::probe_evaluations`]; the stepper's own state and stages
+    /// are untouched.
+    pub fn probe_derivative(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
+        self.sys.rhs(t, y, dy);
+        self.probe_evaluations += 1;
+    }
+
     /// Replaces the state (an impulse, a node born or absorbed: the
     /// dimension may change; change the system first through
     /// [`Stepper::system_mut`]). The method's history is reset: the first
