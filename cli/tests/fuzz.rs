@@ -52,23 +52,6 @@ const SUITE_CASES: u64 = 1000;
 /// Per command (check or run), in the suite and by default in a campaign.
 const TIMEOUT_S: u64 = 20;
 
-/// Seeds of cases that fail because of a known bug in `runtime/` (not in
-/// the spec validation, which this file's failures get fixed in). Each is
-/// reported but does not fail the suite; whoever fixes the runtime clears
-/// the list.
-const KNOWN_RUNTIME_ISSUES: &[u64] = &[
-    // Campaign seed 0x4c4b40 (20,000 cases): a 5000-element tether in
-    // central gravity runs past the time limit in 200 steps because peak
-    // location is quadratic in the element count (PeakTracker::on_step
-    // evaluates every element's state, and solves a step, for each peak it
-    // locates: 1000 / 2000 / 4000 elements take 0.9 / 3.9 / 11.5 s, with
-    // --no-peaks 0.14 / 0.23 / 0.41 s).
-    0x4c4b5f, 0x4c4e25, 0x4c6939, 0x4c9213,
-    // The same in campaign seed 0x5b8d80 (20,000 cases): 30 s and 23 s, with
-    // --no-peaks 0.7 s.
-    0x5b980d, 0x5bc769,
-];
-
 // ---------------------------------------------------------------------------
 // Random numbers: SplitMix64.
 
@@ -1839,7 +1822,7 @@ fn show_spec(spec: &[u8]) -> String {
 }
 
 /// Runs `cases` cases from `seed` on `jobs` threads and reports; panics
-/// when a case failed for a reason not listed in `KNOWN_RUNTIME_ISSUES`.
+/// when a case failed.
 fn campaign(seed: u64, cases: u64, jobs: usize, timeout: Duration) {
     let bundled = bundled_specs();
     let next = AtomicU64::new(0);
@@ -1863,11 +1846,8 @@ fn campaign(seed: u64, cases: u64, jobs: usize, timeout: Duration) {
     });
     let t = tally.into_inner().expect("the tally");
     let failures = failures.into_inner().expect("the failures");
-    let (known, new): (Vec<Failure>, Vec<Failure>) = failures
-        .into_iter()
-        .partition(|f| KNOWN_RUNTIME_ISSUES.contains(&f.seed));
     let mut by_signature: BTreeMap<String, Vec<Failure>> = BTreeMap::new();
-    for f in &new {
+    for f in &failures {
         by_signature
             .entry(f.signature.clone())
             .or_default()
@@ -1875,18 +1855,18 @@ fn campaign(seed: u64, cases: u64, jobs: usize, timeout: Duration) {
     }
     println!(
         "fuzz: {} cases from seed {seed:#x} in {:.1} s: {} passed `tros check`, of those {} ran \
-         to completion and {} stopped with an error; {} failing cases ({} distinct), {} known",
+         to completion and {} stopped with an error; {} failing cases ({} distinct)",
         t.cases,
         start.elapsed().as_secs_f64(),
         t.check_ok,
         t.run_ok,
         t.run_err,
-        new.iter()
+        failures
+            .iter()
             .map(|f| f.seed)
             .collect::<std::collections::BTreeSet<_>>()
             .len(),
         by_signature.len(),
-        known.len(),
     );
     let slowest: Vec<String> = t
         .slowest
@@ -1894,9 +1874,6 @@ fn campaign(seed: u64, cases: u64, jobs: usize, timeout: Duration) {
         .map(|(s, seed)| format!("{seed:#x} ({s:.1} s)"))
         .collect();
     println!("fuzz: slowest cases {}", slowest.join(", "));
-    for f in &known {
-        println!("known runtime issue, seed {:#x}: {}", f.seed, f.signature);
-    }
     let keep = std::env::var_os("TROS_FUZZ_KEEP").map(PathBuf::from);
     let mut report = String::new();
     for (sig, fs) in &by_signature {

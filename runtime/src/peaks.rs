@@ -12,19 +12,32 @@
 //! # Per accepted step
 //! With the step `t₀ → t₁` (length `h`) and the state `y₁` at its end:
 //!
-//! 1. `s(y₁)` and the time derivative along the flow by a forward
-//!    difference, `ṡ(t₁) ≈ (s(y₁ + ε f) − s(y₁))/ε` with `f = f(t₁, y₁)`
-//!    from [`Stepper::derivative`] (the next step's first stage, so it
-//!    costs nothing): **two evaluations of the quantities per step**,
-//!    nothing else, no allocation. The derivative at `t₀` is the one of the
-//!    step before, carried. A step that ended on an event (a kink of the
-//!    force law) may see a quantity's derivative jump there: its own
-//!    derivative at `t₁` is then the backward difference
-//!    `(s(y₁) − s(y₁ − ε f))/ε` (a third evaluation, on event steps only;
-//!    the located state is only `10⁻¹⁰ h` past the kink, so `y₁ − εf` is on
-//!    the old side), and the forward one is carried into the next step.
-//!    After [`start`] and [`on_set_state`] nothing is carried: the next step
-//!    takes its start derivative from its own dense output (one evaluation).
+//! 1. `s(y₁)` and the rates along the flow `ṡ(t₁) = (∂s/∂y)·f` with
+//!    `f = f(t₁, y₁)` from [`Stepper::derivative`] (the next step's first
+//!    stage, so it costs nothing). [`ModelQuantities`] has them in closed
+//!    form ([`Quantities::eval_with_rates`]): an element's
+//!    `dL/dt = (Δr·Δv)/L` from its end points' positions and velocities,
+//!    its tension's `(EA/l)·dL/dt` (0 while a tension-only element is
+//!    slack), its strain's `(dL/dt)/l`, a point's `d|v|²/dt = 2 v·a` with
+//!    `a` the velocity map applied to the accelerations in `f` (linear, and
+//!    independent of `q`, for a point system): **one evaluation of the
+//!    quantities per step**, nothing else, no allocation. Quantities without
+//!    closed forms (a test's closure; with a body, the speeds and the
+//!    libration angles, whose rates would need the body's angular
+//!    acceleration and the orbit's turning) take a central difference
+//!    `(s(y₁ + εf) − s(y₁ − εf))/2ε` (two more evaluations, of those
+//!    quantities only in [`ModelQuantities`]). The rates at `t₀` are the
+//!    step before's, carried. A step that ended on an event (a kink of the
+//!    force law) may see a rate jump there: its own rate at `t₁` is the one
+//!    from inside the step ([`Quantities::rates_inside`]: a tension-only
+//!    element that switched keeps the rate of its state at `t₀`; forces,
+//!    hence accelerations, lengths and strains, are continuous there), and
+//!    the one after the kink is carried into the next step; differenced
+//!    quantities take one-sided second-order differences on each side
+//!    instead (the located state is only `10⁻¹⁰ h` past the kink, so
+//!    `y₁ − εf` is on the old side). After [`start`] and [`on_set_state`]
+//!    nothing is carried: the next step takes its start rates at its start
+//!    state with `f` evaluated there ([`Stepper::probe_derivative`]).
 //! 2. The end values are candidates (a peak on a kink, at the start or at
 //!    `t_end`).
 //! 3. A maximum of `s_i` lies inside the step when `ṡ_i(t₀) > 0 > ṡ_i(t₁⁻)`
@@ -48,55 +61,59 @@
 //!    out-of-plane angle of a planar motion) would otherwise bracket on
 //!    every other step. A skipped bracket leaves the running extremum at
 //!    most that margin short.
-//! 4. Refinement: the root of `ṡ_i` on the step's dense output
-//!    ([`Stepper::interpolate`]), `ṡ_i(t) ≈ (s_i(I(t+δ)) − s_i(I(t−δ)))/2δ`,
-//!    by Illinois (regula falsi halving a retained end) inside the bracket
-//!    `[t₀, t₁]` to `10⁻⁶ h`. Every derivative evaluated on the way narrows
-//!    the brackets of the other indices pending in the step (a tension and
-//!    its element's strain peak together: the second costs no search). The
-//!    value at the located time `t*` comes from [`Stepper::solve_at`] — a
-//!    real step of the method from `t₀` to `t*`, the integrator's own
-//!    solution and accuracy — and is a candidate for every index (the dense
-//!    output stands in if that step is not finite). `t*` itself is the
-//!    interpolant's: RKF45's cubic Hermite puts it `O(h³)` off (its
-//!    derivative error over `|s̈|`), which costs the value only `½|s̈|δt²`.
+//! 4. Refinement, one search shared by all brackets of the step: at the
+//!    interior [`NODES`] `t₀ + {¼, ½, ¾} h` the state is a real step of the
+//!    method from `t₀` ([`Stepper::solve_at`], the integrator's own
+//!    solution and accuracy; the dense output stands in if that step is not
+//!    finite), with `f` there, and the quantities' values and rates are
+//!    evaluated once for all indices (each value a candidate): **three
+//!    solves, three `f` and three evaluations per step that has a bracket,
+//!    however many it has**. Each bracketed index then gets the Hermite
+//!    interpolant of its values and rates at the five nodes (degree 9, in
+//!    Newton form; `O(1)` work per index, no evaluation of the quantities),
+//!    and each node interval where its rate changes sign the right way and
+//!    whose tangent bound could still beat the running extremum is searched
+//!    for the interpolant's extremum by Illinois to `10⁻¹² h`; its value
+//!    is the candidate. Its error is the interpolation error of the real
+//!    states' quantity, `≤ |s⁽¹⁰⁾|·h¹⁰·1.3·10⁻⁵/10!` (the largest
+//!    `Π(x − x_j)²` over the doubled nodes of the unit step):
+//!    `3.5·10⁻¹² |s⁽¹⁰⁾| h¹⁰`, i.e. `3.5·10⁻¹² (ωh)¹⁰` of an oscillation's
+//!    amplitude, `4·10⁻²²` at `ωh = 0.1` and `3·10⁻¹⁵` at DOP853's `ωh ≈ 0.5`:
+//!    far below the integration's error on any step that resolves `s`
+//!    (measured: the located peaks of a pendulum agree with an exact output
+//!    grid of `2·10⁻⁶ s` to ≤ 10⁻¹¹, 5·10⁻¹³ with RKF45, against 3·10⁻¹⁰
+//!    allowed by the test). A kink stepped across
+//!    (the rate changes over one node interval by more than 4× its change
+//!    over each neighbouring one; on a resolved smooth arc they agree to
+//!    first order), and an interpolant outside `[larger end, U]` of its
+//!    interval, take the tangents' meeting point instead, exact for two
+//!    straight pieces. A step therefore costs `O(n)` whatever the number of
+//!    brackets: one evaluation of the quantities (`O(n)`), and on a step
+//!    with brackets three solves and three evaluations plus `O(1)` per
+//!    bracket. (Before, every bracket had its own search on the dense output
+//!    and its own solve, `O(n)` each: `O(n²)` a step when `O(n)` elements
+//!    peak in it.) A sign change of an interval quantity without an event
+//!    is located as the root of the same interpolant of its values, with
+//!    the same nodes.
 //!
-//! # Choice of `ε` and `δ`
+//! # Choice of `ε`
 //! `ε = 10⁻⁴ h_ref`, with `h_ref` the last step that was not shortened onto
 //! an event or a stop time (the controller's own step, which tracks the
 //! time scale `T` the solution is resolved on; an event step of 10⁻⁹ s
-//! would make `ε` meaninglessly small). The forward difference errs by
-//! `ε|s̈|/2` (truncation) plus `u·S/ε` (rounding, `u = 1.1·10⁻¹⁶`, `S` the
-//! size of what `s` is computed from). For a speed `S ≈ |s|`; a stiff
-//! element's tension `EA (L − l)/l` is a difference of lengths computed
-//! from coordinates of tens of metres, `S ≈ (EA/l)·|x| ≈ 5·10³` times the
-//! tension on falling-5kg. With `s̈ ~ Δs/T²` the optimum is
-//! `ε ≈ T·sqrt(2u S/Δs)`: `1.5·10⁻⁸ T` for speeds, `~10⁻⁶ T` for those
-//! tensions; with steps of `T/50 … T/200` the tensions want `ε ≈ 10⁻⁴ h`.
-//! Measured on falling-5kg (381 states, against a Richardson-extrapolated
-//! central difference), worst error over the run's largest `|ṡ|`:
-//!
-//! | `ε/h` | 10⁻⁶ | 10⁻⁵ | **10⁻⁴** | 10⁻³ |
-//! |---|---|---|---|---|
-//! | tensions | 2.4·10⁻³ | 2.4·10⁻⁴ | **2.1·10⁻⁵** | 5.9·10⁻⁵ |
-//! | speeds | 8.7·10⁻⁷ | 9.7·10⁻⁸ | **2.6·10⁻⁸** | 2.7·10⁻⁷ |
-//!
-//! The derivative only decides the bracket signs and the bound: a sign
-//! wrong where `|ṡ| < 2·10⁻⁵ max|ṡ|` puts the extremum within
-//! `~2·10⁻⁵ T` of a step end, where the end value (a candidate) or the next
-//! step's bracket gets it to `½|s̈|(2·10⁻⁵ T)² ≈ 2·10⁻¹⁰ Δs`.
-//! `δ = 10⁻² h` is a central difference on the dense output's polynomial:
-//! truncation `δ²|s⃛|/6`, rounding `u S/δ`, both ~`5·10⁻⁹ Δs/T` at `S/Δs ≈
-//! 5·10³` (the optimum `T·(3uS/Δs)^(1/3) ≈ 10⁻⁴ T`); the root moves by that
-//! over `|s̈|`, `~5·10⁻⁹ T`, below the `10⁻⁶ h` the search stops at, and
-//! the value by `½|s̈|δt²`, nothing. On the bundled point models the
-//! located peak tension agrees with the largest value over an exact output
-//! grid of `h/20000` laid over its step to 10⁻¹³–10⁻¹² relative.
+//! would make `ε` meaninglessly small). It serves only the quantities
+//! without closed-form rates. A central difference errs by `ε²|s⃛|/6`
+//! (truncation) plus `u·S/ε` (rounding, `u = 1.1·10⁻¹⁶`, `S` the size of
+//! what `s` is computed from: `≈ |s|` for a speed or an angle): with steps
+//! of `T/50 … T/200`, `ε ≈ 10⁻⁶ T`, both are `≲ 10⁻¹⁰ Δs/T`, and an error
+//! `δṡ` of the rates moves the interpolant by `≲ 0.1·δṡ·h`, `~10⁻¹³ Δs`.
+//! (The forward difference used before erred by `ε|s̈|/2`, `~10⁻⁶` of the
+//! rate: good for signs, not for interpolation.)
 //!
 //! Limits: a step holding both a maximum and a minimum of the same index
-//! (two sign changes) shows none and is seen only through its ends — it
-//! does not resolve that quantity; two slack/taut switches of one element
-//! inside one step likewise. A quantity that is NaN is never a candidate.
+//! with rates of one sign at its ends shows neither and is seen only
+//! through its ends (and its nodes, if another index brackets) — it does
+//! not resolve that quantity; two slack/taut switches of one element inside
+//! one step likewise. A quantity that is NaN is never a candidate.
 //!
 //! # Checkpoints
 //! [`PeakTracker`] is `Serialize + Deserialize` as a [`TrackerState`]
@@ -116,7 +133,8 @@ use tros_spec::{Law, PointKind, System};
 use crate::integrate::{OdeSystem, StepInfo, Stepper};
 use crate::model::{ElementState, Model};
 
-/// `ε / h_ref` of the forward difference along the flow (module docs).
+/// `ε / h_ref` of the differences along the flow, for the rates that have
+/// no closed form (module docs).
 pub const FLOW_STEP: f64 = 1e-4;
 /// The interior nodes of a step's shared search, as fractions of the step
 /// (module docs): with the two ends, five real states of the method.
@@ -162,9 +180,9 @@ pub trait Quantities {
     /// Writes `s(y)` into `out` and the rates along the flow `ṡ = (∂s/∂y)·f`
     /// into `rates` (`f = ẏ` at `y`) and returns true; or returns false
     /// (the default) having written nothing, and the tracker takes the
-    /// rates from a forward difference `(s(y + εf) − s(y))/ε`, a second
-    /// evaluation. `eps` is that `ε`, for quantities that have closed forms
-    /// for only some of their rates.
+    /// rates from a central difference `(s(y + εf) − s(y − εf))/2ε`, two
+    /// more evaluations. `eps` is that `ε`, for quantities that have closed
+    /// forms for only some of their rates.
     fn eval_with_rates(
         &mut self,
         y: &[f64],
@@ -872,10 +890,10 @@ impl PeakTracker {
         }
 
         // The end: values, and rates along the flow.
-        w.y.copy_from_slice(stepper.y());
         w.f.copy_from_slice(stepper.derivative());
+        let y1 = stepper.y();
         let event = info.event.is_some();
-        if quantities.eval_with_rates(&w.y, &w.f, eps, &mut w.s1, &mut w.dr) {
+        if quantities.eval_with_rates(y1, &w.f, eps, &mut w.s1, &mut w.dr) {
             self.stats.evaluations += 1;
             if event {
                 // The rates from inside the step, which differ at a kink.
@@ -886,11 +904,11 @@ impl PeakTracker {
             // A kink may sit at t₁: one-sided second-order differences,
             // `dr` from after it, `dl` from before (the located state is only
             // `10⁻¹⁰ h` past it, so `y₁ − εf` is on the old side).
-            quantities.eval(&w.y, &mut w.s1);
-            eval_along(quantities, &w.y, &w.f, eps, &mut w.y2, &mut w.sp);
-            eval_along(quantities, &w.y, &w.f, 2.0 * eps, &mut w.y2, &mut w.dr);
-            eval_along(quantities, &w.y, &w.f, -eps, &mut w.y2, &mut w.sm);
-            eval_along(quantities, &w.y, &w.f, -2.0 * eps, &mut w.y2, &mut w.dl);
+            quantities.eval(y1, &mut w.s1);
+            eval_along(quantities, y1, &w.f, eps, &mut w.y2, &mut w.sp);
+            eval_along(quantities, y1, &w.f, 2.0 * eps, &mut w.y2, &mut w.dr);
+            eval_along(quantities, y1, &w.f, -eps, &mut w.y2, &mut w.sm);
+            eval_along(quantities, y1, &w.f, -2.0 * eps, &mut w.y2, &mut w.dl);
             self.stats.evaluations += 5;
             let inv = 0.5 / eps;
             for (((dr, dl), (sp, sm)), s) in
@@ -904,7 +922,7 @@ impl PeakTracker {
             }
         } else {
             let (evaluations, _) = values_and_rates(
-                quantities, &w.y, &w.f, eps, &mut w.s1, &mut w.dr, &mut w.y2, &mut w.sm,
+                quantities, y1, &w.f, eps, &mut w.s1, &mut w.dr, &mut w.y2, &mut w.sm,
             );
             self.stats.evaluations += evaluations;
         }
@@ -1635,6 +1653,65 @@ fn squared_speeds(runs: &[(usize, usize, usize)], d: usize, vel: &[f64], out: &m
     }
 }
 
+/// Rates of the elements' tensions into `rates[e]` and of their lengths into
+/// `length_rates` (module docs), `D` components per point.
+fn element_rates<const D: usize>(
+    ends: &[(usize, usize)],
+    positions: &[f64],
+    velocities: &[f64],
+    (states, ea_per_length, tension_only): (&[ElementState], &[f64], &[bool]),
+    length_rates: &mut [f64],
+    rates: &mut [f64],
+) {
+    // Equal lengths up front: no bounds checks on them inside the loop.
+    let n = ends.len();
+    let (states, ea_per_length, tension_only) = (&states[..n], &ea_per_length[..n], &tension_only[..n]);
+    let (length_rates, rates) = (&mut length_rates[..n], &mut rates[..n]);
+    for e in 0..n {
+        let (a, b) = (D * ends[e].0, D * ends[e].1);
+        let (ra, rb) = (&positions[a..a + D], &positions[b..b + D]);
+        let (va, vb) = (&velocities[a..a + D], &velocities[b..b + D]);
+        let mut dot = 0.0;
+        for j in 0..D {
+            dot += (rb[j] - ra[j]) * (vb[j] - va[j]);
+        }
+        let st = &states[e];
+        let l_rate = dot / st.length;
+        length_rates[e] = l_rate;
+        rates[e] = if st.strain > 0.0 || !tension_only[e] {
+            ea_per_length[e] * l_rate
+        } else {
+            0.0
+        };
+    }
+}
+
+/// `d|v|²/dt = 2 v·a` of the points of the speed runs into their slots of
+/// `rates`, `D` components per point.
+fn speed_rates<const D: usize>(
+    runs: &[(usize, usize, usize)],
+    velocities: &[f64],
+    accelerations: &[f64],
+    rates: &mut [f64],
+) {
+    for &(p, i, c) in runs {
+        let (v, a) = (
+            &velocities[D * p..D * (p + c)],
+            &accelerations[D * p..D * (p + c)],
+        );
+        let each = rates[i..i + c]
+            .iter_mut()
+            .zip(v.chunks_exact(D).zip(a.chunks_exact(D)));
+        for (r, (v, a)) in each {
+            let mut dot = 0.0;
+            for j in 0..D {
+                dot += v[j] * a[j];
+            }
+            *r = 2.0 * dot;
+        }
+    }
+}
+
 impl ModelQuantities<'_> {
     /// The libration angles at `(q, v)` with the points at `positions`,
     /// `(in-plane, out-of-plane)` per tether into `out`, each in-plane angle
@@ -1744,7 +1821,7 @@ impl Quantities for ModelQuantities<'_> {
     /// body the velocity map turns with the body, and the libration angles
     /// are taken in the orbital axes, whose rates would need the body's
     /// angular acceleration and the orbit's turning: those rates are a
-    /// forward difference of the velocities and angles alone (not of the
+    /// central difference of the velocities and angles alone (not of the
     /// element states).
     fn eval_with_rates(
         &mut self,
@@ -1764,35 +1841,23 @@ impl Quantities for ModelQuantities<'_> {
             // (eval computed them only for the angles)
             self.model.positions(q, &mut self.positions);
         }
-        let d = self.dims;
-        let (pos, vel) = (&self.positions, &self.velocities);
         let ends = self.ends.as_deref().unwrap_or_default();
-        for (e, &(a, b)) in ends.iter().enumerate() {
-            let mut dot = 0.0;
-            for k in 0..d {
-                dot += (pos[d * b + k] - pos[d * a + k]) * (vel[d * b + k] - vel[d * a + k]);
-            }
-            let st = &self.elements[e];
-            let l_rate = dot / st.length;
-            self.length_rates[e] = l_rate;
-            let taut = st.strain > 0.0 || !self.tension_only[e];
-            rates[e] = if taut {
-                self.ea_per_length[e] * l_rate
-            } else {
-                0.0
-            };
+        let (pos, vel) = (&self.positions[..], &self.velocities[..]);
+        let el = (&self.elements[..], &self.ea_per_length[..], &self.tension_only[..]);
+        match self.dims {
+            2 => element_rates::<2>(ends, pos, vel, el, &mut self.length_rates, rates),
+            3 => element_rates::<3>(ends, pos, vel, el, &mut self.length_rates, rates),
+            _ => return false,
         }
         for &(e, i) in &self.strains {
             rates[i] = self.length_rates[e] * self.inv_rest[e];
         }
         if !self.moving_frame {
             self.model.velocities(q, vdot, &mut self.accelerations);
-            for &(p, i) in &self.speeds {
-                let (v, a) = (
-                    &self.velocities[d * p..d * p + d],
-                    &self.accelerations[d * p..d * p + d],
-                );
-                rates[i] = 2.0 * v.iter().zip(a).map(|(v, a)| v * a).sum::<f64>();
+            let (vel, acc) = (&self.velocities[..], &self.accelerations[..]);
+            match self.dims {
+                2 => speed_rates::<2>(&self.speed_runs, vel, acc, rates),
+                _ => speed_rates::<3>(&self.speed_runs, vel, acc, rates),
             }
         }
         if self.moving_frame || !self.tethers.is_empty() {
@@ -1850,7 +1915,7 @@ impl Quantities for ModelQuantities<'_> {
     }
     /// Angles to 10⁻⁶ degrees (1.7·10⁻⁸ rad, 0.2 mm across a 10 km tether).
     /// The out-of-plane angle of a planar motion is rounding noise of
-    /// 10⁻¹³–10⁻¹²°; its forward-difference derivative is that over `ε`,
+    /// 10⁻¹³–10⁻¹²°; its differenced rate is that over `ε`,
     /// so a noise "bracket" promises a gain of about `10⁴×` the noise over a
     /// step (10⁻⁹–10⁻⁸°, measured on tethered-satellite-body-frame): the
     /// floor sits two decades above that. A skipped extremum leaves the
