@@ -62,34 +62,38 @@
 //!    every other step. A skipped bracket leaves the running extremum at
 //!    most that margin short.
 //! 4. Refinement, one search shared by all brackets of the step: at the
-//!    interior [`NODES`] `t₀ + {¼, ½, ¾} h` the state is a real step of the
-//!    method from `t₀` ([`Stepper::solve_at`], the integrator's own
-//!    solution and accuracy; the dense output stands in if that step is not
-//!    finite), with `f` there, and the quantities' values and rates are
-//!    evaluated once for all indices (each value a candidate): **three
-//!    solves, three `f` and three evaluations per step that has a bracket,
-//!    however many it has**. Each bracketed index then gets the Hermite
-//!    interpolant of its values and rates at the five nodes (degree 9, in
-//!    Newton form; `O(1)` work per index, no evaluation of the quantities),
-//!    and each node interval where its rate changes sign the right way and
+//!    interior [`nodes`] (`t₀ + {⅓, ⅔} h` for RKF45 and Dormand–Prince
+//!    5(4), `t₀ + {¼, ½, ¾} h` for DOP853, whose steps are longer on the
+//!    solution's time scale) the state is a real step of the method from
+//!    `t₀` ([`Stepper::solve_at`], the integrator's own solution and
+//!    accuracy; the dense output stands in if that step is not finite),
+//!    with `f` there, and the quantities' values and rates are evaluated
+//!    once for all indices (each value a candidate): **two (three) solves,
+//!    `f` and evaluations per step that has a bracket, however many it
+//!    has**. Each bracketed index then gets the Hermite interpolant of its
+//!    values and rates at the four (five) nodes (degree 7 (9), in Newton
+//!    form; `O(1)` work per index, no evaluation of the quantities), and
+//!    each node interval where its rate changes sign the right way and
 //!    whose tangent bound could still beat the running extremum is searched
-//!    for the interpolant's extremum by Illinois to `10⁻¹² h`; its value
-//!    is the candidate. Its error is the interpolation error of the real
-//!    states' quantity, `≤ |s⁽¹⁰⁾|·h¹⁰·1.3·10⁻⁵/10!` (the largest
-//!    `Π(x − x_j)²` over the doubled nodes of the unit step):
-//!    `3.5·10⁻¹² |s⁽¹⁰⁾| h¹⁰`, i.e. `3.5·10⁻¹² (ωh)¹⁰` of an oscillation's
-//!    amplitude, `4·10⁻²²` at `ωh = 0.1` and `3·10⁻¹⁵` at DOP853's `ωh ≈ 0.5`:
-//!    far below the integration's error on any step that resolves `s`
-//!    (measured: the located peaks of a pendulum agree with an exact output
-//!    grid of `2·10⁻⁶ s` to ≤ 10⁻¹¹, 5·10⁻¹³ with RKF45, against 3·10⁻¹⁰
-//!    allowed by the test). A kink stepped across
+//!    for the interpolant's extremum by Illinois to `10⁻¹² h`; its value is
+//!    the candidate. Its error is the interpolation error of the real
+//!    states' quantity, `|s⁽⁸⁾|h⁸·1.5·10⁻⁴/8! = 3.8·10⁻⁹ |s⁽⁸⁾|h⁸` (the
+//!    largest `Π(x − x_j)²` over the doubled nodes of the unit step), with
+//!    three nodes `|s⁽¹⁰⁾|h¹⁰·1.3·10⁻⁵/10! = 3.5·10⁻¹² |s⁽¹⁰⁾|h¹⁰`: for an
+//!    oscillation `3.8·10⁻¹⁷` of its amplitude at `ωh = 0.1` (RKF45's
+//!    steps resolve `ω` more finely than that), `3·10⁻¹⁵` at DOP853's
+//!    `ωh ≈ 0.5`, far below the integration's error (measured: the located
+//!    peaks of a pendulum agree with an exact output grid of `2·10⁻⁶ s` to
+//!    5·10⁻¹³ (RKF45), 2·10⁻¹³ (Dormand–Prince), 9·10⁻¹² (DOP853), against
+//!    3·10⁻¹⁰ allowed by the test; DOP853 with two nodes missed by
+//!    3.8·10⁻¹⁰). A kink stepped across
 //!    (the rate changes over one node interval by more than 4× its change
 //!    over each neighbouring one; on a resolved smooth arc they agree to
 //!    first order), and an interpolant outside `[larger end, U]` of its
 //!    interval, take the tangents' meeting point instead, exact for two
 //!    straight pieces. A step therefore costs `O(n)` whatever the number of
 //!    brackets: one evaluation of the quantities (`O(n)`), and on a step
-//!    with brackets three solves and three evaluations plus `O(1)` per
+//!    with brackets two (three) solves, `f` and evaluations plus `O(1)` per
 //!    bracket. (Before, every bracket had its own search on the dense output
 //!    and its own solve, `O(n)` each: `O(n²)` a step when `O(n)` elements
 //!    peak in it.) A sign change of an interval quantity without an event
@@ -130,15 +134,23 @@ use serde::{Deserialize, Serialize};
 use tros_spec::attitude;
 use tros_spec::{Law, PointKind, System};
 
-use crate::integrate::{OdeSystem, StepInfo, Stepper};
+use crate::integrate::{Method, OdeSystem, StepInfo, Stepper};
 use crate::model::{ElementState, Model};
 
 /// `ε / h_ref` of the differences along the flow, for the rates that have
 /// no closed form (module docs).
 pub const FLOW_STEP: f64 = 1e-4;
 /// The interior nodes of a step's shared search, as fractions of the step
-/// (module docs): with the two ends, five real states of the method.
-pub const NODES: [f64; 3] = [0.25, 0.5, 0.75];
+/// (module docs): two for RKF45 and Dormand–Prince 5(4), three for DOP853,
+/// whose steps are longer on the solution's time scale.
+pub fn nodes(method: Method) -> &'static [f64] {
+    match method {
+        Method::Dop853 => &[0.25, 0.5, 0.75],
+        Method::Rkf45 | Method::Dopri5 => &[1.0 / 3.0, 2.0 / 3.0],
+    }
+}
+/// Most interior nodes of any method.
+const MAX_NODES: usize = 3;
 /// A rate that changes over one node interval by more than this many times
 /// its change over either neighbouring interval has a kink inside.
 const KINK_RATIO: f64 = 4.0;
@@ -292,10 +304,20 @@ struct Scratch {
     node_s: Vec<f64>,
     node_r: Vec<f64>,
     nodes: NodeState,
+    /// The interior nodes of the current step's method.
+    node_times: &'static [f64],
     /// The Hermite interpolant of one quantity: doubled nodes, Newton
     /// coefficients.
     z: Vec<f64>,
     c: Vec<f64>,
+}
+
+/// One index's values, slopes and nodes over a step (the first `len`).
+struct NodeData {
+    x: [f64; MAX_NODES + 2],
+    v: [f64; MAX_NODES + 2],
+    d: [f64; MAX_NODES + 2],
+    len: usize,
 }
 
 /// Whether the interior nodes of the current step were taken.
@@ -334,8 +356,8 @@ impl Scratch {
             }
         }
         for v in [&mut self.node_s, &mut self.node_r] {
-            if v.len() != NODES.len() * m {
-                v.resize(NODES.len() * m, 0.0);
+            if v.len() != MAX_NODES * m {
+                v.resize(MAX_NODES * m, 0.0);
             }
         }
     }
@@ -948,7 +970,7 @@ impl PeakTracker {
         self.t = t1;
     }
 
-    /// The real states of the method at the interior [`NODES`] of the step
+    /// The real states of the method at the interior [`nodes`] of the step
     /// `t0 → t0 + h` ([`Stepper::solve_at`], the dense output where that is
     /// not finite), their values and rates into `w.node_s`, `w.node_r`, each
     /// a candidate: taken once per step, on first need, for all indices.
@@ -967,10 +989,11 @@ impl PeakTracker {
             NodeState::NotYet => {}
         }
         let m = self.m;
+        self.w.node_times = nodes(stepper.options().method);
         let mut node_s = std::mem::take(&mut self.w.node_s);
         let mut node_r = std::mem::take(&mut self.w.node_r);
         let mut ok = true;
-        for (j, c) in NODES.iter().enumerate() {
+        for (j, c) in nodes(stepper.options().method).iter().enumerate() {
             let t = t0 + c * h;
             let w = &mut self.w;
             let solved = stepper.solve_at(t, &mut w.y) && w.y.iter().all(|v| v.is_finite());
@@ -999,29 +1022,27 @@ impl PeakTracker {
         ok
     }
 
-    /// Index `i`'s values and rates at the step's nodes `0, NODES…, 1`
-    /// (fractions of the step `h`), rates as slopes in that variable.
-    fn node_data(
-        &self,
-        i: usize,
-        h: f64,
-    ) -> (
-        [f64; NODES.len() + 2],
-        [f64; NODES.len() + 2],
-        [f64; NODES.len() + 2],
-    ) {
-        let (m, k) = (self.m, NODES.len() + 1);
-        let mut x = [0.0; NODES.len() + 2];
-        let mut v = x;
-        let mut d = x;
-        x[1..k].copy_from_slice(&NODES);
-        x[k] = 1.0;
-        (v[0], d[0]) = (self.s[i], self.d[i] * h);
-        for j in 0..NODES.len() {
-            (v[j + 1], d[j + 1]) = (self.w.node_s[j * m + i], self.w.node_r[j * m + i] * h);
+    /// Index `i`'s values and rates at the step's nodes `0, nodes…, 1`
+    /// (fractions of the step `h`), rates as slopes in that variable, in
+    /// the first `k` entries.
+    fn node_data(&self, i: usize, h: f64) -> NodeData {
+        let m = self.m;
+        let inner = self.w.node_times;
+        let k = inner.len() + 1;
+        let mut nd = NodeData {
+            x: [0.0; MAX_NODES + 2],
+            v: [0.0; MAX_NODES + 2],
+            d: [0.0; MAX_NODES + 2],
+            len: k + 1,
+        };
+        nd.x[1..k].copy_from_slice(inner);
+        nd.x[k] = 1.0;
+        (nd.v[0], nd.d[0]) = (self.s[i], self.d[i] * h);
+        for j in 0..inner.len() {
+            (nd.v[j + 1], nd.d[j + 1]) = (self.w.node_s[j * m + i], self.w.node_r[j * m + i] * h);
         }
-        (v[k], d[k]) = (self.w.s1[i], self.w.dl[i] * h);
-        (x, v, d)
+        (nd.v[k], nd.d[k]) = (self.w.s1[i], self.w.dl[i] * h);
+        nd
     }
 
     /// Sign changes of the interval quantities over the step `t → t1`
@@ -1078,19 +1099,20 @@ impl PeakTracker {
     /// values and rates: the first node interval with that sign change, the
     /// step's end if none has it.
     fn zero_on_nodes(&mut self, i: usize, h: f64, negative: bool) -> f64 {
-        let (x, v, d) = self.node_data(i, h);
+        let nd = self.node_data(i, h);
+        let (x, v, d) = (&nd.x[..nd.len], &nd.v[..nd.len], &nd.d[..nd.len]);
         let Some(k) =
             (0..x.len() - 1).find(|&k| (v[k] < 0.0) != negative && (v[k + 1] < 0.0) == negative)
         else {
             return 1.0;
         };
-        if v[k + 1] == 0.0 || !v.iter().chain(&d).all(|u| u.is_finite()) {
+        if v[k + 1] == 0.0 || !v.iter().chain(d).all(|u| u.is_finite()) {
             return x[k + 1];
         }
         let w = &mut self.w;
         w.z.resize(2 * x.len(), 0.0);
         w.c.resize(2 * x.len(), 0.0);
-        hermite(&x, &v, &d, &mut w.z, &mut w.c);
+        hermite(x, v, d, &mut w.z, &mut w.c);
         let (z, c) = (&w.z, &w.c);
         illinois(
             |u| newton_eval(z, c, u).0,
@@ -1159,8 +1181,9 @@ impl PeakTracker {
     /// searched on the Hermite interpolant of the node values and rates
     /// (module docs, 4). No evaluation of the quantities.
     fn refine_index(&mut self, i: usize, max: bool, t0: f64, h: f64, gain: f64) {
-        let (x, v, d) = self.node_data(i, h);
-        if !v.iter().chain(&d).all(|u| u.is_finite()) {
+        let nd = self.node_data(i, h);
+        let (x, v, d) = (&nd.x[..nd.len], &nd.v[..nd.len], &nd.d[..nd.len]);
+        if !v.iter().chain(d).all(|u| u.is_finite()) {
             return;
         }
         let mut built = false;
@@ -1185,7 +1208,7 @@ impl PeakTracker {
             if !built {
                 w.z.resize(2 * x.len(), 0.0);
                 w.c.resize(2 * x.len(), 0.0);
-                hermite(&x, &v, &d, &mut w.z, &mut w.c);
+                hermite(x, v, d, &mut w.z, &mut w.c);
                 built = true;
             }
             let (z, c) = (&w.z, &w.c);
@@ -1665,7 +1688,8 @@ fn element_rates<const D: usize>(
 ) {
     // Equal lengths up front: no bounds checks on them inside the loop.
     let n = ends.len();
-    let (states, ea_per_length, tension_only) = (&states[..n], &ea_per_length[..n], &tension_only[..n]);
+    let (states, ea_per_length, tension_only) =
+        (&states[..n], &ea_per_length[..n], &tension_only[..n]);
     let (length_rates, rates) = (&mut length_rates[..n], &mut rates[..n]);
     for e in 0..n {
         let (a, b) = (D * ends[e].0, D * ends[e].1);
@@ -1843,7 +1867,11 @@ impl Quantities for ModelQuantities<'_> {
         }
         let ends = self.ends.as_deref().unwrap_or_default();
         let (pos, vel) = (&self.positions[..], &self.velocities[..]);
-        let el = (&self.elements[..], &self.ea_per_length[..], &self.tension_only[..]);
+        let el = (
+            &self.elements[..],
+            &self.ea_per_length[..],
+            &self.tension_only[..],
+        );
         match self.dims {
             2 => element_rates::<2>(ends, pos, vel, el, &mut self.length_rates, rates),
             3 => element_rates::<3>(ends, pos, vel, el, &mut self.length_rates, rates),

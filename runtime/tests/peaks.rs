@@ -12,7 +12,7 @@ use support::SpringNet;
 use tros_runtime::integrate::{
     FnSystem, Method, OdeSystem, Options, StepInfo, StepResult, Stepper,
 };
-use tros_runtime::peaks::{ModelQuantities, PeakTracker, Quantities, TrackerState, NODES};
+use tros_runtime::peaks::{nodes, ModelQuantities, PeakTracker, Quantities, TrackerState};
 use tros_runtime::Model;
 
 const METHODS: [Method; 3] = [Method::Rkf45, Method::Dopri5, Method::Dop853];
@@ -219,13 +219,13 @@ fn only_extrema_that_could_beat_the_running_one_are_refined() {
     assert!((min.t - t1).abs() < 1e-7, "{min:?} vs {t1}");
     assert_eq!(stats.refinements, 1);
     // the one refined step's interior nodes, each a real step
-    assert_eq!(stats.solves, NODES.len() as u64);
+    assert_eq!(stats.solves, nodes(Method::Rkf45).len() as u64);
     // a closure has no closed-form rates: 3 evaluations (value and a
     // central difference) per step end, at the start (1 for the value, 3
     // for its rates) and at each node of the refined step
     assert_eq!(
         stats.evaluations,
-        3 * stats.steps + 1 + 3 + 3 * NODES.len() as u64,
+        3 * stats.steps + 1 + 3 + 3 * nodes(Method::Rkf45).len() as u64,
         "{stats:?}"
     );
 }
@@ -913,7 +913,7 @@ fn evaluations_per_step_do_not_grow_with_the_number_of_brackets() {
         });
         let stats = tr.stats();
         eprintln!("m = {m}: {stats:?}, global error {err:.1e}");
-        let nodes = NODES.len() as u64;
+        let nodes = nodes(Method::Rkf45).len() as u64;
         assert_eq!(q.evaluations, stats.evaluations);
         assert!(
             stats.evaluations <= 2 + stats.steps * (1 + nodes),
