@@ -1345,6 +1345,8 @@ pub struct ModelQuantities<'a> {
     /// Whether the points' velocities depend on `q` (a body): their rates,
     /// and the libration angles', are then differenced.
     moving_frame: bool,
+    /// The largest coordinate of any point at the start (m).
+    coordinate_scale: f64,
     /// `dL/dt` of each element at the last [`Quantities::eval_with_rates`].
     length_rates: Vec<f64>,
     /// Point accelerations, or velocities and positions at `y + εf`, and
@@ -1490,6 +1492,15 @@ impl<'a> ModelQuantities<'a> {
                 .collect(),
             moving_frame: !system.bodies.is_empty(),
             length_rates: vec![0.0; ne],
+            coordinate_scale: {
+                let mut x = vec![0.0; np * dims];
+                if y0.len() >= nq {
+                    model.positions(&y0[..nq], &mut x);
+                }
+                x.iter()
+                    .filter(|c| c.is_finite())
+                    .fold(0.0, |m: f64, c| m.max(c.abs()))
+            },
             accelerations: vec![0.0; np * dims],
             positions2: vec![0.0; np * dims],
             y2: Vec::new(),
@@ -1947,10 +1958,22 @@ impl Quantities for ModelQuantities<'_> {
     /// so a noise "bracket" promises a gain of about `10⁴×` the noise over a
     /// step (10⁻⁹–10⁻⁸°, measured on tethered-satellite-body-frame): the
     /// floor sits two decades above that. A skipped extremum leaves the
-    /// angle's maximum at most 10⁻⁶° low. Tensions, strains and speeds:
-    /// none (the tracker's `rtol`-relative floor suffices).
+    /// angle's maximum at most 10⁻⁶° low. Tensions and strains: the
+    /// rounding of `L − l` (below); speeds: none (the tracker's
+    /// `rtol`-relative floor suffices).
     fn resolution(&self, out: &mut [f64]) {
         out.iter_mut().for_each(|r| *r = 0.0);
+        // `L − l` from coordinates of size X rounds to ~u·X: an element at
+        // its rest length (a tether at rest) has a tension of rounding
+        // noise whose rates change sign from step to step; 16 u·X·EA/l (and
+        // 16 u·X/l for the strain) keeps them from bracketing.
+        let floor = 16.0 * f64::EPSILON * self.coordinate_scale;
+        for e in 0..self.layout.n_elements {
+            out[e] = floor * self.ea_per_length[e];
+        }
+        for &(e, i) in &self.strains {
+            out[i] = floor * self.inv_rest[e];
+        }
         for k in 0..self.tethers.len() {
             out[self.layout.in_plane(k)] = ANGLE_RESOLUTION_DEG;
             out[self.layout.out_of_plane(k)] = ANGLE_RESOLUTION_DEG;
