@@ -515,7 +515,7 @@ fn secant(a: f64, fa: f64, b: f64, fb: f64) -> f64 {
 /// end value and `U` (module docs).
 fn tangent_meet(s0: f64, d0: f64, s1: f64, d1: f64, h: f64) -> Option<(f64, f64)> {
     let tau = (s1 - s0 - d1 * h) / (d0 - d1);
-    (0.0..=h).contains(&tau).then(|| (tau, s0 + d0 * tau))
+    (0.0..=h).contains(&tau).then_some((tau, s0 + d0 * tau))
 }
 
 /// Whether an extremum inside a step could beat the running one, `current`,
@@ -1968,8 +1968,8 @@ impl Quantities for ModelQuantities<'_> {
         // noise whose rates change sign from step to step; 16 u·X·EA/l (and
         // 16 u·X/l for the strain) keeps them from bracketing.
         let floor = 16.0 * f64::EPSILON * self.coordinate_scale;
-        for e in 0..self.layout.n_elements {
-            out[e] = floor * self.ea_per_length[e];
+        for (r, k) in out.iter_mut().zip(&self.ea_per_length) {
+            *r = floor * k;
         }
         for &(e, i) in &self.strains {
             out[i] = floor * self.inv_rest[e];
