@@ -411,3 +411,39 @@ fn a_deploying_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
     }
     assert_eq!(rec.deployment.unwrap().births, 25);
 }
+
+#[test]
+fn the_size_estimate_of_a_deploying_run_counts_the_nodes_deployed_on_average() {
+    use tros_runtime::output::estimate::estimate;
+    use tros_runtime::output::{write_run, OutputOptions};
+    // 10.5 → 40.5 m over the run: 10 to 40 of the 200 nodes exist.
+    let system = system_with("[{ rate = 1.0, until = 30.0 }]", 30.0);
+    let rec = run_it(&system);
+    let dir = tempfile::tempdir().unwrap();
+    let written = write_run(
+        &rec,
+        &dir.path().join("run"),
+        &OutputOptions {
+            plots: false,
+            shape_times: vec![],
+            nodes: None,
+        },
+    )
+    .unwrap();
+    let bytes: u64 = written
+        .files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "csv"))
+        .map(|f| std::fs::metadata(f).unwrap().len())
+        .sum();
+    let e = estimate(&system, rec.samples.len() as u64);
+    let ratio = e.bytes as f64 / bytes as f64;
+    println!(
+        "deploying run: estimate {} B, written {bytes} B, ratio {ratio:.2}",
+        e.bytes
+    );
+    // The bounds of output_estimate.rs for fixed models; counting the
+    // capacity (200 nodes and elements against 10–40) would overshoot them
+    // several times.
+    assert!((1.0..=1.6).contains(&ratio), "ratio {ratio:.2}");
+}

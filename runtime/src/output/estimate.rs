@@ -6,7 +6,34 @@
 //! against 3.9 kB written per sample; `tests/tests/output_estimate.rs`),
 //! 1.22–1.29× with `nodes.csv` coarsened (`[output] nodes`,
 //! `interior_stride`: only the points selected are counted). A deploying
-//! tether is counted at its capacity, every node it can ever have.
+//! tether's nodes and elements are counted at the share of its capacity
+//! deployed on average over the run (its programme, sampled at 4096 times).
+
+/// Times the deployer's programme is sampled at to average its node count.
+const PROGRAMME_SAMPLES: usize = 4096;
+
+/// The mean over `[0, t_end]` of the share of a deploying tether's nodes
+/// that exist (1 without a deployer).
+fn deployed_share(system: &System) -> f64 {
+    let Some(d) = system.deployers.first() else {
+        return 1.0;
+    };
+    if d.capacity == 0 {
+        return 1.0;
+    }
+    let tros_spec::DeployerLaw::Kinematic(p) = &d.law;
+    let t_end = system.solver.t_end;
+    let mean: f64 = (0..PROGRAMME_SAMPLES)
+        .map(|i| {
+            let t = t_end * (i as f64 + 0.5) / PROGRAMME_SAMPLES as f64;
+            (p.length(t) / d.element_length)
+                .floor()
+                .clamp(0.0, d.capacity as f64)
+        })
+        .sum::<f64>()
+        / PROGRAMME_SAMPLES as f64;
+    mean / d.capacity as f64
+}
 
 use std::path::Path;
 
@@ -44,17 +71,42 @@ fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEs
     let name_bytes =
         |names: &mut dyn Iterator<Item = &str>| -> u64 { names.map(|n| n.len() as u64 + 1).sum() };
     let n_points = system.points.len() as u64;
-    let n_elements = system.elements.len() as u64;
     // t, name, 2·dims numbers, the missing components as `0,`, newline
     let dims = system.dimensions.min(3) as u64;
-    // only the points `[output] nodes` / `interior_stride` select
+    // only the points `[output] nodes` / `interior_stride` select, a
+    // deploying tether's at the share of them that exists on average
     let written = nodes.points(system);
-    let node_bytes = written.len() as u64 * (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1)
-        + name_bytes(&mut written.iter().map(|&p| system.points[p].name.as_str()));
-    let element_bytes = n_elements * (4 * NUMBER + 1)
-        + name_bytes(&mut system.elements.iter().map(|e| e.name.as_str()));
+    let share = deployed_share(system);
+    let material = |p: usize| {
+        system
+            .deployers
+            .first()
+            .is_some_and(|d| (d.first_point..d.first_point + d.capacity).contains(&p))
+    };
+    let weight = |p: usize| if material(p) { share } else { 1.0 };
+    let node_row = (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1) as f64;
+    let node_bytes = written
+        .iter()
+        .map(|&p| weight(p) * (node_row + system.points[p].name.len() as f64 + 1.0))
+        .sum::<f64>()
+        .ceil() as u64;
+    let element_exists = |e: usize| match system.deployers.first() {
+        Some(d) if (d.first_element..d.first_element + d.capacity).contains(&e) => share,
+        _ => 1.0,
+    };
+    let element_bytes = system
+        .elements
+        .iter()
+        .enumerate()
+        .map(|(e, el)| element_exists(e) * ((4 * NUMBER + 1) as f64 + el.name.len() as f64 + 1.0))
+        .sum::<f64>()
+        .ceil() as u64;
     let body = !system.bodies.is_empty();
     let mut per = node_bytes + element_bytes + 13 * NUMBER;
+    if !system.deployers.is_empty() {
+        // deployment.csv: t, seven figures, the node count
+        per += 9 * NUMBER;
+    }
     if body {
         // energy momentum columns, body.csv, orbital.csv, libration.csv
         per += 6 * NUMBER + 21 * NUMBER;
@@ -67,7 +119,7 @@ fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEs
         bytes: per.saturating_mul(samples),
         bytes_per_sample: per,
         node_bytes: node_bytes.saturating_mul(samples),
-        node_points: written.len() as u64,
+        node_points: written.iter().map(|&p| weight(p)).sum::<f64>().round() as u64,
     }
 }
 
