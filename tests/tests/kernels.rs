@@ -17,10 +17,11 @@ fn scale(v: &[f64]) -> f64 {
 fn compiled_matches_interpreter_and_hand_formulas() {
     for spec in bundled_specs() {
         let system = tros_spec::load(&spec).unwrap();
-        if !system.bodies.is_empty() {
+        if !system.bodies.is_empty() || !system.deployers.is_empty() {
             // The hand oracle here is the paper's planar one; body systems
             // are checked against eqs. 17–19 in `spacecraft.rs` and bit for
-            // bit against the interpreter in `generated/tests`.
+            // bit against the interpreter in `generated/tests`, deploying
+            // ones (their state holds n nodes, l₁ and W) in `deployment.rs`.
             continue;
         }
         let compiled = compiled(&system);
@@ -143,6 +144,11 @@ fn compiled_matches_interpreter_and_hand_formulas() {
 fn generated_jacobians_match_central_differences() {
     for spec in bundled_specs() {
         let system = tros_spec::load(&spec).unwrap();
+        if !system.deployers.is_empty() {
+            // `deployment.rs`: the exit element's energy rate against a
+            // difference, compiled against interpreted at every node count.
+            continue;
+        }
         let model = compiled(&system);
         let n = system.n_dof;
         // With a body, `jacobian` is the node block at a fixed body state:

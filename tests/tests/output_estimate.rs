@@ -101,7 +101,13 @@ fn estimate_of_a_coarsened_nodes_csv_is_within_1_to_1_6_of_what_is_written() {
             .sum();
         let n = record.samples.len() as u64;
         let e = estimate(&system, n);
-        assert_eq!(e.node_points, points.len() as u64);
+        if system.deployers.is_empty() {
+            assert_eq!(e.node_points, points.len() as u64);
+        } else {
+            // A deploying tether's selected nodes count at the share of
+            // them deployed on average over the run.
+            assert!(e.node_points <= points.len() as u64);
+        }
         let ratio = e.bytes as f64 / bytes as f64;
         let node_ratio = e.node_bytes as f64 / size("nodes.csv") as f64;
         println!(

@@ -6,38 +6,45 @@
 //! against 3.9 kB written per sample; `tests/tests/output_estimate.rs`),
 //! 1.22–1.29× with `nodes.csv` coarsened (`[output] nodes`,
 //! `interior_stride`: only the points selected are counted). A deploying
-//! tether's nodes and elements are counted at the share of its capacity
-//! deployed on average over the run (its programme, sampled at 4096 times).
+//! tether's nodes and elements are each counted for the share of the run
+//! they exist in (its programme, sampled at 4096 times): 1.37× on the
+//! bundled crane, 1.53× coarsened (its deployment.csv is counted wide).
 
 /// Times the deployer's programme is sampled at to average its node count.
 const PROGRAMME_SAMPLES: usize = 4096;
 
-/// The mean over `[0, t_end]` of the share of a deploying tether's nodes
-/// that exist (1 without a deployer).
-fn deployed_share(system: &System) -> f64 {
-    let Some(d) = system.deployers.first() else {
-        return 1.0;
-    };
-    if d.capacity == 0 {
-        return 1.0;
-    }
-    let tros_spec::DeployerLaw::Kinematic(p) = &d.law;
-    let t_end = system.solver.t_end;
-    let mean: f64 = (0..PROGRAMME_SAMPLES)
-        .map(|i| {
-            let t = t_end * (i as f64 + 0.5) / PROGRAMME_SAMPLES as f64;
-            (p.length(t) / d.element_length)
-                .floor()
-                .clamp(0.0, d.capacity as f64)
-        })
-        .sum::<f64>()
-        / PROGRAMME_SAMPLES as f64;
-    mean / d.capacity as f64
-}
-
 use std::path::Path;
 
 use tros_spec::{NodeSelection, System};
+
+/// For a deploying tether, the share of the run for which its material
+/// node `k` (and element `k`) exists: `exists[k − 1]`, from the programme
+/// sampled at [`PROGRAMME_SAMPLES`] times (node `k` exists while
+/// `s(t) ≥ k·l`). Empty without a deployer.
+fn existence_shares(system: &System) -> Vec<f64> {
+    let Some(d) = system.deployers.first() else {
+        return Vec::new();
+    };
+    let tros_spec::DeployerLaw::Kinematic(p) = &d.law;
+    let t_end = system.solver.t_end;
+    // counts[n]: samples with n nodes deployed
+    let mut counts = vec![0usize; d.capacity + 1];
+    for i in 0..PROGRAMME_SAMPLES {
+        let t = t_end * (i as f64 + 0.5) / PROGRAMME_SAMPLES as f64;
+        let n = (p.length(t) / d.element_length)
+            .floor()
+            .clamp(0.0, d.capacity as f64);
+        counts[n as usize] += 1;
+    }
+    // share of samples with at least k nodes, k = 1 … capacity
+    let mut at_least = vec![0.0; d.capacity];
+    let mut above = 0usize;
+    for k in (1..=d.capacity).rev() {
+        above += counts[k];
+        at_least[k - 1] = above as f64 / PROGRAMME_SAMPLES as f64;
+    }
+    at_least
+}
 
 /// The estimate of a run's outputs.
 #[derive(Debug, Clone, PartialEq)]
@@ -76,14 +83,13 @@ fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEs
     // only the points `[output] nodes` / `interior_stride` select, a
     // deploying tether's at the share of them that exists on average
     let written = nodes.points(system);
-    let share = deployed_share(system);
-    let material = |p: usize| {
-        system
-            .deployers
-            .first()
-            .is_some_and(|d| (d.first_point..d.first_point + d.capacity).contains(&p))
+    let shares = existence_shares(system);
+    let weight = |p: usize| match system.deployers.first() {
+        Some(d) if (d.first_point..d.first_point + d.capacity).contains(&p) => {
+            shares[p - d.first_point]
+        }
+        _ => 1.0,
     };
-    let weight = |p: usize| if material(p) { share } else { 1.0 };
     let node_row = (NUMBER + 2 * dims * NUMBER + (6 - 2 * dims) * 2 + 1) as f64;
     let node_bytes = written
         .iter()
@@ -91,7 +97,9 @@ fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEs
         .sum::<f64>()
         .ceil() as u64;
     let element_exists = |e: usize| match system.deployers.first() {
-        Some(d) if (d.first_element..d.first_element + d.capacity).contains(&e) => share,
+        Some(d) if (d.first_element..d.first_element + d.capacity).contains(&e) => {
+            shares[e - d.first_element]
+        }
         _ => 1.0,
     };
     let element_bytes = system
