@@ -1469,6 +1469,37 @@ t_end = 10.0
             "deployer-far-anchor.toml:10:1: tether.cable.deployer: the far end of a deploying tether (the end without the deployer) must be a free node, such as a load or an end mass: it is an anchor or a constrained node",
         ],
     },
+    Case {
+        file: "deployer-tiny-elements.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+element_length = 1e-30
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-tiny-elements.toml:18:1: tether.cable.deployer.element_length: expected at most 1e6 nodes on the whole tether: an element_length of at least rest_length / 1e6 = 1e-5 m, found 1e-30",
+        ],
+    },
 ];
 
 #[test]

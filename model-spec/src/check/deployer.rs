@@ -360,6 +360,17 @@ impl DeployerSpec {
             return false;
         };
         if let Some(l) = self.element_length {
+            // A bound on the expansion (every node the tether can have is a
+            // point), as `elements` has.
+            let most = super::MAX_ELEMENTS as f64;
+            if total / l > most {
+                ctx.error(
+                    self.head.clone(),
+                    &format!("{}.element_length", self.path),
+                    format!("expected at most {most:e} nodes on the whole tether: an element_length of at least rest_length / {most:e} = {:e} m, found {l:e}", total / most),
+                );
+                return false;
+            }
             if l > total {
                 ctx.error(
                     self.head.clone(),
