@@ -569,13 +569,13 @@ impl Interpreter {
                     }
                 },
             );
-            let at = self.exit.as_ref().map(|x| x.jacobian_at.clone());
+            let at = self.exit.as_ref().map_or(&[][..], |x| &x.jacobian_at[..]);
             self.exit_eval(
                 &mut s.slots,
                 q,
                 |x| Some(&x.jacobian),
                 |out, a| {
-                    for (k, &(r, c)) in at.iter().flatten().enumerate() {
+                    for (k, &(r, c)) in at.iter().enumerate() {
                         jac.push((a + r, a + c, out(k)));
                     }
                 },

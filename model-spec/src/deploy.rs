@@ -185,32 +185,23 @@ impl Programme {
         times.push(t_end);
         let mut lo = (0.0, self.length(0.0));
         let mut hi = lo;
+        // Pieces join continuously, so the value at a breakpoint is the one
+        // the piece ending there reaches.
         for &t in &times {
-            // The value reached at a piece's end, approached from the left.
-            let s = self.length_before(t);
-            for s in [s, self.length(t)] {
-                if s < lo.1 {
-                    lo = (t, s);
-                }
-                if s > hi.1 {
-                    hi = (t, s);
-                }
+            let s = self.length(t);
+            if s < lo.1 {
+                lo = (t, s);
+            }
+            if s > hi.1 {
+                hi = (t, s);
             }
         }
         (lo, hi)
     }
-
-    /// `s(t⁻)`: the same as [`Programme::length`] (the programme is
-    /// continuous), computed from the piece that ends at `t`.
-    fn length_before(&self, t: f64) -> f64 {
-        match self.pieces.iter().position(|p| t <= p.until()) {
-            Some(i) => piece_length(&self.pieces[i], self.starts[i], t),
-            None => self.end.1,
-        }
-    }
 }
 
-fn piece_length(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
+/// `s(t)` by piece `p` started at `(t_a, s_a)`.
+pub(crate) fn piece_length(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
     match p {
         Piece::Rate { rate, .. } => sa + rate * (t - ta),
         Piece::Exponential { coefficient, .. } => sa * (coefficient * (t - ta)).exp(),

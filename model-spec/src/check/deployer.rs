@@ -4,7 +4,7 @@
 //! checked by [`DeployerSpec::check_against`].
 
 use super::{Bound, Ctx, Tbl};
-use crate::deploy::{monotone_slopes, Piece, Programme};
+use crate::deploy::{monotone_slopes, piece_length, Piece, Programme};
 use crate::tree::{Item, Value};
 use std::ops::Range;
 
@@ -148,10 +148,7 @@ fn pieces(ctx: &mut Ctx, item: &Item, field: &str, s0: Option<f64>) -> Option<Ve
         };
         match piece(ctx, &t, start) {
             Some(p) => {
-                start = start.map(|(ta, sa)| {
-                    let probe = Programme::new(sa, vec![shifted(&p, ta)]);
-                    (p.until(), probe.length(p.until() - ta))
-                });
+                start = start.map(|a| (p.until(), piece_length(&p, a, p.until())));
                 out.push(p);
             }
             None => {
@@ -161,29 +158,6 @@ fn pieces(ctx: &mut Ctx, item: &Item, field: &str, s0: Option<f64>) -> Option<Ve
         }
     }
     ok.then_some(out)
-}
-
-/// `p` with its times made relative to `ta` (to evaluate it alone).
-fn shifted(p: &Piece, ta: f64) -> Piece {
-    match p {
-        Piece::Rate { until, rate } => Piece::Rate {
-            until: until - ta,
-            rate: *rate,
-        },
-        Piece::Exponential { until, coefficient } => Piece::Exponential {
-            until: until - ta,
-            coefficient: *coefficient,
-        },
-        Piece::Table {
-            times,
-            lengths,
-            slopes,
-        } => Piece::Table {
-            times: times.iter().map(|t| t - ta).collect(),
-            lengths: lengths.clone(),
-            slopes: slopes.clone(),
-        },
-    }
 }
 
 fn piece(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
@@ -340,11 +314,6 @@ fn table(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
     })
 }
 
-/// Where the deployer's `table` item sits: `[tether.deployer]` of tether `t`.
-pub(super) fn deployer_item<'a>(t: &Tbl<'a>) -> Option<&'a Item> {
-    t.get("deployer")
-}
-
 impl DeployerSpec {
     /// The checks that need the rest of the tether and the run: the stored
     /// length against the programme over `[0, t_end]`, and the element
@@ -418,7 +387,7 @@ impl DeployerSpec {
 /// A sub-table reader for `[[tether]]` entries (kept here so `check.rs`
 /// only calls in).
 pub(super) fn read(ctx: &mut Ctx, t: &Tbl) -> Option<Option<DeployerSpec>> {
-    match deployer_item(t) {
+    match t.get("deployer") {
         None => Some(None),
         Some(item) => deployer(ctx, item, t.field("deployer")).map(Some),
     }
