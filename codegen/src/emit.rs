@@ -289,7 +289,16 @@ pub(crate) fn deployed_nodes(ir: &ModelIr) -> TokenStream {
         Some(d) => {
             let base = usize_lit(d.first_dof + 2);
             let dim = usize_lit(ir.dimensions);
-            quote!(let nd = (q.len() - #base) / #dim;)
+            // A deployer at a node carries the store, μ (L_tot − (n + ½) l).
+            let store = d.store.map(|[mu, total, l]| {
+                let (mu, total, l) = (
+                    float_lit(mu, true),
+                    float_lit(total, true),
+                    float_lit(l, true),
+                );
+                quote!(let store_m = #mu * (#total - (nd as f64 + 0.5) * #l);)
+            });
+            quote!(let nd = (q.len() - #base) / #dim; #store)
         }
     }
 }
@@ -544,6 +553,9 @@ pub(crate) fn chain_forces(g: &Graph, k: &ElementKernel) -> Option<TokenStream> 
 }
 
 fn point_load(name: &str) -> TokenStream {
+    if name == "store_m" {
+        return quote!(store_m);
+    }
     let (var, i): (&str, usize) = (&name[..1], name[1..].parse().expect("symbol index"));
     let ix = index(quote!(d), i);
     match var {

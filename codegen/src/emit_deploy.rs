@@ -21,14 +21,30 @@ pub(crate) struct ExitCode {
     pub methods: TokenStream,
 }
 
-/// `qa<i>` → `q[a + i]`, `exit_l` → the exit rest length slot.
+/// `qa<i>` → `q[a + i]`, `qe<i>` → `q[e + i]` (a deployer at a node),
+/// `exit_l` → the exit rest length slot.
 fn exit_load(name: &str) -> TokenStream {
     if name == "exit_l" {
         return quote!(q[q.len() - 2]);
     }
     let i: usize = name[2..].parse().expect("symbol index");
-    let ix = crate::emit::index(quote!(a), i);
+    let base = if name.starts_with("qe") {
+        quote!(e)
+    } else {
+        quote!(a)
+    };
+    let ix = crate::emit::index(base, i);
     quote!(q[#ix])
+}
+
+/// Global dof of the exit kernel's local coordinate `i`: the node's
+/// (`a`), then `E`'s (`e`).
+fn exit_dof(i: usize, dim: usize) -> TokenStream {
+    if i < dim {
+        crate::emit::index(quote!(a), i)
+    } else {
+        crate::emit::index(quote!(e), i - dim)
+    }
 }
 
 pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
@@ -39,8 +55,14 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
     let k = &d.exit;
     let dim = ir.dimensions;
     let (first, far, dl) = (usize_lit(d.first_dof), usize_lit(d.far_dof), usize_lit(dim));
-    // The exit element's node: the newest material node, or the far end.
-    let a = quote!(let a = if nd > 0 { #first + (nd - 1) * #dl } else { #far };);
+    // The exit element's node: the newest material node, or the far end;
+    // `E`'s dof for a deployer at a node.
+    let e_dof = d.exit_dof.map(|e| {
+        let e = usize_lit(e);
+        quote!(let e = #e;)
+    });
+    let a = quote!(let a = if nd > 0 { #first + (nd - 1) * #dl } else { #far }; #e_dof);
+    let n = k.n_local();
     let block = |outs: &[crate::lower::ExitOutput]| -> TokenStream {
         let ids: Vec<_> = outs.iter().map(|o| o.0).collect();
         let body = Body::new(g, &ids, &exit_load);
@@ -49,22 +71,19 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         quote!({ #a #(#stmts)* #(#stores)* })
     };
     let forces = block(
-        &(0..dim)
+        &(0..n)
             .filter(|&i| k.eval_force[i] != crate::ir::Graph::ZERO)
             .map(|i| {
-                let ix = crate::emit::index(quote!(a), i);
+                let ix = exit_dof(i, dim);
                 accumulate(g, k.eval_force[i], quote!(f[#ix]))
             })
             .collect::<Vec<_>>(),
     );
     let jacobian = block(
-        &(0..dim * dim)
+        &(0..n * n)
             .filter(|&e| k.eval_jacobian[e] != crate::ir::Graph::ZERO)
             .map(|e| {
-                let (r, c) = (
-                    crate::emit::index(quote!(a), e / dim),
-                    crate::emit::index(quote!(a), e % dim),
-                );
+                let (r, c) = (exit_dof(e / n, dim), exit_dof(e % n, dim));
                 let st: crate::emit::Store =
                     crate::emit::store(move |x| quote!(jac.push(#r, #c, #x);));
                 (k.eval_jacobian[e], st)

@@ -105,16 +105,24 @@ struct PointTapes {
     runs: Vec<PointRun>,
 }
 
-/// The arrays point kernels read: coordinates, rates, forces.
+/// The arrays point kernels read: coordinates, rates, forces; and the
+/// store's mass a deployer's node carries.
 struct Sources<'s> {
     q: &'s [f64],
     v: &'s [f64],
     f: &'s [f64],
+    store_m: f64,
 }
+
+/// The local of the symbol `store_m` in a point tape.
+const STORE_LOCAL: usize = usize::MAX;
 
 impl Sources<'_> {
     #[inline]
     fn get(&self, local: usize, dof: usize) -> f64 {
+        if local == STORE_LOCAL {
+            return self.store_m;
+        }
         let i = dof + local / 3;
         match local % 3 {
             0 => self.q[i],
@@ -130,7 +138,8 @@ struct Scratch {
 }
 
 /// The exit element of a deploying tether: its tapes read the node's
-/// coordinates (locals `0 … dim−1`) and `l₁` (local `dim`).
+/// coordinates (locals `0 … dim−1`), `l₁` (local `dim`) and, at a node,
+/// `E`'s (locals `dim + 1 …`). Force and Jacobian run over `[node, E]`.
 struct ExitTapes {
     force: KTape,
     jacobian: KTape,
@@ -144,10 +153,13 @@ struct ExitTapes {
     far_dof: usize,
     exit_element: usize,
     exit_event: Option<usize>,
+    exit_dof: Option<usize>,
+    /// `(μ, L_tot, l)` of the store at a deployer's node.
+    store: Option<[f64; 3]>,
 }
 
 impl ExitTapes {
-    fn new(g: &Graph, d: &DeployIr, dim: usize) -> Self {
+    fn new(g: &Graph, d: &DeployIr) -> Self {
         let k = &d.exit;
         let syms: Vec<u32> = k.coords.iter().map(|&c| sym_number(g, c)).collect();
         let local_of = |s: u32| {
@@ -155,7 +167,7 @@ impl ExitTapes {
                 .position(|&x| x == s)
                 .expect("exit input is a coordinate or l1")
         };
-        let jac = nonzero_block(&k.eval_jacobian, dim);
+        let jac = nonzero_block(&k.eval_jacobian, k.n_local());
         let jac_exprs: Vec<ExprId> = jac.iter().map(|e| e.2).collect();
         ExitTapes {
             force: KTape::new(g, &k.eval_force, &local_of),
@@ -173,6 +185,18 @@ impl ExitTapes {
             far_dof: d.far_dof,
             exit_element: d.exit_element,
             exit_event: d.exit_event,
+            exit_dof: d.exit_dof,
+            store: d.store,
+        }
+    }
+
+    /// Global dof of the force's (Jacobian's) local `i`, node at `a`.
+    #[inline]
+    fn dof(&self, i: usize, a: usize, dim: usize) -> usize {
+        if i < dim {
+            a + i
+        } else {
+            self.exit_dof.unwrap_or(0) + i - dim
         }
     }
 }
@@ -253,13 +277,15 @@ impl Interpreter {
             .map(|k| {
                 let n = k.n_dof;
                 let groups = [&k.coords, &k.rates, &k.force_inputs];
+                let store = g.symbol_index("store_m");
                 let local_of = |s: u32| {
                     for (src, group) in groups.iter().enumerate() {
                         if let Some(i) = group.iter().position(|&x| sym_number(g, x) == s) {
                             return 3 * i + src;
                         }
                     }
-                    unreachable!("point input is q, v or f")
+                    assert_eq!(Some(s), store, "point input is q, v, f or store_m");
+                    STORE_LOCAL
                 };
                 let jac = nonzero_block(&k.jacobian, n);
                 let mass = nonzero_block(&k.mass_matrix, n);
@@ -292,10 +318,7 @@ impl Interpreter {
             loads_cover_dofs: ir.loads_cover_dofs(),
             elements,
             points,
-            exit: ir
-                .deploy
-                .as_ref()
-                .map(|d| ExitTapes::new(g, d, ir.dimensions)),
+            exit: ir.deploy.as_ref().map(|d| ExitTapes::new(g, d)),
             scratch: Mutex::new(Scratch {
                 slots: Vec::new(),
                 forces: Vec::new(),
@@ -338,6 +361,14 @@ impl Interpreter {
         }
     }
 
+    /// The store's mass a deployer's node carries (as emitted).
+    fn store_mass(&self, q: &[f64]) -> f64 {
+        match self.exit.as_ref().and_then(|x| x.store) {
+            Some([mu, total, l]) => mu * (total - (self.deployed_nodes(q) as f64 + 0.5) * l),
+            None => 0.0,
+        }
+    }
+
     /// Length of `q`: [`Self::n_dof`] plus `l₁` and `W_dep` with a deployer.
     pub fn n_coords(&self) -> usize {
         self.n_dof + if self.exit.is_some() { 2 } else { 0 }
@@ -370,12 +401,13 @@ impl Interpreter {
         };
         let dim = self.dimensions;
         let l1 = q[q.len() - 2];
+        let e = x.exit_dof.unwrap_or(0);
         kt.tape.eval_block(1, slots, |i, _| {
             let local = kt.locals[i];
-            if local == dim {
-                l1
-            } else {
-                q[a + local]
+            match local.cmp(&dim) {
+                std::cmp::Ordering::Less => q[a + local],
+                std::cmp::Ordering::Equal => l1,
+                std::cmp::Ordering::Greater => q[e + local - dim - 1],
             }
         });
         let s: &[f64] = slots;
@@ -484,7 +516,12 @@ impl Interpreter {
             f[..self.dofs_now(q)].fill(0.0);
         }
         self.with_scratch(|s| {
-            let src = Sources { q, v: &[], f: &[] };
+            let src = Sources {
+                q,
+                v: &[],
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -506,16 +543,19 @@ impl Interpreter {
                 },
             );
             let dim = self.dimensions;
-            self.exit_eval(
-                &mut s.slots,
-                q,
-                |x| Some(&x.force),
-                |out, a| {
-                    for i in 0..dim {
-                        f[a + i] += out(i);
-                    }
-                },
-            );
+            if let Some(x) = &self.exit {
+                let n = x.force.tape.n_outputs();
+                self.exit_eval(
+                    &mut s.slots,
+                    q,
+                    |x| Some(&x.force),
+                    |out, a| {
+                        for i in 0..n {
+                            f[x.dof(i, a, dim)] += out(i);
+                        }
+                    },
+                );
+            }
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -540,6 +580,7 @@ impl Interpreter {
                 q,
                 v: &[],
                 f: &forces,
+                store_m: self.store_mass(q),
             };
             self.points_eval(
                 &mut s.slots,
@@ -569,18 +610,25 @@ impl Interpreter {
                     }
                 },
             );
-            let at = self.exit.as_ref().map_or(&[][..], |x| &x.jacobian_at[..]);
-            self.exit_eval(
-                &mut s.slots,
+            if let Some(x) = &self.exit {
+                let dim = self.dimensions;
+                self.exit_eval(
+                    &mut s.slots,
+                    q,
+                    |x| Some(&x.jacobian),
+                    |out, a| {
+                        for (k, &(r, c)) in x.jacobian_at.iter().enumerate() {
+                            jac.push((x.dof(r, a, dim), x.dof(c, a, dim), out(k)));
+                        }
+                    },
+                );
+            }
+            let src = Sources {
                 q,
-                |x| Some(&x.jacobian),
-                |out, a| {
-                    for (k, &(r, c)) in at.iter().enumerate() {
-                        jac.push((a + r, a + c, out(k)));
-                    }
-                },
-            );
-            let src = Sources { q, v: &[], f: &[] };
+                v: &[],
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -599,7 +647,12 @@ impl Interpreter {
     pub fn mass_matrix(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
         let mut m = Vec::new();
         self.with_scratch(|s| {
-            let src = Sources { q, v: &[], f: &[] };
+            let src = Sources {
+                q,
+                v: &[],
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -630,7 +683,12 @@ impl Interpreter {
                 |x| Some(&x.energy),
                 |out, _| e[1] += out(0),
             );
-            let src = Sources { q, v, f: &[] };
+            let src = Sources {
+                q,
+                v,
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -704,7 +762,12 @@ impl Interpreter {
     pub fn positions(&self, q: &[f64], out: &mut [f64]) {
         let d = self.dimensions;
         self.with_scratch(|s| {
-            let src = Sources { q, v: &[], f: &[] };
+            let src = Sources {
+                q,
+                v: &[],
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,
@@ -722,7 +785,12 @@ impl Interpreter {
     pub fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
         let d = self.dimensions;
         self.with_scratch(|s| {
-            let src = Sources { q, v, f: &[] };
+            let src = Sources {
+                q,
+                v,
+                f: &[],
+                store_m: self.store_mass(q),
+            };
             self.points_eval(
                 &mut s.slots,
                 &src,

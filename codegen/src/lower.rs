@@ -108,9 +108,10 @@ pub struct ExitKernel {
     pub softening: f64,
     /// `δ` of the regularised length.
     pub regularisation: f64,
-    /// `E` (fixed).
-    pub exit_position: Vec<f64>,
-    /// Symbols `qa*` (the node's coordinates) and `exit_l` (l₁).
+    /// `E` at an anchor (fixed); `None` when `E` is a node's `qe*`.
+    pub exit_position: Option<Vec<f64>>,
+    /// Symbols `qa*` (the node's coordinates), `exit_l` (l₁) and, for a
+    /// deployer at a node, `qe*` (its coordinates).
     pub coords: Vec<ExprId>,
     pub rest_length: ExprId,
     pub energy: ExprId,
@@ -122,8 +123,9 @@ pub struct ExitKernel {
     pub event: Option<ExprId>,
     /// `∂U₁/∂l₁`: the deployer's power is this times `l̇₁`.
     pub energy_rate: ExprId,
-    /// `−∂U₁/∂qa`.
+    /// `−∂U₁/∂[qa, qe]` (`qe` only for a deployer at a node).
     pub force: Vec<ExprId>,
+    /// Row-major over `[qa, qe]`.
     pub jacobian: Vec<ExprId>,
     pub eval_force: Vec<ExprId>,
     pub eval_jacobian: Vec<ExprId>,
@@ -145,6 +147,19 @@ pub struct DeployIr {
     pub exit_element: usize,
     /// Event of the exit element (tension-only tethers).
     pub exit_event: Option<usize>,
+    /// `E`'s dof for a deployer at a node.
+    pub exit_dof: Option<usize>,
+    /// `(μ, L_tot, l)` for a deployer at a node: its mass includes the
+    /// store `μ (L_tot − (n + ½) l)`, the symbol `store_m` in its kernel.
+    pub store: Option<[f64; 3]>,
+}
+
+impl ExitKernel {
+    /// Local coordinates the force and Jacobian run over: the node's and,
+    /// for a deployer at a node, `E`'s.
+    pub fn n_local(&self) -> usize {
+        self.force.len()
+    }
 }
 
 /// Kernel of one element kind.
@@ -387,6 +402,13 @@ pub fn compile(system: &System) -> ModelIr {
         .deployers
         .first()
         .map_or(0..0, |d| d.first_point..d.first_point + d.capacity);
+    // A deployer at a node: that node's mass includes the store, a
+    // function of the deployed node count (the symbol `store_m`).
+    let store_at = system
+        .deployers
+        .first()
+        .filter(|d| d.exit_dof.is_some())
+        .map(|d| d.exit);
 
     // ---- points
     let mut points: Vec<PointKernel> = Vec::new();
@@ -397,6 +419,10 @@ pub fn compile(system: &System) -> ModelIr {
         let mut key = kind_key(&p.kind, &p.position);
         if n > 0 {
             key.push(p.mass.to_bits());
+        }
+        let store = (store_at == Some(pi)).then(|| g.symbol("store_m"));
+        if store.is_some() {
+            key.push(u64::MAX - 1);
         }
         if let Some(e) = &ext {
             key.push(u64::MAX);
@@ -409,7 +435,7 @@ pub fn compile(system: &System) -> ModelIr {
                 &mut g,
                 &p.kind,
                 &p.position,
-                p.mass,
+                (p.mass, store),
                 ext,
                 &gravity,
                 dim,
@@ -454,6 +480,11 @@ pub fn compile(system: &System) -> ModelIr {
             first_point: d.first_point,
             exit_element: d.exit_element,
             exit_event,
+            exit_dof: d.exit_dof,
+            store: d.exit_dof.map(|_| {
+                let l = d.element_length;
+                [d.node_mass / l, d.total_length, l]
+            }),
         }
     });
     let mut ir = model_ir(system, g, (elements, event_elements), points, None);
@@ -466,14 +497,21 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     let t = &system.tethers[d.tether];
     let qa = symbols(g, "qa", dim);
     let l1 = g.symbol("exit_l");
-    let e = &system.points[d.exit].position;
+    // E: an anchor's position, or a node's coordinates `qe*`.
+    let (fixed_e, qe) = match d.exit_dof {
+        None => (Some(system.points[d.exit].position.clone()), Vec::new()),
+        Some(_) => (None, symbols(g, "qe", dim)),
+    };
+    let e: Vec<ExprId> = match &fixed_e {
+        Some(x) => x.iter().map(|&c| g.constant(c)).collect(),
+        None => qe.clone(),
+    };
     // δ: a nanometre per metre of element; D² = d² + δ² moves a length of
     // d by δ²/2d, below rounding once d ≫ δ.
     let delta = 1e-9 * d.element_length;
     let mut sq = Vec::new();
     for i in 0..dim {
-        let ei = g.constant(e[i]);
-        let di = g.sub(ei, qa[i]);
+        let di = g.sub(e[i], qa[i]);
         sq.push(g.powi(di, 2));
     }
     sq.push(g.constant(delta * delta));
@@ -505,25 +543,27 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     let u = g.mul(half_ea, s2);
     let energy = g.div(u, l_eff);
     let strain = g.div(ext, l_eff);
-    let force: Vec<ExprId> = qa
+    let local: Vec<ExprId> = qa.iter().chain(&qe).copied().collect();
+    let force: Vec<ExprId> = local
         .iter()
         .map(|&qj| {
             let dv = g.diff(energy, qj);
             g.neg(dv)
         })
         .collect();
-    let jac = jacobian(g, &force, &qa, true);
+    let jac = jacobian(g, &force, &local, true);
     let energy_rate = g.diff(energy, l1);
     let eval_force = factor_outputs(g, &force);
     let eval_jacobian = factor_outputs(g, &jac);
     let mut coords = qa.clone();
     coords.push(l1);
+    coords.extend(&qe);
     ExitKernel {
         law: t.law,
         ea: t.ea,
         softening: d.exit_softening,
         regularisation: delta,
-        exit_position: e.clone(),
+        exit_position: fixed_e,
         coords,
         rest_length: l1,
         energy,
@@ -677,11 +717,23 @@ fn point_kernel(
     g: &mut Graph,
     kind: &PointKind,
     position: &[f64],
-    mass: f64,
+    (mass, store): (f64, Option<ExprId>),
     external_force: Option<Vec<f64>>,
     gravity: &Field,
     dim: usize,
 ) -> PointKernel {
+    // The mass: a constant, or `mass + store_m` for a deployer's node.
+    let m_expr = |g: &mut Graph, scale: f64| {
+        let c = g.constant(scale * mass);
+        match store {
+            None => c,
+            Some(s) => {
+                let k = g.constant(scale);
+                let ks = g.mul(k, s);
+                g.add(c, ks)
+            }
+        }
+    };
     let n = kind.n_dof(dim);
     let q = symbols(g, "q", n);
     let v = symbols(g, "v", n);
@@ -706,18 +758,18 @@ fn point_kernel(
         (Graph::ZERO, Graph::ZERO, Graph::ZERO)
     } else {
         let sq = g.dot(&xdot, &xdot);
-        let hm = g.constant(0.5 * mass);
+        let hm = m_expr(g, 0.5);
         let t = g.mul(hm, sq);
         let vg = match gravity {
             Field::Uniform(gv) => {
-                let gm: Vec<ExprId> = gv.iter().map(|&gi| g.constant(-mass * gi)).collect();
+                let gm: Vec<ExprId> = gv.iter().map(|&gi| m_expr(g, -gi)).collect();
                 g.dot(&gm, &x)
             }
             // −μ m/|x|: the exact central field of a point mass at the origin.
             Field::Central { mu } => {
                 let r2 = g.dot(&x, &x);
                 let r = g.sqrt(r2);
-                let k = g.constant(-mu * mass);
+                let k = m_expr(g, -mu);
                 g.div(k, r)
             }
         };
@@ -745,6 +797,14 @@ fn point_kernel(
     // state-dependent block would need a symbolic (or runtime) solve here.
     let acceleration = if n == 0 {
         Vec::new()
+    } else if store.is_some() {
+        // A free node carrying a store: the block is `(m + store_m) I`.
+        assert!(
+            matches!(kind, PointKind::Free),
+            "a deployer's node is free (validated)"
+        );
+        let m = m_expr(g, 1.0);
+        fin.iter().map(|&f| g.div(f, m)).collect()
     } else {
         let m: Vec<f64> = mass_matrix
             .iter()

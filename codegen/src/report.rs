@@ -42,12 +42,17 @@ pub fn latex_symbol(name: &str) -> String {
     if name == "exit_l" {
         return "l_1".into();
     }
+    // The store's mass at a deployer's node.
+    if name == "store_m" {
+        return "m_{\\mathrm{store}}".into();
+    }
     let digits = name.trim_start_matches(|c: char| c.is_ascii_alphabetic());
     let prefix = &name[..name.len() - digits.len()];
     let i = digits.parse::<usize>().map(|i| i + 1).unwrap_or(0);
     match prefix {
         "qa" => format!("q_{{a,{i}}}"),
         "qb" => format!("q_{{b,{i}}}"),
+        "qe" => format!("q_{{E,{i}}}"),
         "q" => format!("q_{{{i}}}"),
         "v" => format!("\\dot q_{{{i}}}"),
         "f" => format!("F_{{{i}}}"),
@@ -378,9 +383,15 @@ fn exit_section(ir: &ModelIr, system: &System) -> Option<KindSection> {
             rhs: p.latex(k.energy_rate),
         },
     ];
+    let dim = ir.dimensions;
     for (i, f) in k.force.iter().enumerate() {
+        let q = if i < dim {
+            format!("qa{i}")
+        } else {
+            format!("qe{}", i - dim)
+        };
         eqs.push(Eq {
-            lhs: format!("F_{{{}}}", latex_symbol(&format!("qa{i}"))),
+            lhs: format!("F_{{{}}}", latex_symbol(&q)),
             rhs: p.latex(*f),
         });
     }

@@ -2092,6 +2092,9 @@ fn expand(p: Parts) -> Option<System> {
         }
     }
     for d in &mut deployers {
+        // A deployer at a node (a spacecraft as a point mass): E moves.
+        let e = &points[d.exit];
+        d.exit_dof = (e.kind.n_dof(dim) > 0).then_some(e.dof_offset);
         d.first_dof = n_dof;
         for k in 0..d.capacity {
             points[d.first_point + k].dof_offset = n_dof + k * dim;

@@ -10,8 +10,11 @@
 pub struct Deployer {
     /// Index into [`crate::System::tethers`].
     pub tether: usize,
-    /// Point index of the exit point `E` (an anchor).
+    /// Point index of the exit point `E`: an anchor, or a free node (a
+    /// spacecraft as a point mass, whose mass then includes the store).
     pub exit: usize,
+    /// Dof offset of `E` when it is a node (`None` at an anchor).
+    pub exit_dof: Option<usize>,
     /// Point index of the tether's far end `F`.
     pub far: usize,
     /// Nominal element length `l` (m): a node is born every `l` of payout.
@@ -19,6 +22,8 @@ pub struct Deployer {
     /// `l_s`: the exit element's stiffness is `EA/p(l₁)`, `p` the cubic
     /// from `p(0) = l_s` to `p(l) = l` (`docs/deployment.md`).
     pub exit_softening: f64,
+    /// `c` (N·s/m) of the exit element's dashpot `c (Ḋ − l̇₁)`.
+    pub exit_damping: f64,
     /// Unstretched length deployed at `t = 0` (m).
     pub initial_length: f64,
     /// The tether's whole unstretched length, deployed and stored (m).
@@ -43,6 +48,14 @@ pub struct Deployer {
 }
 
 impl Deployer {
+    /// The stored tether's mass with `n` material nodes deployed,
+    /// `μ (L_tot − (n + ½) l)`: the tether's mass not in nodes (the far end
+    /// holds `μ l/2`). It sits at `E`; validation keeps it `≥ 0`.
+    pub fn store_mass(&self, n: usize) -> f64 {
+        let mu = self.node_mass / self.element_length;
+        mu * (self.total_length - (n as f64 + 0.5) * self.element_length)
+    }
+
     /// Exit element rest length at `t = 0`: `s₀ − n₀ l`.
     pub fn initial_exit_length(&self) -> f64 {
         self.initial_length - self.initial_nodes as f64 * self.element_length

@@ -271,12 +271,14 @@ struct Tether {
     deployer: Option<Deployer>,
 }
 
-/// The exit of a deploying tether: at an anchor, paying out nodes of
+/// The exit of a deploying tether: at an anchor or a free node (a
+/// spacecraft as a point mass carrying the store), paying out nodes of
 /// `element_length` born at the exit.
 #[derive(JsonSchema)]
 #[schemars(deny_unknown_fields)]
 struct Deployer {
-    /// The end holding the deployer (an anchor); default "from".
+    /// The end holding the deployer (an anchor or a free node, whose mass is
+    /// then its own plus the stored tether's); default "from".
     at: Option<EndWord>,
     /// "kinematic": s(t) prescribed by `programme`.
     law: DeployerLawWord,
@@ -290,8 +292,13 @@ struct Deployer {
     /// l_s (m): the exit element's stiffness is EA/p(l₁), p(0) = l_s; > 0,
     /// at most 2/3 of element_length; default element_length/4.
     exit_softening: Option<f64>,
+    /// c (N·s/m): a dashpot c·(Ḋ − l̇₁) on the exit element, its loss in the
+    /// deployer's work; >= 0, default √(EA·μ) (the tether's impedance: waves
+    /// arriving at the exit are absorbed, a newborn node settles).
+    #[schemars(range(min = 0))]
+    exit_damping: Option<f64>,
     /// Pieces one after another from t = 0, then a hold; s(t) must stay
-    /// within (0, rest_length] until t_end.
+    /// within (0, rest_length − element_length/2] until t_end.
     #[schemars(length(min = 1))]
     programme: Vec<PieceSpec>,
 }

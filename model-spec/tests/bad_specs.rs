@@ -1369,8 +1369,8 @@ programme = [{ rate = 1.0, until = 5.0 }, { rate = 2.0, until = 4.0 }, { table =
 t_end = 10.0
 "#,
         errors: &[
+            "deployer-many.toml:11:1: tether.cable.deployer: the far end of a deploying tether (the end without the deployer) must be a free node, such as a load or an end mass: it is an anchor or a constrained node",
             "deployer-many.toml:15:1: tether.cable.elements: unused: a deploying tether's elements follow from deployer.element_length and the deployed length",
-            "deployer-many.toml:20:6: tether.cable.deployer.at: a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
             "deployer-many.toml:21:7: tether.cable.deployer.law: the brake law is planned (docs/deployment.md) but not built yet: expected \"kinematic\"",
             "deployer-many.toml:24:18: tether.cable.deployer.exit_softening: expected at most 2/3 of element_length = 0.5 m (the softened stiffness EA/p(l₁) must grow monotonically to EA/l), found 0.8",
             "deployer-many.toml:25:65: tether.cable.deployer.programme[1].until: expected a time after the piece's start, t = 5 s, found 4",
@@ -1404,7 +1404,7 @@ programme = [{ rate = 1.0, until = 5.0 }, { exponential = 0.5, until = 8.0 }, { 
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-greedy.toml:22:13: tether.cable.deployer.programme: the programme asks for s = 31.371823492366453 m at t = 8 s, more tether than is stored: the tether's rest_length (deployed and stored) is 10 m",
+            "deployer-greedy.toml:22:13: tether.cable.deployer.programme: the programme asks for s = 31.371823492366453 m at t = 8 s, more tether than is stored: the tether's rest_length (deployed and stored) is 10 m, of which at most 9.75 m can be deployed (each node carries an element_length of tether centred on it, so the last half element stays in the store)",
         ],
     },
     Case {
@@ -1419,10 +1419,15 @@ position = [0.0, 0.0]
 name = "load"
 mass = 5.0
 position = [0.0, -2.0]
+constraint = { line = [0.0, 1.0] }
+[[node]]
+name = "tip"
+mass = 1.0
+position = [0.0, -4.0]
 [[tether]]
 name = "cable"
 from = "load"
-to = "pin"
+to = "tip"
 rest_length = 10.0
 axial_stiffness = 1e5
 mass_per_length = 0.1
@@ -1435,8 +1440,8 @@ programme = [{ rate = -1.0, until = 3.0 }, { rate = 1.0, exponential = 0.1, unti
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-at-node.toml:18:1: tether.cable.deployer.at: a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
-            "deployer-at-node.toml:22:44: tether.cable.deployer.programme[1]: expected exactly one of `rate` (m/s), `exponential` (1/s: ṡ = c·s) or `table` ([[t, s], …]), found rate and exponential",
+            "deployer-at-node.toml:23:1: tether.cable.deployer.at: a deployer must be at an anchor or at a free node (a spacecraft as a point mass), and this end of the tether is a constrained node: expected `at` to name an anchor's or a free node's end (\"from\" or \"to\")",
+            "deployer-at-node.toml:27:44: tether.cable.deployer.programme[1]: expected exactly one of `rate` (m/s), `exponential` (1/s: ṡ = c·s) or `table` ([[t, s], …]), found rate and exponential",
         ],
     },
     Case {

@@ -77,11 +77,17 @@ pub struct DeployEvent {
     /// anchor `½ m u² + m φ(E)` (the node's kinetic and potential energy
     /// entering), for a capture the node's leaving, less the exit element's.
     pub energy: f64,
-    /// Linear momentum the deployer (the anchor) received.
+    /// Linear momentum the deployer received: from outside the system
+    /// for an anchor, from the node (internal, the total unchanged) for a
+    /// deployer at a node.
     pub momentum: [f64; 3],
     /// Angular momentum about the origin the deployer received: the
     /// impulse's moment at `E` for a birth, the captured node's for a
-    /// capture (taken where the node is).
+    /// capture at an anchor (taken where the node is). A deployer at a
+    /// node is a point mass: a capture merges the node into it at their
+    /// centre of mass, and the pair's relative angular momentum
+    /// `m_red (r_n − r_E) × (v_n − v_E)` (a spin a point cannot hold) is
+    /// what it receives and the system loses.
     pub angular_momentum: [f64; 3],
 }
 
@@ -207,9 +213,29 @@ impl<'s> DeployDriver<'s> {
         g[1] = l1;
     }
 
-    /// The exit point `E` (an anchor: fixed).
-    fn exit_position(&self) -> &[f64] {
-        &self.system.points[self.deployer.exit].position
+    /// The exit point `E`: an anchor's position, or the deployer node's.
+    pub fn exit_position(&self, q: &[f64]) -> Vec<f64> {
+        let dim = self.system.dimensions;
+        match self.deployer.exit_dof {
+            Some(e) => q[e..e + dim].to_vec(),
+            None => self.system.points[self.deployer.exit].position.clone(),
+        }
+    }
+
+    /// `E`'s velocity (zero at an anchor).
+    fn exit_velocity(&self, v: &[f64]) -> Vec<f64> {
+        let dim = self.system.dimensions;
+        match self.deployer.exit_dof {
+            Some(e) => v[e..e + dim].to_vec(),
+            None => vec![0.0; dim],
+        }
+    }
+
+    /// The deployer node's mass (its own and the store's) with `n` nodes
+    /// deployed; `None` at an anchor.
+    pub fn deployer_mass(&self, n: usize) -> Option<f64> {
+        self.deployer.exit_dof?;
+        Some(self.system.points[self.deployer.exit].mass + self.deployer.store_mass(n))
     }
 
     /// Position of the exit element's node (node `n`, or the far end).
@@ -224,6 +250,56 @@ impl<'s> DeployDriver<'s> {
             PointKind::Free => q[far.dof_offset..far.dof_offset + dim].to_vec(),
             _ => far.position.clone(),
         }
+    }
+
+    /// The exit element's dashpot `−c (Ḋ − l̇₁) τ` on its node (and `+` on
+    /// `E` for a deployer at a node), added to the accelerations `acc`
+    /// (point masses: the blocks are diagonal). Returns its power on the
+    /// system, `−c (Ḋ − l̇₁) Ḋ`, which the ledger integrates with the
+    /// deployer's work. A slack tension-only exit element has none.
+    pub fn exit_damper(
+        &self,
+        q: &[f64],
+        v: &[f64],
+        l1_rate: f64,
+        exit: &crate::model::ExitState,
+        acc: &mut [f64],
+    ) -> f64 {
+        let c = self.deployer.exit_damping;
+        let taut = exit.length > exit.rest_length
+            || self.system.tethers[self.deployer.tether].law == tros_spec::Law::Bilateral;
+        if c == 0.0 || !taut {
+            return 0.0;
+        }
+        let dim = self.system.dimensions;
+        let n = exit.node;
+        let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
+        // The node's dof and mass: the newest material node, or the far end.
+        let (a, m) = if n > 0 {
+            (
+                self.deployer.first_dof + (n - 1) * dim,
+                self.deployer.node_mass,
+            )
+        } else {
+            let far = &self.system.points[self.deployer.far];
+            (far.dof_offset, far.mass)
+        };
+        // D is regularised (never 0): τ = (x_n − x_E)/D.
+        let d_len = exit.length;
+        let rate: f64 = (0..dim)
+            .map(|i| (q[a + i] - e[i]) * (v[a + i] - ve[i]))
+            .sum::<f64>()
+            / d_len;
+        let k = -c * (rate - l1_rate) / d_len;
+        for i in 0..dim {
+            acc[a + i] += k * (q[a + i] - e[i]) / m;
+        }
+        if let (Some(ed), Some(big)) = (self.deployer.exit_dof, self.deployer_mass(n)) {
+            for i in 0..dim {
+                acc[ed + i] -= k * (q[a + i] - e[i]) / big;
+            }
+        }
+        k * rate * d_len
     }
 
     /// The figures of the state `y` at `t` for the outputs.
@@ -262,7 +338,7 @@ impl<'s> DeployDriver<'s> {
         if n + 1 > self.deployer.capacity {
             return Err(DeployStop::Exhausted { node: n + 1 });
         }
-        let e = self.exit_position().to_vec();
+        let e = self.exit_position(q);
         let a = self.exit_node_position(q, n);
         let d: Vec<f64> = (0..dim).map(|i| a[i] - e[i]).collect();
         let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -281,16 +357,29 @@ impl<'s> DeployDriver<'s> {
         out.extend_from_slice(&e);
         out.push(q[nq - 2] - self.deployer.element_length);
         out.push(q[nq - 1]);
+        // The node leaves E at u τ relative to the deployer: the impulse
+        // pair J = u τ/(1/m + 1/M) at E, M the deployer's mass after the
+        // birth (an anchor's infinite: J = m u τ).
+        let m = self.deployer.node_mass;
+        let ve = self.exit_velocity(v);
+        let (to_node, to_deployer) = match self.deployer_mass(n + 1) {
+            Some(big) => (big / (m + big), m / (m + big)),
+            None => (1.0, 0.0),
+        };
+        let start = out.len();
         out.extend_from_slice(v);
-        // The anchor is at rest: the node leaves at u τ.
-        out.extend(tau.iter().map(|x| u * x));
+        if let Some(ed) = self.deployer.exit_dof {
+            for i in 0..dim {
+                out[start + ed + i] -= to_deployer * u * tau[i];
+            }
+        }
+        out.extend((0..dim).map(|i| ve[i] + to_node * u * tau[i]));
         let (q2, v2) = out.split_at(nq + dim);
         let after = model.energy(q2, v2).total();
         st.event_energy += after - before;
         st.births += 1;
-        // The anchor pushes the node out: it receives −m u τ at E.
-        let m = self.deployer.node_mass;
-        let push: Vec<f64> = tau.iter().map(|x| -m * u * x).collect();
+        // The deployer pushes the node out: it receives −J at E.
+        let push: Vec<f64> = tau.iter().map(|x| -m * to_node * u * x).collect();
         st.events.push(DeployEvent {
             t,
             node: n + 1,
@@ -326,19 +415,36 @@ impl<'s> DeployDriver<'s> {
         out.push(q[nq - 2] + self.deployer.element_length);
         out.push(q[nq - 1]);
         out.extend_from_slice(&v[..nv - dim]);
+        let m = self.deployer.node_mass;
+        let (r, vn) = (&q[cut..cut + dim], &v[cut..cut + dim]);
+        let (momentum, angular_momentum) = match (self.deployer.exit_dof, self.deployer_mass(n)) {
+            // A point-mass deployer takes the node in at their centre of
+            // mass, so linear momentum and the centre of mass are kept.
+            (Some(ed), Some(big)) => {
+                let (re, ve) = (self.exit_position(q), self.exit_velocity(v));
+                let w = m / (m + big);
+                let (dr, dv): (Vec<f64>, Vec<f64>) =
+                    (0..dim).map(|i| (r[i] - re[i], vn[i] - ve[i])).unzip();
+                for i in 0..dim {
+                    out[ed + i] = re[i] + w * dr[i];
+                    out[nq - dim + ed + i] = ve[i] + w * dv[i];
+                }
+                let gain: Vec<f64> = dv.iter().map(|x| big * w * x).collect();
+                (vec3(&gain, 1.0), moment(big * w, &dr, &dv))
+            }
+            _ => (vec3(vn, m), moment(m, r, vn)),
+        };
         let (q2, v2) = out.split_at(nq - dim);
         let after = model.energy(q2, v2).total();
         st.event_energy += after - before;
         st.captures += 1;
-        let m = self.deployer.node_mass;
-        let (r, vn) = (&q[cut..cut + dim], &v[cut..cut + dim]);
         st.events.push(DeployEvent {
             t,
             node: n,
             birth: false,
             energy: after - before,
-            momentum: vec3(vn, m),
-            angular_momentum: moment(m, r, vn),
+            momentum,
+            angular_momentum,
         });
         Ok(out)
     }

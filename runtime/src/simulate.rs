@@ -493,8 +493,9 @@ impl OdeSystem for Dynamics<'_> {
         if let Some(d) = &self.deploy {
             let u = d.driver.rate(d.piece, t);
             let exit = self.model.exit_state(q).unwrap_or_default();
+            let damper = d.driver.exit_damper(q, v, u, &exit, dv);
             dq[self.nq - 2] = u;
-            dq[self.nq - 1] = exit.energy_rate * u;
+            dq[self.nq - 1] = exit.energy_rate * u + damper;
         }
     }
     fn n_events(&self) -> usize {
@@ -822,10 +823,11 @@ impl Driver<'_> {
         if let (Some(d), Some(x)) = (self.deployer, s.deployment) {
             // Material not yet born is in the store, at the exit.
             let dep = d.deployer;
-            let e = &self.system.points[dep.exit].position;
+            let (ep, ev) = (dep.exit * dims, (dep.exit + 1) * dims);
+            let (e, ve) = (s.positions[ep..ev].to_vec(), s.velocities[ep..ev].to_vec());
             for p in dep.first_point + x.nodes..dep.first_point + dep.capacity {
-                s.positions[p * dims..(p + 1) * dims].copy_from_slice(e);
-                s.velocities[p * dims..(p + 1) * dims].fill(0.0);
+                s.positions[p * dims..(p + 1) * dims].copy_from_slice(&e);
+                s.velocities[p * dims..(p + 1) * dims].copy_from_slice(&ve);
             }
             for e in dep.first_element + x.nodes..dep.first_element + dep.capacity {
                 s.elements[e] = ElementState::default();

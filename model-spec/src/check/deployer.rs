@@ -15,6 +15,7 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "element_length",
     "initial_length",
     "exit_softening",
+    "exit_damping",
     "programme",
 ];
 const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
@@ -31,6 +32,8 @@ pub(super) struct DeployerSpec {
     pub element_length: Option<f64>,
     pub initial_length: Option<f64>,
     pub exit_softening: Option<f64>,
+    /// `None`: the default `√(EA μ)`, known once the tether is.
+    pub exit_damping: Option<f64>,
     pub programme: Option<Vec<Piece>>,
     /// Spans for errors found later.
     pub head: Range<usize>,
@@ -89,6 +92,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             exit_softening = None;
         }
     }
+    let exit_damping = ctx.number(&t, "exit_damping", false, Bound::NonNegative);
     let programme_span = t.get("programme").map_or(head.clone(), |i| i.span.clone());
     let programme = match t.get("programme") {
         Some(p) => pieces(ctx, p, &t.field("programme"), initial_length),
@@ -106,6 +110,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         element_length,
         initial_length,
         exit_softening: exit_softening.or(element_length.map(|l| l / 4.0)),
+        exit_damping,
         programme,
         head,
         at_span,
@@ -363,11 +368,14 @@ impl DeployerSpec {
         {
             let p = Programme::new(s0, pieces.clone());
             let ((t_lo, lo), (t_hi, hi)) = p.extremes(t_end);
-            if hi > total * (1.0 + 1e-12) {
+            // A node born at s = k·l carries [k l − l/2, k l + l/2] of the
+            // tether, so the last half element never leaves the store.
+            let most = total - self.element_length.unwrap_or(0.0) / 2.0;
+            if hi > most * (1.0 + 1e-12) {
                 ctx.error(
                     self.programme_span.clone(),
                     &format!("{}.programme", self.path),
-                    format!("the programme asks for s = {hi} m at t = {t_hi} s, more tether than is stored: the tether's rest_length (deployed and stored) is {total} m"),
+                    format!("the programme asks for s = {hi} m at t = {t_hi} s, more tether than is stored: the tether's rest_length (deployed and stored) is {total} m, of which at most {most} m can be deployed (each node carries an element_length of tether centred on it, so the last half element stays in the store)"),
                 );
                 ok = false;
             }
@@ -428,12 +436,15 @@ pub(super) fn deployer_checks(
             End::From => t.from,
             End::To => t.to,
         };
+        // At an anchor, or at a free node: a spacecraft as a point mass
+        // carrying the store (a node on a line or plane would need the
+        // store's mass in a constrained block: not built).
         if let Some(p) = exit {
-            if (n_anchors..n_points).contains(&p) {
+            if (n_anchors..n_points).contains(&p) && !free_node(p) {
                 ctx.error(
                     d.at_span.clone(),
                     &field("at"),
-                    "a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
+                    "a deployer must be at an anchor or at a free node (a spacecraft as a point mass), and this end of the tether is a constrained node: expected `at` to name an anchor's or a free node's end (\"from\" or \"to\")",
                 );
             }
         }
@@ -444,7 +455,7 @@ pub(super) fn deployer_checks(
         // The exit element's far end is a node's coordinates while no node
         // is deployed.
         if let Some(p) = far {
-            if !free_node(p) && exit.is_some_and(|e| !(n_anchors..n_points).contains(&e)) {
+            if !free_node(p) {
                 ctx.error(
                     t.head.clone(),
                     &d.path,
@@ -543,9 +554,13 @@ pub(super) fn expand(
     let deployer = Deployer {
         tether: ti,
         exit,
+        exit_dof: None,
         far,
         element_length: l,
         exit_softening: d.exit_softening?,
+        // The tether's impedance √(EA μ): a dashpot that absorbs the waves
+        // reaching the exit (docs/deployment.md, "Birth transient").
+        exit_damping: d.exit_damping.unwrap_or((ea * mu).sqrt()),
         initial_length: s0,
         total_length: total,
         exit_kind: ExitKind::Spool,
