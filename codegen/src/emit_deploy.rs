@@ -22,28 +22,86 @@ pub(crate) struct ExitCode {
 }
 
 /// `qa<i>` → `q[a + i]`, `qe<i>` → `q[e + i]` (a deployer at a node),
-/// `exit_l` → the exit rest length slot.
+/// `qb<i>` → `q[b + i]` (the newest element's node `n`), `exit_l` → the
+/// exit rest length slot.
 fn exit_load(name: &str) -> TokenStream {
     if name == "exit_l" {
         return quote!(q[q.len() - 2]);
     }
     let i: usize = name[2..].parse().expect("symbol index");
-    let base = if name.starts_with("qe") {
-        quote!(e)
-    } else {
-        quote!(a)
+    let base = match &name[..2] {
+        "qe" => quote!(e),
+        "qb" => quote!(b),
+        _ => quote!(a),
     };
     let ix = crate::emit::index(base, i);
     quote!(q[#ix])
 }
 
-/// Global dof of the exit kernel's local coordinate `i`: the node's
-/// (`a`), then `E`'s (`e`).
-fn exit_dof(i: usize, dim: usize) -> TokenStream {
+/// Global dof of local coordinate `i` of a kernel over `[a, second]`.
+fn local_dof(i: usize, dim: usize, second: &TokenStream) -> TokenStream {
     if i < dim {
         crate::emit::index(quote!(a), i)
     } else {
-        crate::emit::index(quote!(e), i - dim)
+        crate::emit::index(second.clone(), i - dim)
+    }
+}
+
+/// One of the two deployment kernels as emitted: where its ends are and
+/// under which condition it exists.
+struct Placed<'k> {
+    k: &'k crate::lower::ExitKernel,
+    /// `let a = …; let e/b = …;`
+    ends: TokenStream,
+    /// The second end's dof variable (`e` or `b`), if it has one.
+    second: TokenStream,
+    /// `if` condition for the kernel to exist (`nd > 0` for the newest).
+    guard: Option<TokenStream>,
+}
+
+impl Placed<'_> {
+    fn block(&self, g: &crate::ir::Graph, outs: &[crate::lower::ExitOutput]) -> TokenStream {
+        if outs.is_empty() {
+            return TokenStream::new();
+        }
+        let ids: Vec<_> = outs.iter().map(|o| o.0).collect();
+        let body = Body::new(g, &ids, &exit_load);
+        let stmts = &body.stmts;
+        let stores = outs.iter().map(|(id, store)| store(body.expr(*id)));
+        let ends = &self.ends;
+        let code = quote!({ #ends #(#stmts)* #(#stores)* });
+        match &self.guard {
+            Some(c) => quote!(if #c #code),
+            None => code,
+        }
+    }
+
+    fn forces(&self, g: &crate::ir::Graph, dim: usize) -> TokenStream {
+        let outs: Vec<_> = (0..self.k.n_local())
+            .filter(|&i| self.k.eval_force[i] != crate::ir::Graph::ZERO)
+            .map(|i| {
+                let ix = local_dof(i, dim, &self.second);
+                accumulate(g, self.k.eval_force[i], quote!(f[#ix]))
+            })
+            .collect();
+        self.block(g, &outs)
+    }
+
+    fn jacobian(&self, g: &crate::ir::Graph, dim: usize) -> TokenStream {
+        let n = self.k.n_local();
+        let outs: Vec<_> = (0..n * n)
+            .filter(|&e| self.k.eval_jacobian[e] != crate::ir::Graph::ZERO)
+            .map(|e| {
+                let (r, c) = (
+                    local_dof(e / n, dim, &self.second),
+                    local_dof(e % n, dim, &self.second),
+                );
+                let st: crate::emit::Store =
+                    crate::emit::store(move |x| quote!(jac.push(#r, #c, #x);));
+                (self.k.eval_jacobian[e], st)
+            })
+            .collect();
+        self.block(g, &outs)
     }
 }
 
@@ -52,7 +110,6 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         return ExitCode::default();
     };
     let g = &ir.graph;
-    let k = &d.exit;
     let dim = ir.dimensions;
     let (first, far, dl) = (usize_lit(d.first_dof), usize_lit(d.far_dof), usize_lit(dim));
     // The exit element's node: the newest material node, or the far end;
@@ -61,38 +118,43 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         let e = usize_lit(e);
         quote!(let e = #e;)
     });
-    let a = quote!(let a = if nd > 0 { #first + (nd - 1) * #dl } else { #far }; #e_dof);
-    let n = k.n_local();
-    let block = |outs: &[crate::lower::ExitOutput]| -> TokenStream {
-        let ids: Vec<_> = outs.iter().map(|o| o.0).collect();
-        let body = Body::new(g, &ids, &exit_load);
-        let stmts = &body.stmts;
-        let stores = outs.iter().map(|(id, store)| store(body.expr(*id)));
-        quote!({ #a #(#stmts)* #(#stores)* })
+    let exit = Placed {
+        k: &d.exit,
+        ends: quote!(let a = if nd > 0 { #first + (nd - 1) * #dl } else { #far }; #e_dof),
+        second: quote!(e),
+        guard: None,
     };
-    let forces = block(
-        &(0..n)
-            .filter(|&i| k.eval_force[i] != crate::ir::Graph::ZERO)
-            .map(|i| {
-                let ix = exit_dof(i, dim);
-                accumulate(g, k.eval_force[i], quote!(f[#ix]))
-            })
-            .collect::<Vec<_>>(),
-    );
-    let jacobian = block(
-        &(0..n * n)
-            .filter(|&e| k.eval_jacobian[e] != crate::ir::Graph::ZERO)
-            .map(|e| {
-                let (r, c) = (exit_dof(e / n, dim), exit_dof(e % n, dim));
-                let st: crate::emit::Store =
-                    crate::emit::store(move |x| quote!(jac.push(#r, #c, #x);));
-                (k.eval_jacobian[e], st)
-            })
-            .collect::<Vec<_>>(),
-    );
-    let energy = block(&[(k.energy, crate::emit::store(|e| quote!(elastic += #e;)))]);
-    let element = usize_lit(d.exit_element);
-    let states = {
+    // The newest element: from node n − 1 (the far end for n = 1) to node n.
+    let newest = Placed {
+        k: &d.newest,
+        ends: quote! {
+            let a = if nd > 1 { #first + (nd - 2) * #dl } else { #far };
+            let b = #first + (nd - 1) * #dl;
+        },
+        second: quote!(b),
+        guard: Some(quote!(nd > 0)),
+    };
+    let both = [&exit, &newest];
+    let forces: TokenStream = both.iter().map(|p| p.forces(g, dim)).collect();
+    let jacobian: TokenStream = both.iter().map(|p| p.jacobian(g, dim)).collect();
+    let energy: TokenStream = both
+        .iter()
+        .map(|p| {
+            p.block(
+                g,
+                &[(p.k.energy, crate::emit::store(|e| quote!(elastic += #e;)))],
+            )
+        })
+        .collect();
+    let exit_element = usize_lit(d.exit_element);
+    let first_element = usize_lit(d.first_element);
+    let states: TokenStream = [
+        (&exit, quote!(#exit_element)),
+        (&newest, quote!(#first_element + nd - 1)),
+    ]
+    .into_iter()
+    .map(|(p, at)| {
+        let k = p.k;
         let body = Body::new(g, &[k.tension, k.length, k.strain], &exit_load);
         let stmts = &body.stmts;
         let (t, l, s) = (
@@ -100,19 +162,34 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
             body.expr(k.length),
             body.expr(k.strain),
         );
-        quote!({
-            #a #(#stmts)*
-            out[#element] = ::tros_runtime::ElementState { tension: #t, length: #l, strain: #s };
-        })
-    };
-    let events = match (k.event, d.exit_event) {
-        (Some(ev), Some(i)) => {
-            let i = usize_lit(i);
-            block(&[(ev, crate::emit::store(move |x| quote!(g[#i] = #x;)))])
+        let ends = &p.ends;
+        let code = quote!({
+            #ends #(#stmts)*
+            out[#at] = ::tros_runtime::ElementState { tension: #t, length: #l, strain: #s };
+        });
+        match &p.guard {
+            Some(c) => quote!(if #c #code),
+            None => code,
         }
-        _ => TokenStream::new(),
-    };
+    })
+    .collect();
+    let mut events = TokenStream::new();
+    if let (Some(ev), Some(i)) = (d.exit.event, d.exit_event) {
+        let i = usize_lit(i);
+        events.extend(exit.block(g, &[(ev, crate::emit::store(move |x| quote!(g[#i] = #x;)))]));
+    }
+    if let (Some(ev), Some(i)) = (d.newest.event, d.first_event) {
+        let i = usize_lit(i);
+        events.extend(newest.block(
+            g,
+            &[(
+                ev,
+                crate::emit::store(move |x| quote!(g[#i + nd - 1] = #x;)),
+            )],
+        ));
+    }
     let exit_state = {
+        let k = &d.exit;
         let ids = [k.tension, k.length, k.strain, k.energy_rate];
         let body = Body::new(g, &ids, &exit_load);
         let stmts = &body.stmts;
@@ -122,18 +199,32 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
             body.expr(k.strain),
             body.expr(k.energy_rate),
         );
+        // The newest element's compliance moves with l₁ too: its ∂U/∂l₁
+        // is part of the deployer's power.
+        let newest_rate = newest.block(
+            g,
+            &[(
+                d.newest.energy_rate,
+                crate::emit::store(|x| quote!(energy_rate += #x;)),
+            )],
+        );
+        let ends = &exit.ends;
         let base = usize_lit(d.first_dof + 2);
         quote! {
             fn exit_state(&self, q: &[f64]) -> Option<::tros_runtime::ExitState> {
                 let nd = (q.len() - #base) / #dl;
-                #a
-                #(#stmts)*
+                let (tension, length, strain, mut energy_rate) = {
+                    #ends
+                    #(#stmts)*
+                    (#t, #l, #s, #r)
+                };
+                #newest_rate
                 Some(::tros_runtime::ExitState {
-                    tension: #t,
-                    length: #l,
-                    strain: #s,
+                    tension,
+                    length,
+                    strain,
                     rest_length: q[q.len() - 2],
-                    energy_rate: #r,
+                    energy_rate,
                     node: nd,
                 })
             }

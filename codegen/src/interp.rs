@@ -137,39 +137,33 @@ struct Scratch {
     forces: Vec<f64>,
 }
 
-/// The exit element of a deploying tether: its tapes read the node's
-/// coordinates (locals `0 … dim−1`), `l₁` (local `dim`) and, at a node,
-/// `E`'s (locals `dim + 1 …`). Force and Jacobian run over `[node, E]`.
-struct ExitTapes {
+/// One of a deploying tether's two kernels (the exit element, the newest
+/// element): its tapes read the first end's coordinates (locals
+/// `0 … dim−1`), `l₁` (local `dim`) and the second end's (locals
+/// `dim + 1 …`: `E` at a node, node `n` for the newest). Force and
+/// Jacobian run over `[first, second]`.
+struct KernelTapes {
     force: KTape,
     jacobian: KTape,
     jacobian_at: Vec<(usize, usize)>,
     states: KTape,
     energy: KTape,
     event: Option<KTape>,
-    /// tension, length, strain, ∂U₁/∂l₁.
+    /// tension, length, strain, ∂U/∂l₁.
     exit_state: KTape,
-    first_dof: usize,
-    far_dof: usize,
-    exit_element: usize,
-    exit_event: Option<usize>,
-    exit_dof: Option<usize>,
-    /// `(μ, L_tot, l)` of the store at a deployer's node.
-    store: Option<[f64; 3]>,
 }
 
-impl ExitTapes {
-    fn new(g: &Graph, d: &DeployIr) -> Self {
-        let k = &d.exit;
+impl KernelTapes {
+    fn new(g: &Graph, k: &crate::lower::ExitKernel) -> Self {
         let syms: Vec<u32> = k.coords.iter().map(|&c| sym_number(g, c)).collect();
         let local_of = |s: u32| {
             syms.iter()
                 .position(|&x| x == s)
-                .expect("exit input is a coordinate or l1")
+                .expect("a deployment kernel's input is a coordinate or l1")
         };
         let jac = nonzero_block(&k.eval_jacobian, k.n_local());
         let jac_exprs: Vec<ExprId> = jac.iter().map(|e| e.2).collect();
-        ExitTapes {
+        KernelTapes {
             force: KTape::new(g, &k.eval_force, &local_of),
             jacobian: KTape::new(g, &jac_exprs, &local_of),
             jacobian_at: jac.iter().map(|e| (e.0, e.1)).collect(),
@@ -181,23 +175,79 @@ impl ExitTapes {
                 &[k.tension, k.length, k.strain, k.energy_rate],
                 &local_of,
             ),
+        }
+    }
+}
+
+/// Which deployment kernel.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Which {
+    Exit,
+    Newest,
+}
+
+/// A deploying tether's kernels and where their instances sit.
+struct DeployTapes {
+    exit: KernelTapes,
+    newest: KernelTapes,
+    first_dof: usize,
+    far_dof: usize,
+    exit_element: usize,
+    exit_event: Option<usize>,
+    exit_dof: Option<usize>,
+    first_element: usize,
+    first_event: Option<usize>,
+    /// `(μ, L_tot, l)` of the store at a deployer's node.
+    store: Option<[f64; 3]>,
+}
+
+impl DeployTapes {
+    fn new(g: &Graph, d: &DeployIr) -> Self {
+        DeployTapes {
+            exit: KernelTapes::new(g, &d.exit),
+            newest: KernelTapes::new(g, &d.newest),
             first_dof: d.first_dof,
             far_dof: d.far_dof,
             exit_element: d.exit_element,
             exit_event: d.exit_event,
             exit_dof: d.exit_dof,
+            first_element: d.first_element,
+            first_event: d.first_event,
             store: d.store,
         }
     }
 
-    /// Global dof of the force's (Jacobian's) local `i`, node at `a`.
-    #[inline]
-    fn dof(&self, i: usize, a: usize, dim: usize) -> usize {
-        if i < dim {
-            a + i
-        } else {
-            self.exit_dof.unwrap_or(0) + i - dim
+    fn tapes(&self, which: Which) -> &KernelTapes {
+        match which {
+            Which::Exit => &self.exit,
+            Which::Newest => &self.newest,
         }
+    }
+
+    /// The dofs of a kernel's two ends with `nd` nodes deployed (as
+    /// emitted), or `None` if it does not exist (the newest while `nd = 0`).
+    fn ends(&self, which: Which, nd: usize, dim: usize) -> Option<(usize, usize)> {
+        let node = |k: usize| self.first_dof + (k - 1) * dim;
+        match which {
+            Which::Exit => Some((
+                if nd > 0 { node(nd) } else { self.far_dof },
+                self.exit_dof.unwrap_or(0),
+            )),
+            Which::Newest if nd > 0 => {
+                Some((if nd > 1 { node(nd - 1) } else { self.far_dof }, node(nd)))
+            }
+            Which::Newest => None,
+        }
+    }
+}
+
+/// Global dof of local `i` of a deployment kernel with ends at `(a, b)`.
+#[inline]
+fn end_dof(i: usize, (a, b): (usize, usize), dim: usize) -> usize {
+    if i < dim {
+        a + i
+    } else {
+        b + i - dim
     }
 }
 
@@ -223,7 +273,7 @@ pub struct Interpreter {
     loads_cover_dofs: bool,
     elements: Vec<ElementTapes>,
     points: Vec<PointTapes>,
-    exit: Option<ExitTapes>,
+    deploy: Option<DeployTapes>,
     scratch: Mutex<Scratch>,
 }
 
@@ -318,7 +368,7 @@ impl Interpreter {
             loads_cover_dofs: ir.loads_cover_dofs(),
             elements,
             points,
-            exit: ir.deploy.as_ref().map(|d| ExitTapes::new(g, d)),
+            deploy: ir.deploy.as_ref().map(|d| DeployTapes::new(g, d)),
             scratch: Mutex::new(Scratch {
                 slots: Vec::new(),
                 forces: Vec::new(),
@@ -355,7 +405,7 @@ impl Interpreter {
     /// Deployed material nodes `n` read from the length of `q`
     /// (`[fixed dofs, nodes 1 … n, l₁, W]`); 0 without a deployer.
     fn deployed_nodes(&self, q: &[f64]) -> usize {
-        match &self.exit {
+        match &self.deploy {
             Some(x) => (q.len() - x.first_dof - 2) / self.dimensions,
             None => 0,
         }
@@ -363,7 +413,7 @@ impl Interpreter {
 
     /// The store's mass a deployer's node carries (as emitted).
     fn store_mass(&self, q: &[f64]) -> f64 {
-        match self.exit.as_ref().and_then(|x| x.store) {
+        match self.deploy.as_ref().and_then(|x| x.store) {
             Some([mu, total, l]) => mu * (total - (self.deployed_nodes(q) as f64 + 0.5) * l),
             None => 0.0,
         }
@@ -371,60 +421,69 @@ impl Interpreter {
 
     /// Length of `q`: [`Self::n_dof`] plus `l₁` and `W_dep` with a deployer.
     pub fn n_coords(&self) -> usize {
-        self.n_dof + if self.exit.is_some() { 2 } else { 0 }
+        self.n_dof + if self.deploy.is_some() { 2 } else { 0 }
     }
 
     /// Current dofs (the deployed nodes' included).
     fn dofs_now(&self, q: &[f64]) -> usize {
-        match &self.exit {
+        match &self.deploy {
             Some(x) => x.first_dof + self.deployed_nodes(q) * self.dimensions,
             None => self.n_dof,
         }
     }
 
-    /// Evaluate an exit tape at `q`; `sink(outputs, a)` with `a` the dof of
-    /// the exit element's node.
-    fn exit_eval(
+    /// Evaluate a deployment kernel's tape at `q`, then `sink(outputs,
+    /// ends, nd)`; nothing if the kernel does not exist.
+    fn deploy_eval(
         &self,
         slots: &mut Vec<f64>,
         q: &[f64],
-        pick: impl Fn(&ExitTapes) -> Option<&KTape>,
-        sink: impl FnOnce(&dyn Fn(usize) -> f64, usize),
+        which: Which,
+        pick: impl Fn(&KernelTapes) -> Option<&KTape>,
+        sink: impl FnOnce(&dyn Fn(usize) -> f64, (usize, usize), usize),
     ) {
-        let Some(x) = &self.exit else { return };
-        let Some(kt) = pick(x) else { return };
-        let nd = self.deployed_nodes(q);
-        let a = if nd > 0 {
-            x.first_dof + (nd - 1) * self.dimensions
-        } else {
-            x.far_dof
+        let Some(x) = &self.deploy else { return };
+        let Some(kt) = pick(x.tapes(which)) else {
+            return;
         };
         let dim = self.dimensions;
+        let nd = self.deployed_nodes(q);
+        let Some((a, b)) = x.ends(which, nd, dim) else {
+            return;
+        };
         let l1 = q[q.len() - 2];
-        let e = x.exit_dof.unwrap_or(0);
         kt.tape.eval_block(1, slots, |i, _| {
             let local = kt.locals[i];
             match local.cmp(&dim) {
                 std::cmp::Ordering::Less => q[a + local],
                 std::cmp::Ordering::Equal => l1,
-                std::cmp::Ordering::Greater => q[e + local - dim - 1],
+                std::cmp::Ordering::Greater => q[b + local - dim - 1],
             }
         });
         let s: &[f64] = slots;
-        sink(&|o| kt.tape.block_output(s, o, 0), a);
+        sink(&|o| kt.tape.block_output(s, o, 0), (a, b), nd);
     }
 
-    /// The exit element's `[tension, length, strain, ∂U₁/∂l₁]` and the
-    /// deployed node count, for a model with a deployer.
+    /// The exit element's `[tension, length, strain, ∂U/∂l₁]` (the rate
+    /// the exit's and the newest element's together) and the deployed node
+    /// count, for a model with a deployer.
     pub fn exit_state(&self, q: &[f64]) -> Option<([f64; 4], usize)> {
-        self.exit.as_ref()?;
+        self.deploy.as_ref()?;
         let mut out = [0.0; 4];
         self.with_scratch(|s| {
-            self.exit_eval(
+            self.deploy_eval(
                 &mut s.slots,
                 q,
+                Which::Exit,
                 |x| Some(&x.exit_state),
-                |o, _| out = [o(0), o(1), o(2), o(3)],
+                |o, _, _| out = [o(0), o(1), o(2), o(3)],
+            );
+            self.deploy_eval(
+                &mut s.slots,
+                q,
+                Which::Newest,
+                |x| Some(&x.exit_state),
+                |o, _, _| out[3] += o(3),
             );
         });
         Some((out, self.deployed_nodes(q)))
@@ -543,15 +602,19 @@ impl Interpreter {
                 },
             );
             let dim = self.dimensions;
-            if let Some(x) = &self.exit {
-                let n = x.force.tape.n_outputs();
-                self.exit_eval(
+            for which in [Which::Exit, Which::Newest] {
+                let n = self
+                    .deploy
+                    .as_ref()
+                    .map_or(0, |x| x.tapes(which).force.tape.n_outputs());
+                self.deploy_eval(
                     &mut s.slots,
                     q,
+                    which,
                     |x| Some(&x.force),
-                    |out, a| {
+                    |out, ends, _| {
                         for i in 0..n {
-                            f[x.dof(i, a, dim)] += out(i);
+                            f[end_dof(i, ends, dim)] += out(i);
                         }
                     },
                 );
@@ -610,18 +673,22 @@ impl Interpreter {
                     }
                 },
             );
-            if let Some(x) = &self.exit {
+            if let Some(x) = &self.deploy {
                 let dim = self.dimensions;
-                self.exit_eval(
-                    &mut s.slots,
-                    q,
-                    |x| Some(&x.jacobian),
-                    |out, a| {
-                        for (k, &(r, c)) in x.jacobian_at.iter().enumerate() {
-                            jac.push((x.dof(r, a, dim), x.dof(c, a, dim), out(k)));
-                        }
-                    },
-                );
+                for which in [Which::Exit, Which::Newest] {
+                    let at = &x.tapes(which).jacobian_at;
+                    self.deploy_eval(
+                        &mut s.slots,
+                        q,
+                        which,
+                        |x| Some(&x.jacobian),
+                        |out, ends, _| {
+                            for (k, &(r, c)) in at.iter().enumerate() {
+                                jac.push((end_dof(r, ends, dim), end_dof(c, ends, dim), out(k)));
+                            }
+                        },
+                    );
+                }
             }
             let src = Sources {
                 q,
@@ -677,12 +744,15 @@ impl Interpreter {
                 |t| Some(&t.energy),
                 |_, out, _| e[1] += out(0),
             );
-            self.exit_eval(
-                &mut s.slots,
-                q,
-                |x| Some(&x.energy),
-                |out, _| e[1] += out(0),
-            );
+            for which in [Which::Exit, Which::Newest] {
+                self.deploy_eval(
+                    &mut s.slots,
+                    q,
+                    which,
+                    |x| Some(&x.energy),
+                    |out, _, _| e[1] += out(0),
+                );
+            }
             let src = Sources {
                 q,
                 v,
@@ -715,12 +785,23 @@ impl Interpreter {
                     states[at.element] = [out(0), out(1), out(2)];
                 },
             );
-            let element = self.exit.as_ref().map_or(0, |x| x.exit_element);
-            self.exit_eval(
+            let (exit, first) = self
+                .deploy
+                .as_ref()
+                .map_or((0, 0), |x| (x.exit_element, x.first_element));
+            self.deploy_eval(
                 &mut s.slots,
                 q,
+                Which::Exit,
                 |x| Some(&x.states),
-                |out, _| states[element] = [out(0), out(1), out(2)],
+                |out, _, _| states[exit] = [out(0), out(1), out(2)],
+            );
+            self.deploy_eval(
+                &mut s.slots,
+                q,
+                Which::Newest,
+                |x| Some(&x.states),
+                |out, _, nd| states[first + nd - 1] = [out(0), out(1), out(2)],
             );
         });
         states
@@ -744,14 +825,29 @@ impl Interpreter {
                     }
                 }
             }
-            let ev = self.exit.as_ref().and_then(|x| x.exit_event);
-            self.exit_eval(
+            let (ev, first) = self
+                .deploy
+                .as_ref()
+                .map_or((None, None), |x| (x.exit_event, x.first_event));
+            self.deploy_eval(
                 &mut s.slots,
                 q,
+                Which::Exit,
                 |x| x.event.as_ref(),
-                |out, _| {
+                |out, _, _| {
                     if let Some(i) = ev {
                         g[i] = out(0);
+                    }
+                },
+            );
+            self.deploy_eval(
+                &mut s.slots,
+                q,
+                Which::Newest,
+                |x| x.event.as_ref(),
+                |out, _, nd| {
+                    if let Some(i) = first {
+                        g[i + nd - 1] = out(0);
                     }
                 },
             );

@@ -149,6 +149,17 @@ pub struct DeployIr {
     pub exit_event: Option<usize>,
     /// `E`'s dof for a deployer at a node.
     pub exit_dof: Option<usize>,
+    /// The newest nominal element `(n−1)–n` (`F–n` for `n = 1`): rest
+    /// length `l`, stiffness `EA/q(l₁)` with `q = l + l₁ − p(l₁)`, so that it
+    /// and the exit element together have the compliance of `l + l₁` of
+    /// tether (`docs/deployment.md`, "Births without a transient"). Its
+    /// coordinates are `[qa, exit_l, qb]` like the exit kernel's at a node.
+    pub newest: ExitKernel,
+    /// Element index of `F–1`; the newest is `first_element + n − 1`.
+    pub first_element: usize,
+    /// Event of element `F–1` (tension-only tethers); the newest's is
+    /// `first_event + n − 1`.
+    pub first_event: Option<usize>,
     /// `(μ, L_tot, l)` for a deployer at a node: its mass includes the
     /// store `μ (L_tot − (n + ½) l)`, the symbol `store_m` in its kernel.
     pub store: Option<[f64; 3]>,
@@ -472,8 +483,13 @@ pub fn compile(system: &System) -> ModelIr {
             event_elements.len() - 1
         });
         let far = &system.points[d.far];
+        let newest = newest_kernel(&mut g, system, d, dim);
+        let first_event = event_elements.iter().position(|&e| e == d.first_element);
         DeployIr {
             exit,
+            newest,
+            first_element: d.first_element,
+            first_event,
             first_dof: d.first_dof,
             far_dof: far.dof_offset,
             capacity: d.capacity,
@@ -520,15 +536,7 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     // l_eff = p(l₁): the cubic with p(0) = l_s, p'(0) = 0, p(l) = l,
     // p'(l) = 1 (docs/deployment.md): smooth in l₁, so the integrator meets
     // no kink, and the element's own length at a birth.
-    let (l, lsv) = (d.element_length, d.exit_softening);
-    let ls = g.constant(lsv);
-    let ca = g.constant((2.0 * l - 3.0 * lsv) / (l * l));
-    let cb = g.constant((2.0 * lsv - l) / (l * l * l));
-    let l1sq = g.powi(l1, 2);
-    let l1cu = g.powi(l1, 3);
-    let ta = g.mul(ca, l1sq);
-    let tb = g.mul(cb, l1cu);
-    let l_eff = g.sum(vec![ls, ta, tb]);
+    let l_eff = softening(g, d, l1);
     let ext = g.sub(length, l1);
     let stretch = match t.law {
         Law::Bilateral => ext,
@@ -566,6 +574,89 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
         exit_position: fixed_e,
         coords,
         rest_length: l1,
+        energy,
+        tension,
+        length,
+        strain,
+        event: (t.law == Law::TensionOnly).then_some(ext),
+        energy_rate,
+        force,
+        jacobian: jac,
+        eval_force,
+        eval_jacobian,
+    }
+}
+
+/// The softening cubic `p(l₁) = l_s + a l₁² + b l₁³` of the exit element.
+fn softening(g: &mut Graph, d: &tros_spec::Deployer, l1: ExprId) -> ExprId {
+    let (l, lsv) = (d.element_length, d.exit_softening);
+    let ls = g.constant(lsv);
+    let ca = g.constant((2.0 * l - 3.0 * lsv) / (l * l));
+    let cb = g.constant((2.0 * lsv - l) / (l * l * l));
+    let l1sq = g.powi(l1, 2);
+    let l1cu = g.powi(l1, 3);
+    let ta = g.mul(ca, l1sq);
+    let tb = g.mul(cb, l1cu);
+    g.sum(vec![ls, ta, tb])
+}
+
+/// The newest nominal element's kernel ([`DeployIr::newest`]): an
+/// ordinary element of rest length `l` whose compliance `q(l₁) = l + l₁ −
+/// p(l₁)` hands the exit element's softening back, from `l − l_s` just
+/// after a birth to `l` at the next.
+fn newest_kernel(
+    g: &mut Graph,
+    system: &System,
+    d: &tros_spec::Deployer,
+    dim: usize,
+) -> ExitKernel {
+    let t = &system.tethers[d.tether];
+    let qa = symbols(g, "qa", dim);
+    let qb = symbols(g, "qb", dim);
+    let l1 = g.symbol("exit_l");
+    let diff: Vec<ExprId> = qb.iter().zip(&qa).map(|(&b, &a)| g.sub(b, a)).collect();
+    let s = g.dot(&diff, &diff);
+    let length = g.sqrt(s);
+    let l = g.constant(d.element_length);
+    let p = softening(g, d, l1);
+    let lp = g.add(l, l1);
+    let compliance = g.sub(lp, p);
+    let ext = g.sub(length, l);
+    let stretch = match t.law {
+        Law::Bilateral => ext,
+        Law::TensionOnly => g.relu(ext),
+    };
+    let ea = g.constant(t.ea);
+    let strain_taut = g.div(stretch, compliance);
+    let tension = g.mul(ea, strain_taut);
+    let s2 = g.powi(stretch, 2);
+    let half_ea = g.constant(0.5 * t.ea);
+    let u = g.mul(half_ea, s2);
+    let energy = g.div(u, compliance);
+    let strain = g.div(ext, compliance);
+    let local: Vec<ExprId> = qa.iter().chain(&qb).copied().collect();
+    let force: Vec<ExprId> = local
+        .iter()
+        .map(|&qj| {
+            let dv = g.diff(energy, qj);
+            g.neg(dv)
+        })
+        .collect();
+    let jac = jacobian(g, &force, &local, true);
+    let energy_rate = g.diff(energy, l1);
+    let eval_force = factor_outputs(g, &force);
+    let eval_jacobian = factor_outputs(g, &jac);
+    let mut coords = qa.clone();
+    coords.push(l1);
+    coords.extend(&qb);
+    ExitKernel {
+        law: t.law,
+        ea: t.ea,
+        softening: d.exit_softening,
+        regularisation: 0.0,
+        exit_position: None,
+        coords,
+        rest_length: l,
         energy,
         tension,
         length,
@@ -635,13 +726,15 @@ fn lower_elements(
     let mut element_kinds: HashMap<Vec<u64>, usize> = HashMap::new();
     let mut event_elements = Vec::new();
     // A deploying tether's nominal elements exist while their b-end node
-    // does: element `F–1` once n ≥ 1, element `(k−1)–k` once n ≥ k.
+    // does: element `F–1` once n ≥ 1, element `(k−1)–k` once n ≥ k; the
+    // newest, `(n−1)–n`, is its own kernel ([`DeployIr::newest`]), so the
+    // runs hold `F–1` once n ≥ 2 and `(k−1)–k` once n ≥ k + 1.
     let dynamic = |ei: usize| -> Option<isize> {
         let d = system.deployers.first()?;
         if ei == d.first_element {
-            Some(0)
-        } else if (d.first_element + 1..d.first_element + d.capacity).contains(&ei) {
             Some(-1)
+        } else if (d.first_element + 1..d.first_element + d.capacity).contains(&ei) {
+            Some(-2)
         } else {
             None
         }

@@ -413,6 +413,55 @@ fn exit_section(ir: &ModelIr, system: &System) -> Option<KindSection> {
     })
 }
 
+/// The newest nominal element of a deploying tether: its compliance
+/// `q(l₁) = l + l₁ − p(l₁)` and `∂V/∂l₁`.
+fn newest_section(ir: &ModelIr, system: &System) -> Option<KindSection> {
+    let d = ir.deploy.as_ref()?;
+    let k = &d.newest;
+    let g = &ir.graph;
+    let mut p = LatexPrinter::new(g);
+    p.name(k.length, "L");
+    p.name(k.tension, "N");
+    let mut outputs = vec![k.length, k.tension, k.energy, k.strain, k.energy_rate];
+    outputs.extend(&k.force);
+    let defs = p.share(&outputs);
+    let mut eqs = vec![
+        Eq {
+            lhs: "V".into(),
+            rhs: p.latex(k.energy),
+        },
+        Eq {
+            lhs: "\\frac{\\partial V}{\\partial l_1}".into(),
+            rhs: p.latex(k.energy_rate),
+        },
+    ];
+    let dim = ir.dimensions;
+    for (i, f) in k.force.iter().enumerate() {
+        let q = if i < dim {
+            format!("qa{i}")
+        } else {
+            format!("qb{}", i - dim)
+        };
+        eqs.push(Eq {
+            lhs: format!("F_{{{}}}", latex_symbol(&q)),
+            rhs: p.latex(*f),
+        });
+    }
+    let tether = &system.tethers[system.elements[d.exit_element].tether];
+    Some(KindSection {
+        title: format!(
+            "newest element of `{}`, EF = {} N, l = {} m, compliance l + l₁ − p(l₁) (from l − l_s after a birth to l at the next)",
+            tether.name, k.ea, system.elements[d.first_element].rest_length
+        ),
+        instances: format!(
+            "1 element, `{}#n`, from node n − 1 (the far end for n = 1) to the newest node n, while n ≥ 1.",
+            tether.name
+        ),
+        definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
+        equations: eqs,
+    })
+}
+
 /// `T`, `V_g`, `V_P` (when there is one) and the generalized forces `Q_i`
 /// of a point or node kind.
 fn energies_and_forces(p: &LatexPrinter, energies: [ExprId; 3], force: &[ExprId]) -> Vec<Eq> {
@@ -636,6 +685,7 @@ pub fn equations_markdown(system: &System) -> String {
         elements: element_sections(&ir, system)
             .into_iter()
             .chain(exit_section(&ir, system))
+            .chain(newest_section(&ir, system))
             .collect(),
         points: match &ir.body {
             Some(_) => body_sections(&ir, system),

@@ -73,6 +73,8 @@ pub struct DeployEvent {
     pub node: usize,
     /// `true` for a birth, `false` for a capture.
     pub birth: bool,
+    /// The exit element's tension just before the event (N).
+    pub tension: f64,
     /// Change of the system's energy at the event (J): for a birth at an
     /// anchor `½ m u² + m φ(E)` (the node's kinetic and potential energy
     /// entering), for a capture the node's leaving, less the exit element's.
@@ -351,21 +353,39 @@ impl<'s> DeployDriver<'s> {
         };
         let u = self.rate(st.piece, t);
         let before = model.energy(q, v).total();
+        // The node is born where the new exit element, softened to l_s,
+        // carries the old one's tension N: D_b = N l_s/EA out along τ. The
+        // newest element, of compliance l − l_s now, then carries N too:
+        // no tension step at either, and the elastic energy is continuous
+        // (docs/deployment.md, "Births without a transient").
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
+        let ea = self.system.tethers[self.deployer.tether].ea;
+        // A compressed exit (a bilateral tether) cannot be matched: a node
+        // at E cannot push. The newest element then holds ½N² l l_s/(EA(l −
+        // l_s)) more, booked with the event.
+        let d_b = tension.max(0.0) * self.deployer.exit_softening / ea;
+        let m = self.deployer.node_mass;
+        // At a node, the two share the move so that their centre of mass
+        // stays: the node goes M/(m + M) of it, the deployer back m/(m + M).
+        let (to_node, to_deployer) = match self.deployer_mass(n + 1) {
+            Some(big) => (big / (m + big), m / (m + big)),
+            None => (1.0, 0.0),
+        };
         let cut = self.deployer.first_dof + n * dim;
         let mut out = Vec::with_capacity(y.len() + 2 * dim);
         out.extend_from_slice(&q[..cut]);
-        out.extend_from_slice(&e);
+        if let Some(ed) = self.deployer.exit_dof {
+            for i in 0..dim {
+                out[ed + i] -= to_deployer * d_b * tau[i];
+            }
+        }
+        out.extend((0..dim).map(|i| e[i] + to_node * d_b * tau[i]));
         out.push(q[nq - 2] - self.deployer.element_length);
         out.push(q[nq - 1]);
         // The node leaves E at u τ relative to the deployer: the impulse
         // pair J = u τ/(1/m + 1/M) at E, M the deployer's mass after the
         // birth (an anchor's infinite: J = m u τ).
-        let m = self.deployer.node_mass;
         let ve = self.exit_velocity(v);
-        let (to_node, to_deployer) = match self.deployer_mass(n + 1) {
-            Some(big) => (big / (m + big), m / (m + big)),
-            None => (1.0, 0.0),
-        };
         let start = out.len();
         out.extend_from_slice(v);
         if let Some(ed) = self.deployer.exit_dof {
@@ -384,6 +404,7 @@ impl<'s> DeployDriver<'s> {
             t,
             node: n + 1,
             birth: true,
+            tension,
             energy: after - before,
             momentum: vec3(&push, 1.0),
             angular_momentum: moment(1.0, &e, &push),
@@ -409,6 +430,7 @@ impl<'s> DeployDriver<'s> {
             return Err(DeployStop::FullyRetrieved);
         }
         let before = model.energy(q, v).total();
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
         let cut = self.deployer.first_dof + (n - 1) * dim;
         let mut out = Vec::with_capacity(y.len());
         out.extend_from_slice(&q[..cut]);
@@ -442,6 +464,7 @@ impl<'s> DeployDriver<'s> {
             t,
             node: n,
             birth: false,
+            tension,
             energy: after - before,
             momentum,
             angular_momentum,

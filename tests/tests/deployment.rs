@@ -133,12 +133,20 @@ fn deploying_then_retrieving_returns_the_nodes_and_closes_the_ledger() {
     assert_eq!(report.births, 25, "{report:?}");
     assert_eq!(report.captures, 25);
     assert_eq!(report.nodes, system.deployers[0].initial_nodes);
-    // Each birth injects ½ m u² (the hub is at rest, no gravity): the
-    // events' energy is exact, not integrated; it is the difference of two
-    // totals of ~5 J, so it carries their rounding, ~1e-15 J.
-    let m = system.deployers[0].node_mass;
+    // Each birth injects ½ m u² (the hub is at rest, no gravity) and, with
+    // the exit element in tension, nothing elastic: both elements at E
+    // carry N across it. A compressed exit cannot be matched (a node at E
+    // cannot push): the newest element, stiffer by l/(l − l_s) just after
+    // the birth, holds ½N² l l_s/(EA(l − l_s)) more. The events' energy is
+    // exact, not integrated; it is the difference of two totals of ~5 J,
+    // so it carries their rounding, ~1e-15 J.
+    let d = &system.deployers[0];
+    let (m, l, ls) = (d.node_mass, d.element_length, d.exit_softening);
+    let ea = system.tethers[d.tether].ea;
     for e in report.events.iter().filter(|e| e.birth) {
-        assert!((e.energy - 0.5 * m).abs() < 1e-14, "{e:?}");
+        let n = e.tension.min(0.0);
+        let expected = 0.5 * m + 0.5 * n * n * l * ls / (ea * (l - ls));
+        assert!((e.energy - expected).abs() < 1e-14, "{e:?}: {expected}");
     }
     let last = rec.samples.last().unwrap().deployment.unwrap();
     assert!((last.deployed_length - 10.5).abs() < 1e-9, "{last:?}");
@@ -152,13 +160,26 @@ fn deploying_then_retrieving_returns_the_nodes_and_closes_the_ledger() {
     // its momentum; the system's and the hub's together stay h.
     let h0 = angular_momentum(&system, &rec.samples[0]);
     let mut worst = 0.0f64;
+    let n0 = system.deployers[0].initial_nodes as i64;
     for s in &rec.samples {
-        let hub: f64 = report
-            .events
-            .iter()
-            .filter(|e| e.t <= s.t)
-            .map(|e| e.angular_momentum[2])
-            .sum();
+        // The events the sample's state has seen: those before it, and one
+        // at its very time (an event can land on an output time) if the
+        // node count says so.
+        let before: Vec<_> = report.events.iter().filter(|e| e.t < s.t).collect();
+        let count = |ev: &[&tros_runtime::deploy::DeployEvent]| {
+            n0 + ev.iter().map(|e| if e.birth { 1 } else { -1 }).sum::<i64>()
+        };
+        let mut seen = before.clone();
+        if count(&before) != s.deployment.unwrap().nodes as i64 {
+            seen.extend(report.events.iter().filter(|e| e.t == s.t));
+        }
+        assert_eq!(
+            count(&seen),
+            s.deployment.unwrap().nodes as i64,
+            "t = {}",
+            s.t
+        );
+        let hub: f64 = seen.iter().map(|e| e.angular_momentum[2]).sum();
         worst = worst.max((angular_momentum(&system, s) + hub - h0).abs() / h0);
     }
     println!("25 births and 25 captures: |ΔH|/H with the hub's share {worst:.2e}");
@@ -286,11 +307,15 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         assert_eq!(x.rate, p.rate(s.t), "t = {}", s.t);
     }
     assert_eq!(report.births as usize, p.length(8.0).floor() as usize - 5);
-    // Uniform gravity: a birth at the sheave (y = 30 m) brings in the
-    // node's ½ m u² and its potential m g y.
+    // Uniform gravity: a birth brings in the node's ½ m u² and its
+    // potential m g y, born N l_s/EA below the sheave (y = 30 m) where the
+    // softened exit element carries the rope's tension N; the elastic
+    // energy is continuous (docs/deployment.md).
+    let ea = system.tethers[d.tether].ea;
     for e in &report.events {
         let u = p.rate(e.t);
-        let expected = 0.5 * d.node_mass * u * u + d.node_mass * g * 30.0;
+        let y = 30.0 - e.tension * d.exit_softening / ea;
+        let expected = 0.5 * d.node_mass * u * u + d.node_mass * g * y;
         assert!(
             (e.energy - expected).abs() < 1e-9 * expected,
             "{e:?}: {expected}"
