@@ -440,7 +440,10 @@ pub fn compile(system: &System) -> ModelIr {
     let (elements, mut event_elements) =
         lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
     let deploy = system.deployers.first().map(|d| {
-        let exit = exit_kernel(&mut g, system, d, dim);
+        let exit = match d.law {
+            tros_spec::DeployerLaw::Brake { .. } => brake_exit_kernel(&mut g, system, d, dim),
+            tros_spec::DeployerLaw::Kinematic(_) => exit_kernel(&mut g, system, d, dim),
+        };
         let exit_event = exit.event.map(|_| {
             event_elements.push(d.exit_element);
             event_elements.len() - 1
@@ -459,6 +462,54 @@ pub fn compile(system: &System) -> ModelIr {
     let mut ir = model_ir(system, g, (elements, event_elements), points, None);
     ir.deploy = deploy;
     ir
+}
+
+/// The exit of a brake ([`tros_spec::DeployerLaw::Brake`]): no elastic
+/// element, only its length `D` for the outputs. The brake's tension
+/// `T₀ + k u²` needs the newest node's velocity, so the runtime applies it
+/// (`tros_runtime::deploy`); the kernels keep the exit element's place.
+fn brake_exit_kernel(
+    g: &mut Graph,
+    system: &System,
+    d: &tros_spec::Deployer,
+    dim: usize,
+) -> ExitKernel {
+    let t = &system.tethers[d.tether];
+    let qa = symbols(g, "qa", dim);
+    let l1 = g.symbol("exit_l");
+    let e = &system.points[d.exit].position;
+    let delta = 1e-9 * d.element_length;
+    let mut sq = Vec::new();
+    for i in 0..dim {
+        let ei = g.constant(e[i]);
+        let di = g.sub(ei, qa[i]);
+        sq.push(g.powi(di, 2));
+    }
+    sq.push(g.constant(delta * delta));
+    let s = g.sum(sq);
+    let length = g.sqrt(s);
+    let zero = vec![Graph::ZERO; dim];
+    let mut coords = qa.clone();
+    coords.push(l1);
+    ExitKernel {
+        law: t.law,
+        ea: t.ea,
+        softening: d.exit_softening,
+        regularisation: delta,
+        exit_position: e.clone(),
+        coords,
+        rest_length: l1,
+        energy: Graph::ZERO,
+        tension: Graph::ZERO,
+        length,
+        strain: Graph::ZERO,
+        event: None,
+        energy_rate: Graph::ZERO,
+        force: zero.clone(),
+        jacobian: vec![Graph::ZERO; dim * dim],
+        eval_force: zero,
+        eval_jacobian: vec![Graph::ZERO; dim * dim],
+    }
 }
 
 /// The exit element's kernel ([`ExitKernel`]).

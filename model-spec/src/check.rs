@@ -1482,8 +1482,16 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             && p < n_points
             && matches!(nodes[p - n_anchors].constraint, Some(Constraint::Free))
     };
+    let static_start = matches!(initial, Some(Initial::Static { .. }));
     deployer_checks(
-        ctx, &tethers, n_anchors, n_points, has_body, t_end, &free_node,
+        ctx,
+        &tethers,
+        n_anchors,
+        n_points,
+        has_body,
+        t_end,
+        static_start,
+        &free_node,
     );
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(

@@ -62,6 +62,27 @@ pub enum ExitKind {
 pub enum DeployerLaw {
     /// `s(t)` prescribed.
     Kinematic(Programme),
+    /// The tether's tension at the exit is `T₀ + k u²` (`u` the payout rate):
+    /// a force boundary on the newest node, the payout following from the
+    /// motion (`docs/deployment.md`). The mechanism's own force is
+    /// `T₀ + (k − μ) u²` (the rest stops the material, the Carnot loss), so
+    /// a brake that never pushes has `T₀ ≥ 0` and `k ≥ μ`.
+    Brake {
+        /// `T₀` (N).
+        force: f64,
+        /// `k` (kg/m).
+        coefficient: f64,
+    },
+}
+
+impl DeployerLaw {
+    /// The programme of a kinematic law.
+    pub fn programme(&self) -> Option<&Programme> {
+        match self {
+            DeployerLaw::Kinematic(p) => Some(p),
+            DeployerLaw::Brake { .. } => None,
+        }
+    }
 }
 
 /// One piece of a programme, from the previous piece's end (or `t = 0`).

@@ -278,7 +278,8 @@ struct Tether {
 struct Deployer {
     /// The end holding the deployer (an anchor); default "from".
     at: Option<EndWord>,
-    /// "kinematic": s(t) prescribed by `programme`.
+    /// "kinematic": s(t) prescribed by `programme`; "brake": the exit
+    /// tension is brake_force + brake_coefficient·u².
     law: DeployerLawWord,
     /// "spool" (a stationary spool, the default).
     exit: Option<ExitWord>,
@@ -288,12 +289,18 @@ struct Deployer {
     #[schemars(range(min = 0))]
     initial_length: f64,
     /// l_s (m): the exit element's stiffness is EA/p(l₁), p(0) = l_s; > 0,
-    /// at most 2/3 of element_length; default element_length/4.
+    /// at most 2/3 of element_length; default element_length/4 (kinematic
+    /// law only).
     exit_softening: Option<f64>,
-    /// Pieces one after another from t = 0, then a hold; s(t) must stay
-    /// within (0, rest_length] until t_end.
+    /// Kinematic law (required): pieces one after another from t = 0, then
+    /// a hold; s(t) must stay within (0, rest_length] until t_end.
     #[schemars(length(min = 1))]
-    programme: Vec<PieceSpec>,
+    programme: Option<Vec<PieceSpec>>,
+    /// Brake law (required): T₀ (N), >= 0.
+    #[schemars(range(min = 0))]
+    brake_force: Option<f64>,
+    /// Brake law: k (kg/m), at least mass_per_length (its default).
+    brake_coefficient: Option<f64>,
 }
 
 #[derive(JsonSchema)]
@@ -307,6 +314,7 @@ enum EndWord {
 #[serde(rename_all = "kebab-case")]
 enum DeployerLawWord {
     Kinematic,
+    Brake,
 }
 
 #[derive(JsonSchema)]

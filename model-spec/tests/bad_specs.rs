@@ -1360,7 +1360,7 @@ axial_stiffness = 1e5
 mass_per_length = 0.1
 [tether.deployer]
 at = "to"
-law = "brake"
+law = "mechanism"
 element_length = 0.5
 initial_length = 2.0
 exit_softening = 0.8
@@ -1371,9 +1371,113 @@ t_end = 10.0
         errors: &[
             "deployer-many.toml:15:1: tether.cable.elements: unused: a deploying tether's elements follow from deployer.element_length and the deployed length",
             "deployer-many.toml:20:6: tether.cable.deployer.at: a deployer must be at an anchor or a body attachment, and this end of the tether is a node: expected `at` to name the anchor's end (\"from\" or \"to\")",
-            "deployer-many.toml:21:7: tether.cable.deployer.law: the brake law is planned (docs/deployment.md) but not built yet: expected \"kinematic\"",
+            "deployer-many.toml:21:7: tether.cable.deployer.law: the mechanism law is planned (docs/deployment.md) but not built yet: expected \"kinematic\" or \"brake\"",
             "deployer-many.toml:24:18: tether.cable.deployer.exit_softening: expected at most 2/3 of element_length = 0.5 m (the softened stiffness EA/p(l₁) must grow monotonically to EA/l), found 0.8",
             "deployer-many.toml:25:65: tether.cable.deployer.programme[1].until: expected a time after the piece's start, t = 5 s, found 4",
+        ],
+    },
+    Case {
+        file: "deployer-brake-pushes.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "brake"
+brake_force = -2.0
+brake_coefficient = 0.05
+element_length = 0.5
+initial_length = 2.0
+exit_softening = 0.1
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-brake-pushes.toml:20:15: tether.cable.deployer.brake_force: a brake cannot push: expected T₀ >= 0 N (the exit tension is T₀ + k·u²), found -2",
+            "deployer-brake-pushes.toml:21:21: tether.cable.deployer.brake_coefficient: a brake cannot push: expected at least the tether's mass_per_length μ = 0.1 kg/m (the brake's own force is T₀ + (k − μ)·u², negative at speed for k < μ), found 0.05",
+            "deployer-brake-pushes.toml:24:1: tether.cable.deployer.exit_softening: unused: a brake is a force boundary on the newest node and has no exit element to soften",
+            "deployer-brake-pushes.toml:25:13: tether.cable.deployer.programme: unused: a brake's payout follows from the motion (the exit tension is brake_force + brake_coefficient·u²); a programme is for law = \"kinematic\"",
+        ],
+    },
+    Case {
+        file: "deployer-brake-static.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[gravity]
+uniform = [0.0, -9.81]
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "brake"
+element_length = 0.5
+initial_length = 2.0
+[initial]
+state = "static"
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-brake-static.toml:20:1: tether.cable.deployer.brake_force: missing; expected a number",
+            "deployer-brake-static.toml:20:1: tether.cable.deployer.law: a brake starts from a given state: initial.state = \"static\" would need it to hold the tether at rest, which its law T₀ + k·u² does not describe (expected initial.state = \"as-given\")",
+        ],
+    },
+    Case {
+        file: "deployer-kinematic-brake-keys.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+brake_force = 3.0
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-kinematic-brake-keys.toml:20:1: tether.cable.deployer.brake_force: unused: only law = \"brake\" has a brake (a kinematic deployer pays out its programme)",
         ],
     },
     Case {

@@ -122,7 +122,34 @@ pub struct DeployState {
 pub struct DeployDriver<'s> {
     pub system: &'s System,
     pub deployer: &'s Deployer,
-    programme: &'s Programme,
+    /// The kinematic law's `s(t)`.
+    programme: Option<&'s Programme>,
+    /// The brake law's `(T₀, k)`.
+    brake: Option<(f64, f64)>,
+}
+
+/// The exit of a brake as a force boundary on the newest node `n` (the far
+/// end while `n = 0`): the massless stretch of tether between it and `E`
+/// carries the brake's tension `N = T₀ + k u²` along `τ`
+/// (`docs/deployment.md`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Boundary {
+    /// Deployed material nodes `n`.
+    pub node: usize,
+    /// Dof of the node the boundary acts on, and its mass.
+    pub dof: usize,
+    pub mass: f64,
+    /// Unit vector from `E` to the node (along its velocity while it sits
+    /// on `E`, just born; 0 if it is also at rest).
+    pub tau: [f64; 3],
+    /// `u = τ · v`: the node's speed away from `E`, the payout rate.
+    pub rate: f64,
+    /// `N = T₀ + k u²` (N).
+    pub tension: f64,
+    /// `D = |x_n − E|` (m).
+    pub length: f64,
+    /// `l₁ = D/(1 + N/EA)`: the unstretched tether between the node and `E`.
+    pub rest_length: f64,
 }
 
 /// Why a deployment cannot go on.
@@ -132,6 +159,8 @@ pub enum DeployStop {
     Exhausted { node: usize },
     /// The far end reached the exit.
     FullyRetrieved,
+    /// The tether would go back into a brake (`u` fell through 0).
+    BrakeWouldPush { node: String, rate: f64 },
 }
 
 impl std::fmt::Display for DeployStop {
@@ -145,6 +174,12 @@ impl std::fmt::Display for DeployStop {
                 f,
                 "the tether is fully retrieved: the far end reached the exit"
             ),
+            DeployStop::BrakeWouldPush { node, rate } => write!(
+                f,
+                "the brake would have to push: `{node}`, next to the exit, moves back towards it \
+                 (u = {rate:e} m/s); a brake cannot reel in, and holding the tether at rest is not \
+                 in its law T₀ + k·u²"
+            ),
         }
     }
 }
@@ -153,17 +188,21 @@ impl<'s> DeployDriver<'s> {
     /// The deployer of `system`, if it has one.
     pub fn of(system: &'s System) -> Option<Self> {
         let deployer = system.deployers.first()?;
-        let DeployerLaw::Kinematic(programme) = &deployer.law;
+        let brake = match deployer.law {
+            DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
+            DeployerLaw::Kinematic(_) => None,
+        };
         Some(DeployDriver {
             system,
             deployer,
-            programme,
+            programme: deployer.law.programme(),
+            brake,
         })
     }
 
     pub fn initial_state(&self) -> DeployState {
         DeployState {
-            piece: self.programme.piece_at(0.0),
+            piece: self.programme.and_then(|p| p.piece_at(0.0)),
             ..DeployState::default()
         }
     }
@@ -171,18 +210,71 @@ impl<'s> DeployDriver<'s> {
     /// `l̇₁ = ṡ` at `t` by the piece in force (a step never crosses a piece's
     /// end: the driver stops there and moves to the next piece).
     pub fn rate(&self, piece: Option<usize>, t: f64) -> f64 {
-        self.programme.rate_in(piece, t)
+        self.programme.map_or(0.0, |p| p.rate_in(piece, t))
     }
 
     /// The end of the piece in force, where the run must stop.
     pub fn piece_end(&self, piece: Option<usize>) -> Option<f64> {
-        piece.map(|i| self.programme.pieces[i].until())
+        Some(self.programme?.pieces[piece?].until())
     }
 
     /// The piece after `piece` (at its end).
     pub fn next_piece(&self, piece: Option<usize>) -> Option<usize> {
         let i = piece? + 1;
-        (i < self.programme.pieces.len()).then_some(i)
+        (i < self.programme?.pieces.len()).then_some(i)
+    }
+
+    /// Whether the law is a brake (a force boundary, [`Boundary`]).
+    pub fn is_brake(&self) -> bool {
+        self.brake.is_some()
+    }
+
+    /// The brake's boundary in the state `(q, v)`; `None` for a kinematic law.
+    pub fn boundary(&self, q: &[f64], v: &[f64]) -> Option<Boundary> {
+        let (t0, k) = self.brake?;
+        let dim = self.system.dimensions;
+        let n = self.nodes(q.len());
+        let (dof, mass) = if n > 0 {
+            (
+                self.deployer.first_dof + (n - 1) * dim,
+                self.deployer.node_mass,
+            )
+        } else {
+            let far = &self.system.points[self.deployer.far];
+            (far.dof_offset, far.mass)
+        };
+        let e = self.exit_position();
+        let (x, w) = (&q[dof..dof + dim], &v[dof..dof + dim]);
+        let mut d = [0.0; 3];
+        for i in 0..dim {
+            d[i] = x[i] - e[i];
+        }
+        let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let length = norm(&d);
+        let mut tau = [0.0; 3];
+        if length > 0.0 {
+            tau = d.map(|c| c / length);
+        } else {
+            // A node just born sits on E and leaves along its velocity.
+            tau[..dim].copy_from_slice(w);
+            let s = norm(&tau);
+            if s > 0.0 {
+                tau = tau.map(|c| c / s);
+            }
+        }
+        let rate: f64 = (0..dim).map(|i| tau[i] * w[i]).sum();
+        let tension = t0 + k * rate * rate;
+        let ea = self.system.tethers[self.deployer.tether].ea;
+        Some(Boundary {
+            node: n,
+            dof,
+            mass,
+            tau,
+            rate,
+            tension,
+            length,
+            rest_length: length / (1.0 + tension / ea),
+        })
     }
 
     /// `(nq, nv)` of a state of `y_len` entries.
@@ -200,8 +292,15 @@ impl<'s> DeployDriver<'s> {
     pub const N_EVENTS: usize = 2;
 
     /// The event functions the deployer adds: birth `l₁ − l` (rising),
-    /// capture `l₁` (falling).
-    pub fn events(&self, q: &[f64], g: &mut [f64]) {
+    /// capture `l₁` (falling); for a brake, birth `l₁ − l` of its
+    /// [`Boundary`] and the payout rate `u` (its falling through 0 ends
+    /// the run: [`DeployStop::BrakeWouldPush`]).
+    pub fn events(&self, q: &[f64], v: &[f64], g: &mut [f64]) {
+        if let Some(b) = self.boundary(q, v) {
+            g[0] = b.rest_length - self.deployer.element_length;
+            g[1] = b.rate;
+            return;
+        }
         let l1 = q[q.len() - 2];
         g[0] = l1 - self.deployer.element_length;
         g[1] = l1;
@@ -231,6 +330,17 @@ impl<'s> DeployDriver<'s> {
         let (nq, _) = self.split(y.len());
         let q = &y[..nq];
         let n = self.nodes(nq);
+        if let Some(b) = self.boundary(q, &y[nq..]) {
+            return DeploySample {
+                nodes: n,
+                deployed_length: n as f64 * self.deployer.element_length + b.rest_length,
+                rate: b.rate,
+                exit_tension: b.tension,
+                exit_rest_length: b.rest_length,
+                work: q[nq - 1],
+                event_energy: st.event_energy,
+            };
+        }
         let exit = model.exit_state(q).unwrap_or_default();
         let l1 = q[nq - 2];
         DeploySample {
@@ -341,6 +451,85 @@ impl<'s> DeployDriver<'s> {
             angular_momentum: moment(m, r, vn),
         });
         Ok(out)
+    }
+}
+
+impl DeployDriver<'_> {
+    /// The exit element's state for the outputs with a brake: the stretch
+    /// between the newest node and `E` at the brake's tension.
+    pub fn brake_element_state(&self, q: &[f64], v: &[f64]) -> Option<crate::model::ElementState> {
+        let b = self.boundary(q, v)?;
+        Some(crate::model::ElementState {
+            tension: b.tension,
+            length: b.length,
+            strain: b.tension / self.system.tethers[self.deployer.tether].ea,
+        })
+    }
+
+    /// A birth under a brake (its [`Boundary`]'s `l₁` has reached `l`):
+    /// node `n + 1` is created at `E` with velocity `u τ`, and the stretch
+    /// that was the boundary becomes the ordinary element `n–(n+1)` of rest
+    /// length `l` and length `D = l (1 + N/EA)`: it carries the tension
+    /// `N` the boundary did, so neither node's force jumps. The event's
+    /// energy is the node's `½ m u² + m φ(E)` and the element's
+    /// `½ N² l/EA`. Returns the new state.
+    pub fn brake_birth(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let dim = self.system.dimensions;
+        let (nq, _) = self.split(y.len());
+        let (q, v) = y.split_at(nq);
+        let b = self.boundary(q, v).expect("a brake");
+        let n = b.node;
+        if n + 1 > self.deployer.capacity {
+            return Err(DeployStop::Exhausted { node: n + 1 });
+        }
+        let e = self.exit_position().to_vec();
+        let before = model.energy(q, v).total();
+        let cut = self.deployer.first_dof + n * dim;
+        let mut out = Vec::with_capacity(y.len() + 2 * dim);
+        out.extend_from_slice(&q[..cut]);
+        out.extend_from_slice(&e);
+        // l₁'s slot is not the brake's (its l₁ follows from the state).
+        out.push(q[nq - 2]);
+        out.push(q[nq - 1]);
+        out.extend_from_slice(v);
+        out.extend(b.tau[..dim].iter().map(|x| b.rate * x));
+        let (q2, v2) = out.split_at(nq + dim);
+        let after = model.energy(q2, v2).total();
+        st.event_energy += after - before;
+        st.births += 1;
+        let m = self.deployer.node_mass;
+        let push: Vec<f64> = b.tau[..dim].iter().map(|x| -m * b.rate * x).collect();
+        st.events.push(DeployEvent {
+            t,
+            node: n + 1,
+            birth: true,
+            energy: after - before,
+            momentum: vec3(&push, 1.0),
+            angular_momentum: moment(1.0, &e, &push),
+        });
+        Ok(out)
+    }
+
+    /// Why a brake's run must stop at the state `y`, if it must: the
+    /// tether moving back into the brake.
+    pub fn brake_stop(&self, y: &[f64]) -> Option<DeployStop> {
+        let (nq, _) = self.split(y.len());
+        let b = self.boundary(&y[..nq], &y[nq..])?;
+        let p = if b.node > 0 {
+            self.deployer.first_point + b.node - 1
+        } else {
+            self.deployer.far
+        };
+        Some(DeployStop::BrakeWouldPush {
+            node: self.system.points[p].name.clone(),
+            rate: b.rate,
+        })
     }
 }
 

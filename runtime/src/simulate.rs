@@ -491,6 +491,17 @@ impl OdeSystem for Dynamics<'_> {
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
         if let Some(d) = &self.deploy {
+            if let Some(b) = d.driver.boundary(q, v) {
+                // A brake: its tension on the newest node, a point with a
+                // diagonal mass block (anchor deployers), so F/m; W_dep is
+                // the force's work −N u. l₁ follows from the state.
+                for i in 0..self.model.dimensions() {
+                    dv[b.dof + i] -= b.tension * b.tau[i] / b.mass;
+                }
+                dq[self.nq - 2] = 0.0;
+                dq[self.nq - 1] = -b.tension * b.rate;
+                return;
+            }
             let u = d.driver.rate(d.piece, t);
             let exit = self.model.exit_state(q).unwrap_or_default();
             dq[self.nq - 2] = u;
@@ -506,13 +517,13 @@ impl OdeSystem for Dynamics<'_> {
             }
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let q = &y[..self.nq];
+        let (q, v) = y.split_at(self.nq);
         let nk = self.n_kink_events();
         if nk > 0 {
             self.model.events(q, &mut g[..nk]);
         }
         if let Some(d) = &self.deploy {
-            d.driver.events(q, &mut g[nk..]);
+            d.driver.events(q, v, &mut g[nk..]);
         }
     }
 }
@@ -830,6 +841,9 @@ impl Driver<'_> {
             for e in dep.first_element + x.nodes..dep.first_element + dep.capacity {
                 s.elements[e] = ElementState::default();
             }
+            if let Some(b) = d.brake_element_state(q, v) {
+                s.elements[dep.exit_element] = b;
+            }
         }
         self.last_sample_t = Some(t);
         sink.sample(&self.sample).map_err(RunError::Output)
@@ -882,7 +896,32 @@ impl Driver<'_> {
         let t = info.t;
         let nk = self.stepper.system().n_kink_events();
         let mut new_state = None;
-        if let Some(k) = info.event.filter(|&k| k >= nk) {
+        if d.is_brake() {
+            let y = self.stepper.y().to_vec();
+            let (nq, _) = d.split(y.len());
+            let rate = d.boundary(&y[..nq], &y[nq..]).map_or(0.0, |b| b.rate);
+            match info.event.filter(|&k| k >= nk).map(|k| k - nk) {
+                // l₁ grows only while u > 0.
+                Some(0) if rate > 0.0 => {
+                    let r = d.brake_birth(self.model, &mut self.deploy_state, t, &y);
+                    new_state = Some(r.map_err(|e| e.to_string())?);
+                }
+                // u fell through 0: located, the step ends just past the
+                // root (a rising crossing, after a start from rest, is not
+                // a stop) ...
+                Some(1) if rate <= 0.0 => {
+                    return Err(d.brake_stop(&y).expect("a brake").to_string())
+                }
+                // ... or a step ended with u < 0 beyond the integrator's
+                // absolute tolerance (a start from rest the brake holds
+                // back, whose u has no sign to change from; at rest u is
+                // rounding, ~1e-22 m/s).
+                _ if rate < -self.system.solver.atol => {
+                    return Err(d.brake_stop(&y).expect("a brake").to_string())
+                }
+                _ => {}
+            }
+        } else if let Some(k) = info.event.filter(|&k| k >= nk) {
             let u = d.rate(self.deploy_state.piece, t);
             let y = self.stepper.y().to_vec();
             // The birth threshold crossed upwards, or l₁ crossed 0 downwards

@@ -274,7 +274,7 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         "exit tension {} vs weight {weight}",
         x0.exit_tension
     );
-    let DeployerLaw::Kinematic(p) = &d.law;
+    let p = d.law.programme().expect("a kinematic crane");
     let report = rec.deployment.as_ref().unwrap();
     for s in &rec.samples {
         let x = s.deployment.unwrap();
@@ -446,4 +446,169 @@ fn the_size_estimate_of_a_deploying_run_counts_the_nodes_deployed_on_average() {
     // capacity (200 nodes and elements against 10–40) would overshoot them
     // several times.
     assert!((1.0..=1.6).contains(&ratio), "ratio {ratio:.2}");
+}
+
+const CAYLEY: &str = "specs/cayley-brake.toml";
+
+/// Cayley's falling chain with an end mass `M` and a constant brake `T₀`
+/// (k = μ), from rest at `x₀`: `d(m v)/dt = m g − T₀`, `m = M + μx`, so
+/// `(m v)² = (2g/(3μ))(m³ − m₀³) − (T₀/μ)(m² − m₀²)`
+/// (`../shared/physics/deployment.md`; from rest, `v₀ = 0`).
+struct Cayley {
+    end_mass: f64,
+    mu: f64,
+    brake: f64,
+    x0: f64,
+    v0: f64,
+    g: f64,
+}
+
+impl Cayley {
+    fn of(system: &System) -> Self {
+        let d = &system.deployers[0];
+        let DeployerLaw::Brake { force, coefficient } = d.law else {
+            panic!("a brake")
+        };
+        let mu = system.tethers[d.tether].mass_per_length;
+        assert_eq!(coefficient, mu, "the closed form is for k = μ");
+        let end = &system.points[d.far];
+        Cayley {
+            // The spec's end mass (the lumped half element is the model's).
+            end_mass: end.mass - d.node_mass / 2.0,
+            mu,
+            brake: force,
+            x0: d.initial_length,
+            v0: -end.velocity[1],
+            g: 9.81,
+        }
+    }
+
+    /// `(m v)²` at hanging length `x`.
+    fn momentum2(&self, x: f64) -> f64 {
+        let (m, m0) = (self.end_mass + self.mu * x, self.end_mass + self.mu * self.x0);
+        (m0 * self.v0).powi(2) + 2.0 * self.g / (3.0 * self.mu) * (m.powi(3) - m0.powi(3))
+            - self.brake / self.mu * (m * m - m0 * m0)
+    }
+
+    fn speed(&self, x: f64) -> f64 {
+        self.momentum2(x).max(0.0).sqrt() / (self.end_mass + self.mu * x)
+    }
+
+    /// `t(s) = ∫ dx/v` from rest at `x₀`: with `x = x₀ + w²` the integrand
+    /// `2w/v` is smooth (`v ≈ √(2 a₀ w²)` at the start, `a₀ = g − T₀/m₀`);
+    /// Simpson's rule on 4000 intervals errs ~1e-13 s.
+    fn time(&self, s: f64) -> f64 {
+        assert_eq!(self.v0, 0.0);
+        let a0 = self.g - self.brake / (self.end_mass + self.mu * self.x0);
+        let f = |w: f64| {
+            if w == 0.0 {
+                (2.0 / a0).sqrt()
+            } else {
+                2.0 * w / self.speed(self.x0 + w * w)
+            }
+        };
+        let (n, wmax) = (4000, (s - self.x0).sqrt());
+        let h = wmax / n as f64;
+        let inner: f64 = (1..n)
+            .map(|i| if i % 2 == 1 { 4.0 } else { 2.0 } * f(i as f64 * h))
+            .sum();
+        (f(0.0) + inner + f(wmax)) * h / 3.0
+    }
+}
+
+/// The Cayley spec with its element length, end mass and brake replaced
+/// (interpreted kernels: the node mass μl is in them).
+fn cayley_system(l: f64, end_mass: f64, brake: f64) -> System {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY))
+        .unwrap()
+        .replace("element_length = 0.1", &format!("element_length = {l:?}"))
+        .replace("mass = 1.0", &format!("mass = {end_mass:?}"))
+        .replace("brake_force = 5.0 ", &format!("brake_force = {brake:?} "));
+    tros_spec::parse(&text, CAYLEY).unwrap()
+}
+
+/// Puts the deployed chain where a release from rest has it: straight
+/// below `E`, each element stretched to the tension that gives every point
+/// the same acceleration `g − T₀/m` (`m` the lumped mass), the stretch to
+/// `E` at `T₀`. Unstretched, the top node would feel the brake alone and
+/// be pulled back in before the chain below took its load.
+fn release_from_rest(system: &mut System) {
+    let d = system.deployers[0].clone();
+    let ea = system.tethers[d.tether].ea;
+    let DeployerLaw::Brake { force, .. } = d.law else {
+        panic!("a brake")
+    };
+    let l = d.element_length;
+    let m_total = system.points[d.far].mass + d.initial_nodes as f64 * d.node_mass;
+    let mut y = -d.initial_exit_length() * (1.0 + force / ea);
+    let mut below = m_total;
+    for k in (1..=d.initial_nodes).rev() {
+        system.points[d.first_point + k - 1].position = vec![0.0, y];
+        below -= d.node_mass;
+        y -= l * (1.0 + below * force / m_total / ea);
+    }
+    system.points[d.far].position = vec![0.0, y];
+}
+
+fn run_interpreted(system: &System) -> RunRecord {
+    let model = tros::interpreted::InterpretedModel::new(system);
+    run(system, &model, &RunOptions::default()).unwrap()
+}
+
+/// The time node `k` was born (at `s = k l`).
+fn birth_time(rec: &RunRecord, k: usize) -> f64 {
+    let r = rec.deployment.as_ref().unwrap();
+    r.events.iter().find(|e| e.birth && e.node == k).unwrap().t
+}
+
+#[test]
+fn cayleys_chain_with_an_end_mass_and_a_brake_converges_at_first_order() {
+    let s_star = 4.0;
+    let mut errors = Vec::new();
+    for l in [0.4, 0.2, 0.1, 0.05] {
+        let mut system = cayley_system(l, 1.0, 5.0);
+        release_from_rest(&mut system);
+        let cf = Cayley::of(&system);
+        let rec = run_interpreted(&system);
+        assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+        // Node k is born when s reaches k·l: at s* the closed form's t(s*).
+        let k = (s_star / l).round() as usize;
+        let t_err = (birth_time(&rec, k) - cf.time(s_star)).abs();
+        // The brake's rate u against the closed form at the deployed length.
+        let mut v_err = 0.0f64;
+        for s in rec.samples.iter().filter(|s| s.t > 0.2) {
+            let x = s.deployment.unwrap();
+            v_err = v_err.max((x.rate - cf.speed(x.deployed_length)).abs());
+            if std::env::var_os("CAYLEY_DEBUG").is_some() && l < 0.15 {
+                let end = system.deployers[0].far;
+                println!("{l} {:.3} n {} s {:.5} u {:.6} cf {:.6} end {:.6} du {:.3e} dend {:.3e}", s.t, x.nodes, x.deployed_length, x.rate, cf.speed(x.deployed_length), -s.velocities[2*end+1], x.rate - cf.speed(x.deployed_length), -s.velocities[2*end+1]- cf.speed(x.deployed_length));
+            }
+        }
+        // Each sample's tension is the brake's, T₀ + μ u².
+        for s in &rec.samples {
+            let x = s.deployment.unwrap();
+            assert!((x.exit_tension - (5.0 + x.rate * x.rate)).abs() < 1e-9);
+        }
+        println!(
+            "l = {l}: t(s = {s_star}) off by {t_err:.3e} s of {:.4} s, u(s) by up to {v_err:.3e} m/s; \
+             ledger drift {:.1e} J of peak kinetic {:.2} J; {} steps",
+            cf.time(s_star),
+            rec.audit.max_abs_drift,
+            rec.audit.peak_kinetic,
+            rec.stats.accepted_steps
+        );
+        // The energy ledger closes with the boundary's work −∫N u dt and
+        // the births' energy.
+        assert!(
+            rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+            "{:e}",
+            rec.audit.max_abs_drift
+        );
+        errors.push((l, t_err, v_err));
+    }
+    for w in errors.windows(2) {
+        let order = (w[0].1 / w[1].1).log2();
+        println!("order l = {} → {}: t {order:.3}, u {:.3}", w[0].0, w[1].0, (w[0].2 / w[1].2).log2());
+        assert!((0.8..=1.3).contains(&order), "observed order {order}");
+    }
 }

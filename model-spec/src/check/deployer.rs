@@ -16,6 +16,8 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "initial_length",
     "exit_softening",
     "programme",
+    "brake_force",
+    "brake_coefficient",
 ];
 const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
 
@@ -32,11 +34,15 @@ pub(super) struct DeployerSpec {
     pub initial_length: Option<f64>,
     pub exit_softening: Option<f64>,
     pub programme: Option<Vec<Piece>>,
+    /// `law = "brake"`: `T₀` (N) and `k` (kg/m, default μ, which needs the
+    /// tether: checked by [`deployer_checks`]).
+    pub brake: Option<(Option<f64>, Option<f64>)>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
     pub initial_span: Range<usize>,
     pub programme_span: Range<usize>,
+    pub coefficient_span: Range<usize>,
     pub path: String,
 }
 
@@ -49,17 +55,38 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         _ => End::From,
     };
     let at_span = t.get("at").map_or(head.clone(), |i| i.span.clone());
-    match ctx.choice(&t, "law", &["kinematic", "brake", "mechanism"]) {
-        Some(Some(law @ ("brake" | "mechanism"))) => {
-            let span = t.get("law").map_or(head.clone(), |i| i.span.clone());
+    let span_of = |k: &str| t.get(k).map_or(head.clone(), |i| i.span.clone());
+    let brake = match ctx.choice(&t, "law", &["kinematic", "brake", "mechanism"]) {
+        Some(Some("mechanism")) => {
             ctx.error(
-                span,
+                span_of("law"),
                 &t.field("law"),
-                format!("the {law} law is planned (docs/deployment.md) but not built yet: expected \"kinematic\""),
+                "the mechanism law is planned (docs/deployment.md) but not built yet: expected \"kinematic\" or \"brake\"",
             );
+            false
         }
-        Some(None) => ctx.missing(&t, "law", "\"kinematic\" (s(t) prescribed by `programme`)"),
-        _ => {}
+        Some(Some("brake")) => true,
+        Some(None) => {
+            ctx.missing(
+                &t,
+                "law",
+                "\"kinematic\" (s(t) prescribed by `programme`) or \"brake\" (exit tension brake_force + brake_coefficient·u²)",
+            );
+            false
+        }
+        _ => false,
+    };
+    let brake = brake.then(|| brake_law(ctx, &t));
+    if brake.is_none() {
+        for key in ["brake_force", "brake_coefficient"] {
+            if let Some(span) = t.key_span(key) {
+                ctx.error(
+                    span,
+                    &t.field(key),
+                    "unused: only law = \"brake\" has a brake (a kinematic deployer pays out its programme)",
+                );
+            }
+        }
     }
     if let Some(Some("reel")) = ctx.choice(&t, "exit", &["spool", "reel"]) {
         let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
@@ -75,6 +102,16 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         .get("initial_length")
         .map_or(head.clone(), |i| i.span.clone());
     let mut exit_softening = ctx.number(&t, "exit_softening", false, Bound::Positive);
+    if brake.is_some() {
+        if let Some(span) = t.key_span("exit_softening") {
+            ctx.error(
+                span,
+                &t.field("exit_softening"),
+                "unused: a brake is a force boundary on the newest node and has no exit element to soften",
+            );
+            exit_softening = None;
+        }
+    }
     if let (Some(ls), Some(l)) = (exit_softening, element_length) {
         // The softening cubic p(l₁) is monotone for l_s ≤ 2l/3.
         if ls > 2.0 * l / 3.0 {
@@ -91,6 +128,15 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
     }
     let programme_span = t.get("programme").map_or(head.clone(), |i| i.span.clone());
     let programme = match t.get("programme") {
+        Some(_) if brake.is_some() => {
+            ctx.error(
+                programme_span.clone(),
+                &t.field("programme"),
+                "unused: a brake's payout follows from the motion (the exit tension is brake_force + brake_coefficient·u²); a programme is for law = \"kinematic\"",
+            );
+            None
+        }
+        None if brake.is_some() => None,
         Some(p) => pieces(ctx, p, &t.field("programme"), initial_length),
         None => {
             ctx.missing(
@@ -101,18 +147,38 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             None
         }
     };
+    let coefficient_span = span_of("brake_coefficient");
     Some(DeployerSpec {
         at,
         element_length,
         initial_length,
         exit_softening: exit_softening.or(element_length.map(|l| l / 4.0)),
         programme,
+        brake,
         head,
         at_span,
         initial_span,
         programme_span,
+        coefficient_span,
         path,
     })
+}
+
+/// `brake_force` (`T₀`, required) and `brake_coefficient` (`k`, optional)
+/// of a brake law. `T₀ < 0` would push the tether out at rest.
+fn brake_law(ctx: &mut Ctx, t: &Tbl) -> (Option<f64>, Option<f64>) {
+    let mut force = ctx.number(t, "brake_force", true, Bound::Any);
+    if let Some(f) = force.filter(|f| *f < 0.0) {
+        let span = t.get("brake_force").map_or(0..0, |i| i.span.clone());
+        ctx.error(
+            span,
+            &t.field("brake_force"),
+            format!("a brake cannot push: expected T₀ >= 0 N (the exit tension is T₀ + k·u²), found {f}"),
+        );
+        force = None;
+    }
+    let coefficient = ctx.number(t, "brake_coefficient", false, Bound::Any);
+    (force, coefficient)
 }
 
 /// The pieces of a programme, each starting where the one before ends.
@@ -403,6 +469,7 @@ pub(super) fn deployer_checks(
     n_points: usize,
     has_body: bool,
     t_end: Option<f64>,
+    static_start: bool,
     free_node: &dyn Fn(usize) -> bool,
 ) {
     let mut seen = false;
@@ -457,6 +524,24 @@ pub(super) fn deployer_checks(
                 t.head.clone(),
                 &d.path,
                 "a deploying tether needs mass: its nodes are born with μ·element_length each (expected mass_per_length > 0 or a density)",
+            );
+        }
+        if let (Some((_, k)), Some(mu)) = (d.brake, t.mass_per_length) {
+            // The mechanism's force is the tension less the momentum given
+            // to the material it releases from rest: T₀ + (k − μ)u².
+            if let Some(k) = k.filter(|&k| k < mu) {
+                ctx.error(
+                    d.coefficient_span.clone(),
+                    &field("brake_coefficient"),
+                    format!("a brake cannot push: expected at least the tether's mass_per_length μ = {mu} kg/m (the brake's own force is T₀ + (k − μ)·u², negative at speed for k < μ), found {k}"),
+                );
+            }
+        }
+        if d.brake.is_some() && static_start {
+            ctx.error(
+                d.head.clone(),
+                &field("law"),
+                "a brake starts from a given state: initial.state = \"static\" would need it to hold the tether at rest, which its law T₀ + k·u² does not describe (expected initial.state = \"as-given\")",
             );
         }
         d.check_against(ctx, t.rest_length, t_end);
@@ -539,7 +624,13 @@ pub(super) fn expand(
         ea,
         law,
     });
-    let programme = Programme::new(s0, d.programme.clone()?);
+    let deployer_law = match d.brake {
+        Some((force, coefficient)) => DeployerLaw::Brake {
+            force: force?,
+            coefficient: coefficient.unwrap_or(mu),
+        },
+        None => DeployerLaw::Kinematic(Programme::new(s0, d.programme.clone()?)),
+    };
     let deployer = Deployer {
         tether: ti,
         exit,
@@ -549,7 +640,7 @@ pub(super) fn expand(
         initial_length: s0,
         total_length: total,
         exit_kind: ExitKind::Spool,
-        law: DeployerLaw::Kinematic(programme),
+        law: deployer_law,
         capacity,
         initial_nodes: n0,
         first_point,

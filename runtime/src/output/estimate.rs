@@ -25,7 +25,10 @@ fn existence_shares(system: &System) -> Vec<f64> {
     let Some(d) = system.deployers.first() else {
         return Vec::new();
     };
-    let tros_spec::DeployerLaw::Kinematic(p) = &d.law;
+    let Some(p) = d.law.programme() else {
+        // A brake's payout follows from the motion: bounded by the store.
+        return vec![1.0; d.capacity];
+    };
     let t_end = system.solver.t_end;
     // counts[n]: samples with n nodes deployed
     let mut counts = vec![0usize; d.capacity + 1];
