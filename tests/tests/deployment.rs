@@ -485,7 +485,10 @@ impl Cayley {
 
     /// `(m v)²` at hanging length `x`.
     fn momentum2(&self, x: f64) -> f64 {
-        let (m, m0) = (self.end_mass + self.mu * x, self.end_mass + self.mu * self.x0);
+        let (m, m0) = (
+            self.end_mass + self.mu * x,
+            self.end_mass + self.mu * self.x0,
+        );
         (m0 * self.v0).powi(2) + 2.0 * self.g / (3.0 * self.mu) * (m.powi(3) - m0.powi(3))
             - self.brake / self.mu * (m * m - m0 * m0)
     }
@@ -561,8 +564,31 @@ fn birth_time(rec: &RunRecord, k: usize) -> f64 {
     r.events.iter().find(|e| e.birth && e.node == k).unwrap().t
 }
 
+/// Hanging length at `t` by the closed form (bisection on `t(s)`).
+fn cayley_length(cf: &Cayley, t: f64) -> f64 {
+    let (mut lo, mut hi) = (cf.x0, cf.x0 + 0.5 * cf.g * t * t + 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cf.time(mid) < t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Momentum of the points that exist (downward).
+fn hanging_momentum(system: &System, s: &Sample) -> f64 {
+    let n = s.deployment.unwrap().nodes;
+    (0..system.points.len())
+        .filter(|&p| system.point_exists(p, n))
+        .map(|p| -system.points[p].mass * s.velocities[2 * p + 1])
+        .sum()
+}
+
 #[test]
-fn cayleys_chain_with_an_end_mass_and_a_brake_converges_at_first_order() {
+fn cayleys_chain_with_an_end_mass_and_a_brake_converges_to_the_closed_form() {
     let s_star = 4.0;
     let mut errors = Vec::new();
     for l in [0.4, 0.2, 0.1, 0.05] {
@@ -574,15 +600,13 @@ fn cayleys_chain_with_an_end_mass_and_a_brake_converges_at_first_order() {
         // Node k is born when s reaches k·l: at s* the closed form's t(s*).
         let k = (s_star / l).round() as usize;
         let t_err = (birth_time(&rec, k) - cf.time(s_star)).abs();
-        // The brake's rate u against the closed form at the deployed length.
-        let mut v_err = 0.0f64;
+        let last = rec.samples.last().unwrap();
+        let s_err = (last.deployment.unwrap().deployed_length - cayley_length(&cf, last.t)).abs();
+        let mut p_err = 0.0f64;
         for s in rec.samples.iter().filter(|s| s.t > 0.2) {
-            let x = s.deployment.unwrap();
-            v_err = v_err.max((x.rate - cf.speed(x.deployed_length)).abs());
-            if std::env::var_os("CAYLEY_DEBUG").is_some() && l < 0.15 {
-                let end = system.deployers[0].far;
-                println!("{l} {:.3} n {} s {:.5} u {:.6} cf {:.6} end {:.6} du {:.3e} dend {:.3e}", s.t, x.nodes, x.deployed_length, x.rate, cf.speed(x.deployed_length), -s.velocities[2*end+1], x.rate - cf.speed(x.deployed_length), -s.velocities[2*end+1]- cf.speed(x.deployed_length));
-            }
+            let x = s.deployment.unwrap().deployed_length;
+            let p = (cf.end_mass + cf.mu * x) * cf.speed(x);
+            p_err = p_err.max((hanging_momentum(&system, s) - p).abs() / p);
         }
         // Each sample's tension is the brake's, T₀ + μ u².
         for s in &rec.samples {
@@ -590,7 +614,7 @@ fn cayleys_chain_with_an_end_mass_and_a_brake_converges_at_first_order() {
             assert!((x.exit_tension - (5.0 + x.rate * x.rate)).abs() < 1e-9);
         }
         println!(
-            "l = {l}: t(s = {s_star}) off by {t_err:.3e} s of {:.4} s, u(s) by up to {v_err:.3e} m/s; \
+            "l = {l}: t(s = {s_star}) off by {t_err:.3e} s of {:.4} s, s(t_end) by {s_err:.3e} m, momentum by {p_err:.3e}; \
              ledger drift {:.1e} J of peak kinetic {:.2} J; {} steps",
             cf.time(s_star),
             rec.audit.max_abs_drift,
@@ -604,11 +628,159 @@ fn cayleys_chain_with_an_end_mass_and_a_brake_converges_at_first_order() {
             "{:e}",
             rec.audit.max_abs_drift
         );
-        errors.push((l, t_err, v_err));
+        errors.push((l, t_err, s_err, p_err));
     }
+    let o = |a: f64, b: f64| (a / b).log2();
     for w in errors.windows(2) {
-        let order = (w[0].1 / w[1].1).log2();
-        println!("order l = {} → {}: t {order:.3}, u {:.3}", w[0].0, w[1].0, (w[0].2 / w[1].2).log2());
-        assert!((0.8..=1.3).contains(&order), "observed order {order}");
+        println!(
+            "order l = {} → {}: t(s*) {:.3}, s(t_end) {:.3}, momentum {:.3}",
+            w[0].0,
+            w[1].0,
+            o(w[0].1, w[1].1),
+            o(w[0].2, w[1].2),
+            o(w[0].3, w[1].3)
+        );
+        // The momentum: first order. The lumped chain holds μ(n + ½)l
+        // while μs is deployed, the newest node's half element ahead of
+        // the material (a sawtooth of amplitude μl/2 per birth).
+        let order = o(w[0].3, w[1].3);
+        assert!((0.8..=1.3).contains(&order), "momentum order {order}");
+        // The trajectory: second order (measured 1.65, 2.35, 2.16 for
+        // t(s*); 1.66, 2.36, 2.09 for s(t_end)): centred lumping is the
+        // midpoint rule of the mass paid out, whose first-order error
+        // averages out over each birth's cycle.
+        for (a, b) in [(w[0].1, w[1].1), (w[0].2, w[1].2)] {
+            assert!(o(a, b) > 1.5, "trajectory order {}", o(a, b));
+        }
+    }
+    let (l, t_err, s_err, p_err) = errors[errors.len() - 1];
+    // Momentum: at most the lumping's μl/2 on the lightest chain compared
+    // (t = 0.2 s); measured 0.83 of it.
+    let cf = Cayley::of(&cayley_system(l, 1.0, 5.0));
+    let bound = cf.mu * l / 2.0 / (cf.end_mass + cf.mu * cayley_length(&cf, 0.2));
+    assert!(p_err < bound, "momentum off by {p_err:e}, bound {bound:e}");
+    // Trajectory: a second-order error below l²/2 (1.25e-3 m at l = 5 cm;
+    // measured 5.2e-4 m) and its time at s* below l²/2 / v(s*) ≈ 2.4e-4 s
+    // (measured 9.2e-5 s).
+    assert!(s_err < l * l / 2.0, "{s_err:e}");
+    assert!(t_err < l * l / 2.0 / cf.speed(s_star), "{t_err:e}");
+}
+
+#[test]
+fn a_light_chain_falls_at_a_third_of_g_and_loses_a_third_of_its_potential_energy() {
+    // M → 0, no brake: Cayley's limit, v² = (2g/3)(x³ − x₀³)/x², so the
+    // acceleration (g/3)(1 + 2x₀³/x³) → g/3, and the stationary pile's
+    // Carnot loss ∫½μv³dt is a third of the released potential energy
+    // for x₀ → 0. The model's loss is the ledger's: births inject ½μl u²,
+    // the boundary removes μu³.
+    let l = 0.05;
+    let system = cayley_system(l, 1e-3, 0.0);
+    let cf = Cayley::of(&system);
+    let rec = run_interpreted(&system);
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    let (first, last) = (&rec.samples[0], rec.samples.last().unwrap());
+    let released = first.energy.gravity - last.energy.gravity;
+    let gained =
+        (last.energy.kinetic + last.energy.elastic) - (first.energy.kinetic + first.energy.elastic);
+    let lost = 1.0 - gained / released;
+    let x = cayley_length(&cf, last.t);
+    let m = cf.end_mass + cf.mu * x;
+    let released_cf = cf.g * (cf.end_mass * (x - cf.x0) + cf.mu * (x * x - cf.x0 * cf.x0) / 2.0);
+    let lost_cf = 1.0 - 0.5 * m * cf.speed(x).powi(2) / released_cf;
+    // The acceleration over the last 0.3 s, by second differences of s(t).
+    let s_at = |t: f64| {
+        let s = rec.samples.iter().find(|s| (s.t - t).abs() < 1e-9).unwrap();
+        s.deployment.unwrap().deployed_length
+    };
+    let dt = 0.15;
+    let a = (s_at(1.3) - 2.0 * s_at(1.3 - dt) + s_at(1.3 - 2.0 * dt)) / (dt * dt);
+    let xm = cayley_length(&cf, 1.3 - dt);
+    let a_cf = cf.g / 3.0 * (1.0 + 2.0 * (cf.x0 / xm).powi(3));
+    println!(
+        "light chain to s = {x:.3} m: lost {lost:.4} of the released potential energy \
+         (closed form {lost_cf:.4}, limit 1/3), acceleration {a:.4} m/s² (closed form {a_cf:.4}, g/3 = {:.4}); \
+         ledger drift {:.1e} J",
+        cf.g / 3.0,
+        rec.audit.max_abs_drift
+    );
+    // The closed form's own x₀ and M put it 1.5 % below 1/3 here; the
+    // model within 1 % of it (measured 0.7 %): the kinetic energy errs by
+    // about the momentum's first-order share, μl/2 of the chain's mass
+    // (5 cm of 4.6 m).
+    assert!((lost_cf - 1.0 / 3.0).abs() < 0.01, "{lost_cf}");
+    assert!(
+        (lost - lost_cf).abs() < 0.01 * lost_cf,
+        "{lost} vs {lost_cf}"
+    );
+    // Second differences of a trajectory erring ~5e-4 m (second order):
+    // 4·5e-4/0.15² ≈ 0.09 m/s², 3 % of g/3.
+    assert!((a - a_cf).abs() < 0.03 * cf.g / 3.0, "{a} vs {a_cf}");
+    assert!((a - cf.g / 3.0).abs() < 0.03 * cf.g / 3.0, "{a}");
+    assert!(rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic);
+}
+
+#[test]
+fn a_brake_that_stops_the_chain_ends_the_run_there_and_keeps_its_output() {
+    // Falling at 3 m/s against T₀ = 40 N, more than the weight: the chain
+    // stops where (m v)² = (m₀v₀)² + (2g/3μ)(m³ − m₀³) − (T₀/μ)(m² − m₀²)
+    // reaches 0, and the brake cannot hold it (nor reel it in).
+    let l = 0.05;
+    let mut system = cayley_system(l, 1.0, 40.0);
+    release_from_rest(&mut system);
+    let d = system.deployers[0].clone();
+    for p in (d.first_point..d.first_point + d.initial_nodes).chain([d.far]) {
+        system.points[p].velocity = vec![0.0, -3.0];
+    }
+    let cf = Cayley::of(&system);
+    let (mut lo, mut hi) = (cf.x0, 2.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cf.momentum2(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let rec = run_interpreted(&system);
+    let Outcome::Diverged { t, reason, .. } = &rec.outcome else {
+        panic!("{:?}", rec.outcome)
+    };
+    let last = rec.samples.last().unwrap();
+    let s_stop = rec.deployment.as_ref().unwrap().deployed_length;
+    println!(
+        "stopped at t = {t:.4} s, s = {s_stop:.4} m (closed form {lo:.4} m), {} samples; {reason}",
+        rec.samples.len()
+    );
+    assert!(
+        reason.contains("the brake would have to push") && reason.contains("`chain["),
+        "{reason}"
+    );
+    // The output up to the stop is kept.
+    assert!(last.t <= *t && last.t > t - 0.02, "last sample {}", last.t);
+    // The stop is where u = 0; the closed form's within the trajectory's
+    // error and a node's spacing of the newest node from the chain's
+    // average speed (l).
+    assert!((s_stop - lo).abs() < l, "{s_stop} vs {lo}");
+}
+
+mod cayley {
+    tros_macro::model!("specs/cayley-brake.toml");
+}
+
+#[test]
+fn compiled_and_interpreted_brake_runs_agree_bit_for_bit() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY)).unwrap();
+    let mut system = tros_spec::parse(&text, CAYLEY).unwrap();
+    system.solver.t_end = 0.3;
+    release_from_rest(&mut system);
+    let a = run(&system, &cayley::Kernels, &RunOptions::default()).unwrap();
+    let b = run_interpreted(&system);
+    assert_eq!(a.outcome, Outcome::Completed);
+    assert!(a.deployment.as_ref().unwrap().births > 0);
+    assert_eq!(a.samples.len(), b.samples.len());
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(bits(&x.q), bits(&y.q), "t = {}", x.t);
+        assert_eq!(bits(&x.v), bits(&y.v), "t = {}", x.t);
+        assert_eq!(x.deployment, y.deployment);
     }
 }
