@@ -1482,17 +1482,13 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
             && p < n_points
             && matches!(nodes[p - n_anchors].constraint, Some(Constraint::Free))
     };
-    let static_start = matches!(initial, Some(Initial::Static { .. }));
     deployer_checks(
-        ctx,
-        &tethers,
-        n_anchors,
-        n_points,
-        has_body,
-        t_end,
-        static_start,
-        &free_node,
+        ctx, &tethers, n_anchors, n_points, has_body, t_end, &free_node,
     );
+    let static_start = matches!(initial, Some(Initial::Static { .. }));
+    for d in tethers.iter().filter_map(|t| t.deployer.as_ref()) {
+        d.check_start(ctx, static_start);
+    }
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(
             n.constraint,

@@ -381,6 +381,18 @@ fn table(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
 }
 
 impl DeployerSpec {
+    /// A brake cannot start from statics: holding the tether at rest is
+    /// not in its law.
+    pub(super) fn check_start(&self, ctx: &mut Ctx, static_start: bool) {
+        if self.brake.is_some() && static_start {
+            ctx.error(
+                self.head.clone(),
+                &format!("{}.law", self.path),
+                "a brake starts from a given state: initial.state = \"static\" would need it to hold the tether at rest, which its law T₀ + k·u² does not describe (expected initial.state = \"as-given\")",
+            );
+        }
+    }
+
     /// The checks that need the rest of the tether and the run: the stored
     /// length against the programme over `[0, t_end]`, and the element
     /// length against the whole tether.
@@ -469,7 +481,6 @@ pub(super) fn deployer_checks(
     n_points: usize,
     has_body: bool,
     t_end: Option<f64>,
-    static_start: bool,
     free_node: &dyn Fn(usize) -> bool,
 ) {
     let mut seen = false;
@@ -536,13 +547,6 @@ pub(super) fn deployer_checks(
                     format!("a brake cannot push: expected at least the tether's mass_per_length μ = {mu} kg/m (the brake's own force is T₀ + (k − μ)·u², negative at speed for k < μ), found {k}"),
                 );
             }
-        }
-        if d.brake.is_some() && static_start {
-            ctx.error(
-                d.head.clone(),
-                &field("law"),
-                "a brake starts from a given state: initial.state = \"static\" would need it to hold the tether at rest, which its law T₀ + k·u² does not describe (expected initial.state = \"as-given\")",
-            );
         }
         d.check_against(ctx, t.rest_length, t_end);
     }
