@@ -674,7 +674,10 @@ fn a_light_chain_falls_at_a_third_of_g_and_loses_a_third_of_its_potential_energy
     // for x₀ → 0. The model's loss is the ledger's: births inject ½μl u²,
     // the boundary removes μu³.
     let l = 0.05;
-    let system = cayley_system(l, 1e-3, 0.0);
+    let mut system = cayley_system(l, 1e-3, 0.0);
+    // Unstretched for T₀ = 0 (the spec's stretch for 5 N would ring and
+    // reverse the top node within 0.5 ms, ending the run).
+    release_from_rest(&mut system);
     let cf = Cayley::of(&system);
     let rec = run_interpreted(&system);
     assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
