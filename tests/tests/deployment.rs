@@ -787,3 +787,32 @@ fn compiled_and_interpreted_brake_runs_agree_bit_for_bit() {
         assert_eq!(x.deployment, y.deployment);
     }
 }
+
+#[test]
+fn a_brake_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
+    use tros_runtime::simulate::{integrator_options, resume_to, run_to};
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY)).unwrap();
+    let mut system = tros_spec::parse(&text, CAYLEY).unwrap();
+    system.solver.t_end = 0.6;
+    let opts = RunOptions {
+        checkpoint_every: Some(0.37),
+        ..RunOptions::default()
+    };
+    let iopts = integrator_options(&system);
+    let mut whole = Keep::default();
+    run_to(&system, &cayley::Kernels, &opts, &iopts, &mut whole).unwrap();
+    let state = whole.first.clone().expect("a checkpoint");
+    let t_cp = state.stepper.t;
+    // Births before the checkpoint: the state there is longer than at 0.
+    assert!(state.stepper.y.len() > system.n_coords + system.n_dof);
+    let mut rest = Keep::default();
+    let rec = resume_to(&system, &cayley::Kernels, &opts, &iopts, state, &mut rest).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed);
+    let after: Vec<&Sample> = whole.samples.iter().filter(|s| s.t > t_cp).collect();
+    assert_eq!(after.len(), rest.samples.len());
+    for (a, b) in after.iter().zip(&rest.samples) {
+        assert_eq!(bits(&a.q), bits(&b.q), "t = {}", a.t);
+        assert_eq!(bits(&a.v), bits(&b.v), "t = {}", a.t);
+        assert_eq!(a.deployment, b.deployment, "t = {}", a.t);
+    }
+}
