@@ -897,27 +897,27 @@ impl Driver<'_> {
         let nk = self.stepper.system().n_kink_events();
         let mut new_state = None;
         if d.is_brake() {
-            let y = self.stepper.y().to_vec();
+            let y = self.stepper.y();
             let (nq, _) = d.split(y.len());
             let rate = d.boundary(&y[..nq], &y[nq..]).map_or(0.0, |b| b.rate);
             match info.event.filter(|&k| k >= nk).map(|k| k - nk) {
                 // l₁ grows only while u > 0.
                 Some(0) if rate > 0.0 => {
-                    let r = d.brake_birth(self.model, &mut self.deploy_state, t, &y);
+                    let r = d.brake_birth(self.model, &mut self.deploy_state, t, y);
                     new_state = Some(r.map_err(|e| e.to_string())?);
                 }
                 // u fell through 0: located, the step ends just past the
                 // root (a rising crossing, after a start from rest, is not
                 // a stop) ...
                 Some(1) if rate <= 0.0 => {
-                    return Err(d.brake_stop(&y).expect("a brake").to_string())
+                    return Err(d.brake_stop(y).expect("a brake").to_string())
                 }
                 // ... or a step ended with u < 0 beyond the integrator's
                 // absolute tolerance (a start from rest the brake holds
                 // back, whose u has no sign to change from; at rest u is
                 // rounding, ~1e-22 m/s).
                 _ if rate < -self.system.solver.atol => {
-                    return Err(d.brake_stop(&y).expect("a brake").to_string())
+                    return Err(d.brake_stop(y).expect("a brake").to_string())
                 }
                 _ => {}
             }
