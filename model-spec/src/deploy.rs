@@ -65,8 +65,9 @@ pub enum DeployerLaw {
     /// The tether's tension at the exit is `T₀ + k u²` (`u` the payout rate):
     /// a force boundary on the newest node, the payout following from the
     /// motion (`docs/deployment.md`). The mechanism's own force is
-    /// `T₀ + (k − μ) u²` (the rest stops the material, the Carnot loss), so
-    /// a brake that never pushes has `T₀ ≥ 0` and `k ≥ μ`.
+    /// `T₀ + (k − μ) u²` (`μ u²` of the tension brings the stored material
+    /// from rest to `u`), so a brake that never pushes has `T₀ ≥ 0` and
+    /// `k ≥ μ`.
     Brake {
         /// `T₀` (N).
         force: f64,
