@@ -163,6 +163,17 @@ pub enum DeployStop {
     BrakeWouldPush { node: String, rate: f64 },
 }
 
+impl DeployStop {
+    /// The reason and the point it is about, for [`crate::record::Outcome::Diverged`].
+    pub fn reason(&self) -> (String, Option<String>) {
+        let point = match self {
+            DeployStop::BrakeWouldPush { node, .. } => Some(node.clone()),
+            _ => None,
+        };
+        (self.to_string(), point)
+    }
+}
+
 impl std::fmt::Display for DeployStop {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

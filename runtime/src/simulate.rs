@@ -888,8 +888,12 @@ impl Driver<'_> {
 
     /// After an accepted step of a deploying run: a birth or a capture if
     /// the step ended on one, the next programme piece at a piece's end.
+    /// `Err((reason, point))` ends the run.
     /// `Err` ends the run.
-    fn deploy_step(&mut self, info: &crate::integrate::StepInfo) -> Result<(), String> {
+    fn deploy_step(
+        &mut self,
+        info: &crate::integrate::StepInfo,
+    ) -> Result<(), (String, Option<String>)> {
         let Some(d) = self.deployer else {
             return Ok(());
         };
@@ -904,20 +908,18 @@ impl Driver<'_> {
                 // l₁ grows only while u > 0.
                 Some(0) if rate > 0.0 => {
                     let r = d.brake_birth(self.model, &mut self.deploy_state, t, y);
-                    new_state = Some(r.map_err(|e| e.to_string())?);
+                    new_state = Some(r.map_err(|e| (e.to_string(), None))?);
                 }
                 // u fell through 0: located, the step ends just past the
                 // root (a rising crossing, after a start from rest, is not
                 // a stop) ...
-                Some(1) if rate <= 0.0 => {
-                    return Err(d.brake_stop(y).expect("a brake").to_string())
-                }
+                Some(1) if rate <= 0.0 => return Err(d.brake_stop(y).expect("a brake").reason()),
                 // ... or a step ended with u < 0 beyond the integrator's
                 // absolute tolerance (a start from rest the brake holds
                 // back, whose u has no sign to change from; at rest u is
                 // rounding, ~1e-22 m/s).
                 _ if rate < -self.system.solver.atol => {
-                    return Err(d.brake_stop(y).expect("a brake").to_string())
+                    return Err(d.brake_stop(y).expect("a brake").reason())
                 }
                 _ => {}
             }
@@ -933,7 +935,7 @@ impl Driver<'_> {
                 _ => None,
             };
             if let Some(r) = r {
-                new_state = Some(r.map_err(|e| e.to_string())?);
+                new_state = Some(r.map_err(|e| (e.to_string(), None))?);
             }
         }
         if info.landed && d.piece_end(self.deploy_state.piece) == Some(t) {
@@ -953,7 +955,9 @@ impl Driver<'_> {
             sys.nq = nq;
             sys.nv = nv;
             self.n = nq;
-            self.stepper.set_state(t, &y).map_err(|e| e.to_string())?;
+            self.stepper
+                .set_state(t, &y)
+                .map_err(|e| (e.to_string(), None))?;
             if let Some(next) = self.next_stop() {
                 self.stepper.set_stop_time(next);
             }
@@ -1011,12 +1015,8 @@ impl Driver<'_> {
                             self.stepper.set_stop_time(next);
                         }
                     }
-                    if let Err(reason) = self.deploy_step(&info) {
-                        break Outcome::Diverged {
-                            t,
-                            point: None,
-                            reason,
-                        };
+                    if let Err((reason, point)) = self.deploy_step(&info) {
+                        break Outcome::Diverged { t, point, reason };
                     }
                     if let Some(tracker) = &mut self.peaks {
                         tracker.on_step(&mut self.stepper, &info, &mut self.quantities);

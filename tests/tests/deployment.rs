@@ -608,10 +608,16 @@ fn cayleys_chain_with_an_end_mass_and_a_brake_converges_to_the_closed_form() {
             let p = (cf.end_mass + cf.mu * x) * cf.speed(x);
             p_err = p_err.max((hanging_momentum(&system, s) - p).abs() / p);
         }
-        // Each sample's tension is the brake's, T₀ + μ u².
+        // Each sample's tension is the brake's, T₀ + μ u², and the exit
+        // element's row is the stretch it holds.
+        let exit = system.deployers[0].exit_element;
         for s in &rec.samples {
             let x = s.deployment.unwrap();
             assert!((x.exit_tension - (5.0 + x.rate * x.rate)).abs() < 1e-9);
+            assert_eq!(s.elements[exit].tension, x.exit_tension);
+            let ea = system.tethers[0].ea;
+            let stretch = s.elements[exit].length / (1.0 + x.exit_tension / ea);
+            assert!((stretch - x.exit_rest_length).abs() < 1e-12);
         }
         println!(
             "l = {l}: t(s = {s_star}) off by {t_err:.3e} s of {:.4} s, s(t_end) by {s_err:.3e} m, momentum by {p_err:.3e}; \
@@ -745,9 +751,14 @@ fn a_brake_that_stops_the_chain_ends_the_run_there_and_keeps_its_output() {
         }
     }
     let rec = run_interpreted(&system);
-    let Outcome::Diverged { t, reason, .. } = &rec.outcome else {
+    let Outcome::Diverged { t, reason, point } = &rec.outcome else {
         panic!("{:?}", rec.outcome)
     };
+    let node = point.as_deref().expect("the node the brake holds");
+    assert!(
+        node.starts_with("chain[") && reason.contains(node),
+        "{node}: {reason}"
+    );
     let last = rec.samples.last().unwrap();
     let s_stop = rec.deployment.as_ref().unwrap().deployed_length;
     println!(
