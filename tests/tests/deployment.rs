@@ -634,6 +634,34 @@ fn cayleys_chain_with_an_end_mass_and_a_brake_converges_to_the_closed_form() {
             "{:e}",
             rec.audit.max_abs_drift
         );
+        // The split of the loss: the brake's work −W_dep = ∫(T₀ + μu²)u dt
+        // = T₀(x − x₀) + μ∫u² dx, the births' ½μl u² each, ½μ∫u² dx in
+        // all (and ½N²l/EA of strain each, 4e-5 J at most here).
+        let report = rec.deployment.as_ref().unwrap();
+        let x = report.deployed_length;
+        let n = 2000;
+        let h = (x - cf.x0) / n as f64;
+        let v2dx: f64 = (0..n)
+            .map(|i| cf.speed(cf.x0 + (i as f64 + 0.5) * h).powi(2) * h)
+            .sum();
+        let (brake_cf, births_cf) = (cf.brake * (x - cf.x0) + cf.mu * v2dx, 0.5 * cf.mu * v2dx);
+        let (brake_err, births_err) = (
+            (-report.work / brake_cf - 1.0).abs(),
+            (report.event_energy / births_cf - 1.0).abs(),
+        );
+        println!(
+            "  brake's work {:.4} J (closed form {brake_cf:.4}), births {:.4} J ({births_cf:.4})",
+            -report.work, report.event_energy
+        );
+        // Measured 3.8e-4, 1.3e-4, 4.1e-5, 4.7e-6 and 5.3 %, 2.3 %, 0.47 %,
+        // 0.54 %: the brake's work follows the trajectory (second order),
+        // at the finest within its error 5e-4 m times the tension ≈ 32 N,
+        // 0.017 J (2e-4); the births are whole elements, off by the last
+        // one's phase, up to ½μu²·l (0.7 J at l = 5 cm: 2 %).
+        if l < 0.06 {
+            assert!(brake_err < 2e-4, "{brake_err:e}");
+            assert!(births_err < 0.02, "{births_err:e}");
+        }
         errors.push((l, t_err, s_err, p_err));
     }
     let o = |a: f64, b: f64| (a / b).log2();
