@@ -53,9 +53,10 @@ pub struct DeploySample {
     pub nodes: usize,
     /// `s = n·l + l₁` (m).
     pub deployed_length: f64,
-    /// `ṡ` (m/s).
+    /// `ṡ` (m/s); a brake's `u`, the newest node's speed away from `E`.
     pub rate: f64,
-    /// The exit element's tension `N₁` (N): the force on the deployer.
+    /// The exit element's tension `N₁` (N): the force on the deployer (a
+    /// brake's `T₀ + k u²`).
     pub exit_tension: f64,
     /// `l₁` (m).
     pub exit_rest_length: f64,
