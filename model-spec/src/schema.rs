@@ -280,7 +280,8 @@ struct Deployer {
     /// The end holding the deployer (an anchor or a free node, whose mass is
     /// then its own plus the stored tether's); default "from".
     at: Option<EndWord>,
-    /// "kinematic": s(t) prescribed by `programme`.
+    /// "kinematic": s(t) prescribed by `programme`; "brake": the exit
+    /// tension is brake_force + brake_coefficient·u².
     law: DeployerLawWord,
     /// "spool" (a stationary spool, the default).
     exit: Option<ExitWord>,
@@ -290,17 +291,25 @@ struct Deployer {
     #[schemars(range(min = 0))]
     initial_length: f64,
     /// l_s (m): the exit element's stiffness is EA/p(l₁), p(0) = l_s; > 0,
-    /// at most 2/3 of element_length; default element_length/4.
+    /// at most 2/3 of element_length; default element_length/4 (kinematic
+    /// law only).
     exit_softening: Option<f64>,
     /// c (N·s/m): a dashpot c·(Ḋ − l̇₁) on the exit element, its loss in the
     /// deployer's work; >= 0, default √(EA·μ) (the tether's impedance: waves
-    /// arriving at the exit are absorbed, a newborn node settles).
+    /// arriving at the exit are absorbed, a newborn node settles); kinematic
+    /// law only.
     #[schemars(range(min = 0))]
     exit_damping: Option<f64>,
-    /// Pieces one after another from t = 0, then a hold; s(t) must stay
-    /// within (0, rest_length − element_length/2] until t_end.
+    /// Kinematic law (required): pieces one after another from t = 0, then
+    /// a hold; s(t) must stay within (0, rest_length − element_length/2]
+    /// until t_end.
     #[schemars(length(min = 1))]
-    programme: Vec<PieceSpec>,
+    programme: Option<Vec<PieceSpec>>,
+    /// Brake law (required): T₀ (N), >= 0.
+    #[schemars(range(min = 0))]
+    brake_force: Option<f64>,
+    /// Brake law: k (kg/m), at least mass_per_length (its default).
+    brake_coefficient: Option<f64>,
 }
 
 #[derive(JsonSchema)]
@@ -314,6 +323,7 @@ enum EndWord {
 #[serde(rename_all = "kebab-case")]
 enum DeployerLawWord {
     Kinematic,
+    Brake,
 }
 
 #[derive(JsonSchema)]

@@ -491,6 +491,17 @@ impl OdeSystem for Dynamics<'_> {
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
         if let Some(d) = &self.deploy {
+            if let Some(b) = d.driver.boundary(q, v) {
+                // A brake: its tension on the newest node, a point with a
+                // diagonal mass block (anchor deployers), so F/m; W_dep is
+                // the force's work −N u. l₁ follows from the state.
+                for i in 0..self.model.dimensions() {
+                    dv[b.dof + i] -= b.tension * b.tau[i] / b.mass;
+                }
+                dq[self.nq - 2] = 0.0;
+                dq[self.nq - 1] = -b.tension * b.rate;
+                return;
+            }
             let u = d.driver.rate(d.piece, t);
             let exit = self.model.exit_state(q).unwrap_or_default();
             let damper = d.driver.exit_damper(q, v, u, &exit, dv);
@@ -507,13 +518,13 @@ impl OdeSystem for Dynamics<'_> {
             }
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let q = &y[..self.nq];
+        let (q, v) = y.split_at(self.nq);
         let nk = self.n_kink_events();
         if nk > 0 {
             self.model.events(q, &mut g[..nk]);
         }
         if let Some(d) = &self.deploy {
-            d.driver.events(q, &mut g[nk..]);
+            d.driver.events(q, v, &mut g[nk..]);
         }
     }
 }
@@ -832,6 +843,9 @@ impl Driver<'_> {
             for e in dep.first_element + x.nodes..dep.first_element + dep.capacity {
                 s.elements[e] = ElementState::default();
             }
+            if let Some(b) = d.brake_element_state(q, v) {
+                s.elements[dep.exit_element] = b;
+            }
         }
         self.last_sample_t = Some(t);
         sink.sample(&self.sample).map_err(RunError::Output)
@@ -876,15 +890,42 @@ impl Driver<'_> {
 
     /// After an accepted step of a deploying run: a birth or a capture if
     /// the step ended on one, the next programme piece at a piece's end.
+    /// `Err((reason, point))` ends the run.
     /// `Err` ends the run.
-    fn deploy_step(&mut self, info: &crate::integrate::StepInfo) -> Result<(), String> {
+    fn deploy_step(
+        &mut self,
+        info: &crate::integrate::StepInfo,
+    ) -> Result<(), (String, Option<String>)> {
         let Some(d) = self.deployer else {
             return Ok(());
         };
         let t = info.t;
         let nk = self.stepper.system().n_kink_events();
         let mut new_state = None;
-        if let Some(k) = info.event.filter(|&k| k >= nk) {
+        if d.is_brake() {
+            let y = self.stepper.y();
+            let (nq, _) = d.split(y.len());
+            let rate = d.boundary(&y[..nq], &y[nq..]).map_or(0.0, |b| b.rate);
+            match info.event.filter(|&k| k >= nk).map(|k| k - nk) {
+                // l₁ grows only while u > 0.
+                Some(0) if rate > 0.0 => {
+                    let r = d.brake_birth(self.model, &mut self.deploy_state, t, y);
+                    new_state = Some(r.map_err(|e| (e.to_string(), None))?);
+                }
+                // u fell through 0: located, the step ends just past the
+                // root (a rising crossing, after a start from rest, is not
+                // a stop) ...
+                Some(1) if rate <= 0.0 => return Err(d.brake_stop(y).expect("a brake").reason()),
+                // ... or a step ended with u < 0 beyond the integrator's
+                // absolute tolerance (a start from rest the brake holds
+                // back, whose u has no sign to change from; at rest u is
+                // rounding, ~1e-22 m/s).
+                _ if rate < -self.system.solver.atol => {
+                    return Err(d.brake_stop(y).expect("a brake").reason())
+                }
+                _ => {}
+            }
+        } else if let Some(k) = info.event.filter(|&k| k >= nk) {
             let u = d.rate(self.deploy_state.piece, t);
             let y = self.stepper.y().to_vec();
             // The birth threshold crossed upwards, or l₁ crossed 0 downwards
@@ -896,7 +937,7 @@ impl Driver<'_> {
                 _ => None,
             };
             if let Some(r) = r {
-                new_state = Some(r.map_err(|e| e.to_string())?);
+                new_state = Some(r.map_err(|e| (e.to_string(), None))?);
             }
         }
         if info.landed && d.piece_end(self.deploy_state.piece) == Some(t) {
@@ -916,7 +957,9 @@ impl Driver<'_> {
             sys.nq = nq;
             sys.nv = nv;
             self.n = nq;
-            self.stepper.set_state(t, &y).map_err(|e| e.to_string())?;
+            self.stepper
+                .set_state(t, &y)
+                .map_err(|e| (e.to_string(), None))?;
             if let Some(next) = self.next_stop() {
                 self.stepper.set_stop_time(next);
             }
@@ -974,12 +1017,8 @@ impl Driver<'_> {
                             self.stepper.set_stop_time(next);
                         }
                     }
-                    if let Err(reason) = self.deploy_step(&info) {
-                        break Outcome::Diverged {
-                            t,
-                            point: None,
-                            reason,
-                        };
+                    if let Err((reason, point)) = self.deploy_step(&info) {
+                        break Outcome::Diverged { t, point, reason };
                     }
                     if let Some(tracker) = &mut self.peaks {
                         tracker.on_step(&mut self.stepper, &info, &mut self.quantities);

@@ -295,7 +295,7 @@ fn a_crane_starts_from_static_equilibrium_and_follows_its_programme() {
         "exit tension {} vs weight {weight}",
         x0.exit_tension
     );
-    let DeployerLaw::Kinematic(p) = &d.law;
+    let p = d.law.programme().expect("a kinematic crane");
     let report = rec.deployment.as_ref().unwrap();
     for s in &rec.samples {
         let x = s.deployment.unwrap();
@@ -471,4 +471,412 @@ fn the_size_estimate_of_a_deploying_run_counts_the_nodes_deployed_on_average() {
     // capacity (200 nodes and elements against 10–40) would overshoot them
     // several times.
     assert!((1.0..=1.6).contains(&ratio), "ratio {ratio:.2}");
+}
+
+const CAYLEY: &str = "specs/cayley-brake.toml";
+
+/// Cayley's falling chain with an end mass `M` and a constant brake `T₀`
+/// (k = μ), from rest at `x₀`: `d(m v)/dt = m g − T₀`, `m = M + μx`, so
+/// `(m v)² = (2g/(3μ))(m³ − m₀³) − (T₀/μ)(m² − m₀²)`
+/// (`../shared/physics/deployment.md`; from rest, `v₀ = 0`).
+struct Cayley {
+    end_mass: f64,
+    mu: f64,
+    brake: f64,
+    x0: f64,
+    v0: f64,
+    g: f64,
+}
+
+impl Cayley {
+    fn of(system: &System) -> Self {
+        let d = &system.deployers[0];
+        let DeployerLaw::Brake { force, coefficient } = d.law else {
+            panic!("a brake")
+        };
+        let mu = system.tethers[d.tether].mass_per_length;
+        assert_eq!(coefficient, mu, "the closed form is for k = μ");
+        let end = &system.points[d.far];
+        Cayley {
+            // The spec's end mass (the lumped half element is the model's).
+            end_mass: end.mass - d.node_mass / 2.0,
+            mu,
+            brake: force,
+            x0: d.initial_length,
+            v0: -end.velocity[1],
+            g: 9.81,
+        }
+    }
+
+    /// `(m v)²` at hanging length `x`.
+    fn momentum2(&self, x: f64) -> f64 {
+        let (m, m0) = (
+            self.end_mass + self.mu * x,
+            self.end_mass + self.mu * self.x0,
+        );
+        (m0 * self.v0).powi(2) + 2.0 * self.g / (3.0 * self.mu) * (m.powi(3) - m0.powi(3))
+            - self.brake / self.mu * (m * m - m0 * m0)
+    }
+
+    fn speed(&self, x: f64) -> f64 {
+        self.momentum2(x).max(0.0).sqrt() / (self.end_mass + self.mu * x)
+    }
+
+    /// `t(s) = ∫ dx/v` from rest at `x₀`: with `x = x₀ + w²` the integrand
+    /// `2w/v` is smooth (`v ≈ √(2 a₀ w²)` at the start, `a₀ = g − T₀/m₀`);
+    /// Simpson's rule on 4000 intervals errs ~1e-13 s.
+    fn time(&self, s: f64) -> f64 {
+        assert_eq!(self.v0, 0.0);
+        let a0 = self.g - self.brake / (self.end_mass + self.mu * self.x0);
+        let f = |w: f64| {
+            if w == 0.0 {
+                (2.0 / a0).sqrt()
+            } else {
+                2.0 * w / self.speed(self.x0 + w * w)
+            }
+        };
+        let (n, wmax) = (4000, (s - self.x0).sqrt());
+        let h = wmax / n as f64;
+        let inner: f64 = (1..n)
+            .map(|i| if i % 2 == 1 { 4.0 } else { 2.0 } * f(i as f64 * h))
+            .sum();
+        (f(0.0) + inner + f(wmax)) * h / 3.0
+    }
+}
+
+/// The Cayley spec with its element length, end mass and brake replaced
+/// (interpreted kernels: the node mass μl is in them).
+fn cayley_system(l: f64, end_mass: f64, brake: f64) -> System {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY))
+        .unwrap()
+        .replace("element_length = 0.1", &format!("element_length = {l:?}"))
+        .replace("mass = 1.0", &format!("mass = {end_mass:?}"))
+        .replace("brake_force = 5.0 ", &format!("brake_force = {brake:?} "));
+    tros_spec::parse(&text, CAYLEY).unwrap()
+}
+
+/// Puts the deployed chain where a release from rest has it: straight
+/// below `E`, each element stretched to the tension that gives every point
+/// the same acceleration `g − T₀/m` (`m` the lumped mass), the stretch to
+/// `E` at `T₀`. Unstretched, the top node would feel the brake alone and
+/// be pulled back in before the chain below took its load.
+fn release_from_rest(system: &mut System) {
+    let d = system.deployers[0].clone();
+    let ea = system.tethers[d.tether].ea;
+    let DeployerLaw::Brake { force, .. } = d.law else {
+        panic!("a brake")
+    };
+    let l = d.element_length;
+    let m_total = system.points[d.far].mass + d.initial_nodes as f64 * d.node_mass;
+    let mut y = -d.initial_exit_length() * (1.0 + force / ea);
+    let mut below = m_total;
+    for k in (1..=d.initial_nodes).rev() {
+        system.points[d.first_point + k - 1].position = vec![0.0, y];
+        below -= d.node_mass;
+        y -= l * (1.0 + below * force / m_total / ea);
+    }
+    system.points[d.far].position = vec![0.0, y];
+}
+
+fn run_interpreted(system: &System) -> RunRecord {
+    let model = tros::interpreted::InterpretedModel::new(system);
+    run(system, &model, &RunOptions::default()).unwrap()
+}
+
+/// The time node `k` was born (at `s = k l`).
+fn birth_time(rec: &RunRecord, k: usize) -> f64 {
+    let r = rec.deployment.as_ref().unwrap();
+    r.events.iter().find(|e| e.birth && e.node == k).unwrap().t
+}
+
+/// Hanging length at `t` by the closed form (bisection on `t(s)`).
+fn cayley_length(cf: &Cayley, t: f64) -> f64 {
+    let (mut lo, mut hi) = (cf.x0, cf.x0 + 0.5 * cf.g * t * t + 1.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cf.time(mid) < t {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// Momentum of the points that exist (downward).
+fn hanging_momentum(system: &System, s: &Sample) -> f64 {
+    let n = s.deployment.unwrap().nodes;
+    (0..system.points.len())
+        .filter(|&p| system.point_exists(p, n))
+        .map(|p| -system.points[p].mass * s.velocities[2 * p + 1])
+        .sum()
+}
+
+#[test]
+fn cayleys_chain_with_an_end_mass_and_a_brake_converges_to_the_closed_form() {
+    let s_star = 4.0;
+    let mut errors = Vec::new();
+    for l in [0.4, 0.2, 0.1, 0.05] {
+        let mut system = cayley_system(l, 1.0, 5.0);
+        release_from_rest(&mut system);
+        let cf = Cayley::of(&system);
+        let rec = run_interpreted(&system);
+        assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+        // Node k is born when s reaches k·l: at s* the closed form's t(s*).
+        let k = (s_star / l).round() as usize;
+        let t_err = (birth_time(&rec, k) - cf.time(s_star)).abs();
+        let last = rec.samples.last().unwrap();
+        let s_err = (last.deployment.unwrap().deployed_length - cayley_length(&cf, last.t)).abs();
+        let mut p_err = 0.0f64;
+        for s in rec.samples.iter().filter(|s| s.t > 0.2) {
+            let x = s.deployment.unwrap().deployed_length;
+            let p = (cf.end_mass + cf.mu * x) * cf.speed(x);
+            p_err = p_err.max((hanging_momentum(&system, s) - p).abs() / p);
+        }
+        // Each sample's tension is the brake's, T₀ + μ u², and the exit
+        // element's row is the stretch it holds.
+        let exit = system.deployers[0].exit_element;
+        for s in &rec.samples {
+            let x = s.deployment.unwrap();
+            assert!((x.exit_tension - (5.0 + x.rate * x.rate)).abs() < 1e-9);
+            assert_eq!(s.elements[exit].tension, x.exit_tension);
+            let ea = system.tethers[0].ea;
+            let stretch = s.elements[exit].length / (1.0 + x.exit_tension / ea);
+            assert!((stretch - x.exit_rest_length).abs() < 1e-12);
+        }
+        println!(
+            "l = {l}: t(s = {s_star}) off by {t_err:.3e} s of {:.4} s, s(t_end) by {s_err:.3e} m, momentum by {p_err:.3e}; \
+             ledger drift {:.1e} J of peak kinetic {:.2} J; {} steps",
+            cf.time(s_star),
+            rec.audit.max_abs_drift,
+            rec.audit.peak_kinetic,
+            rec.stats.accepted_steps
+        );
+        // The energy ledger closes with the boundary's work −∫N u dt and
+        // the births' energy.
+        assert!(
+            rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+            "{:e}",
+            rec.audit.max_abs_drift
+        );
+        // The split of the loss: the brake's work −W_dep = ∫(T₀ + μu²)u dt
+        // = T₀(x − x₀) + μ∫u² dx, the births' ½μl u² each, ½μ∫u² dx in
+        // all (and ½N²l/EA of strain each, 4e-5 J at most here).
+        let report = rec.deployment.as_ref().unwrap();
+        let x = report.deployed_length;
+        let n = 2000;
+        let h = (x - cf.x0) / n as f64;
+        let v2dx: f64 = (0..n)
+            .map(|i| cf.speed(cf.x0 + (i as f64 + 0.5) * h).powi(2) * h)
+            .sum();
+        let (brake_cf, births_cf) = (cf.brake * (x - cf.x0) + cf.mu * v2dx, 0.5 * cf.mu * v2dx);
+        let (brake_err, births_err) = (
+            (-report.work / brake_cf - 1.0).abs(),
+            (report.event_energy / births_cf - 1.0).abs(),
+        );
+        println!(
+            "  brake's work {:.4} J (closed form {brake_cf:.4}), births {:.4} J ({births_cf:.4})",
+            -report.work, report.event_energy
+        );
+        // Measured 3.8e-4, 1.3e-4, 4.1e-5, 4.7e-6 and 5.3 %, 2.3 %, 0.47 %,
+        // 0.54 %: the brake's work follows the trajectory (second order),
+        // at the finest within its error 5e-4 m times the tension ≈ 32 N,
+        // 0.017 J (2e-4); the births are whole elements, off by the last
+        // one's phase, up to ½μu²·l (0.7 J at l = 5 cm: 2 %).
+        if l < 0.06 {
+            assert!(brake_err < 2e-4, "{brake_err:e}");
+            assert!(births_err < 0.02, "{births_err:e}");
+        }
+        errors.push((l, t_err, s_err, p_err));
+    }
+    let o = |a: f64, b: f64| (a / b).log2();
+    for w in errors.windows(2) {
+        println!(
+            "order l = {} → {}: t(s*) {:.3}, s(t_end) {:.3}, momentum {:.3}",
+            w[0].0,
+            w[1].0,
+            o(w[0].1, w[1].1),
+            o(w[0].2, w[1].2),
+            o(w[0].3, w[1].3)
+        );
+        // The momentum: first order. The lumped chain holds μ(n + ½)l
+        // while μs is deployed, the newest node's half element ahead of
+        // the material (a sawtooth of amplitude μl/2 per birth).
+        let order = o(w[0].3, w[1].3);
+        assert!((0.8..=1.3).contains(&order), "momentum order {order}");
+        // The trajectory: second order (measured 1.65, 2.35, 2.16 for
+        // t(s*); 1.66, 2.36, 2.09 for s(t_end)): centred lumping is the
+        // midpoint rule of the mass paid out, whose first-order error
+        // averages out over each birth's cycle.
+        for (a, b) in [(w[0].1, w[1].1), (w[0].2, w[1].2)] {
+            assert!(o(a, b) > 1.5, "trajectory order {}", o(a, b));
+        }
+    }
+    let (l, t_err, s_err, p_err) = errors[errors.len() - 1];
+    // Momentum: at most the lumping's μl/2 on the lightest chain compared
+    // (t = 0.2 s); measured 0.83 of it.
+    let cf = Cayley::of(&cayley_system(l, 1.0, 5.0));
+    let bound = cf.mu * l / 2.0 / (cf.end_mass + cf.mu * cayley_length(&cf, 0.2));
+    assert!(p_err < bound, "momentum off by {p_err:e}, bound {bound:e}");
+    // Trajectory: a second-order error below l²/2 (1.25e-3 m at l = 5 cm;
+    // measured 5.2e-4 m) and its time at s* below l²/2 / v(s*) ≈ 2.4e-4 s
+    // (measured 9.2e-5 s).
+    assert!(s_err < l * l / 2.0, "{s_err:e}");
+    assert!(t_err < l * l / 2.0 / cf.speed(s_star), "{t_err:e}");
+}
+
+#[test]
+fn a_light_chain_falls_at_a_third_of_g_and_loses_a_third_of_its_potential_energy() {
+    // M → 0, no brake: Cayley's limit, v² = (2g/3)(x³ − x₀³)/x², so the
+    // acceleration (g/3)(1 + 2x₀³/x³) → g/3, and the stationary pile's
+    // Carnot loss ∫½μv³dt is a third of the released potential energy
+    // for x₀ → 0. The model's loss is the ledger's: births inject ½μl u²,
+    // the boundary removes μu³.
+    let l = 0.05;
+    let mut system = cayley_system(l, 1e-3, 0.0);
+    // Unstretched for T₀ = 0 (the spec's stretch for 5 N would ring and
+    // reverse the top node within 0.5 ms, ending the run).
+    release_from_rest(&mut system);
+    let cf = Cayley::of(&system);
+    let rec = run_interpreted(&system);
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    let (first, last) = (&rec.samples[0], rec.samples.last().unwrap());
+    let released = first.energy.gravity - last.energy.gravity;
+    let gained =
+        (last.energy.kinetic + last.energy.elastic) - (first.energy.kinetic + first.energy.elastic);
+    let lost = 1.0 - gained / released;
+    let x = cayley_length(&cf, last.t);
+    let m = cf.end_mass + cf.mu * x;
+    let released_cf = cf.g * (cf.end_mass * (x - cf.x0) + cf.mu * (x * x - cf.x0 * cf.x0) / 2.0);
+    let lost_cf = 1.0 - 0.5 * m * cf.speed(x).powi(2) / released_cf;
+    // The acceleration over the last 0.3 s, by second differences of s(t).
+    let s_at = |t: f64| {
+        let s = rec.samples.iter().find(|s| (s.t - t).abs() < 1e-9).unwrap();
+        s.deployment.unwrap().deployed_length
+    };
+    let dt = 0.15;
+    let a = (s_at(1.3) - 2.0 * s_at(1.3 - dt) + s_at(1.3 - 2.0 * dt)) / (dt * dt);
+    let xm = cayley_length(&cf, 1.3 - dt);
+    let a_cf = cf.g / 3.0 * (1.0 + 2.0 * (cf.x0 / xm).powi(3));
+    println!(
+        "light chain to s = {x:.3} m: lost {lost:.4} of the released potential energy \
+         (closed form {lost_cf:.4}, limit 1/3), acceleration {a:.4} m/s² (closed form {a_cf:.4}, g/3 = {:.4}); \
+         ledger drift {:.1e} J",
+        cf.g / 3.0,
+        rec.audit.max_abs_drift
+    );
+    // The closed form's own x₀ and M put it 1.5 % below 1/3 here; the
+    // model within 1 % of it (measured 0.7 %): the kinetic energy errs by
+    // about the momentum's first-order share, μl/2 of the chain's mass
+    // (5 cm of 4.6 m).
+    assert!((lost_cf - 1.0 / 3.0).abs() < 0.01, "{lost_cf}");
+    assert!(
+        (lost - lost_cf).abs() < 0.01 * lost_cf,
+        "{lost} vs {lost_cf}"
+    );
+    // Second differences of a trajectory erring ~5e-4 m (second order):
+    // 4·5e-4/0.15² ≈ 0.09 m/s², 3 % of g/3.
+    assert!((a - a_cf).abs() < 0.03 * cf.g / 3.0, "{a} vs {a_cf}");
+    assert!((a - cf.g / 3.0).abs() < 0.03 * cf.g / 3.0, "{a}");
+    assert!(rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic);
+}
+
+#[test]
+fn a_brake_that_stops_the_chain_ends_the_run_there_and_keeps_its_output() {
+    // Falling at 3 m/s against T₀ = 40 N, more than the weight: the chain
+    // stops where (m v)² = (m₀v₀)² + (2g/3μ)(m³ − m₀³) − (T₀/μ)(m² − m₀²)
+    // reaches 0, and the brake cannot hold it (nor reel it in).
+    let l = 0.05;
+    let mut system = cayley_system(l, 1.0, 40.0);
+    release_from_rest(&mut system);
+    let d = system.deployers[0].clone();
+    for p in (d.first_point..d.first_point + d.initial_nodes).chain([d.far]) {
+        system.points[p].velocity = vec![0.0, -3.0];
+    }
+    let cf = Cayley::of(&system);
+    let (mut lo, mut hi) = (cf.x0, 2.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if cf.momentum2(mid) > 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let rec = run_interpreted(&system);
+    let Outcome::Diverged { t, reason, point } = &rec.outcome else {
+        panic!("{:?}", rec.outcome)
+    };
+    let node = point.as_deref().expect("the node the brake holds");
+    assert!(
+        node.starts_with("chain[") && reason.contains(node),
+        "{node}: {reason}"
+    );
+    let last = rec.samples.last().unwrap();
+    let s_stop = rec.deployment.as_ref().unwrap().deployed_length;
+    println!(
+        "stopped at t = {t:.4} s, s = {s_stop:.4} m (closed form {lo:.4} m), {} samples; {reason}",
+        rec.samples.len()
+    );
+    assert!(
+        reason.contains("the brake would have to push") && reason.contains("`chain["),
+        "{reason}"
+    );
+    // The output up to the stop is kept.
+    assert!(last.t <= *t && last.t > t - 0.02, "last sample {}", last.t);
+    // The stop is where u = 0; the closed form's within the trajectory's
+    // error and a node's spacing of the newest node from the chain's
+    // average speed (l).
+    assert!((s_stop - lo).abs() < l, "{s_stop} vs {lo}");
+}
+
+mod cayley {
+    tros_macro::model!("specs/cayley-brake.toml");
+}
+
+#[test]
+fn compiled_and_interpreted_brake_runs_agree_bit_for_bit() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY)).unwrap();
+    let mut system = tros_spec::parse(&text, CAYLEY).unwrap();
+    system.solver.t_end = 0.3;
+    release_from_rest(&mut system);
+    let a = run(&system, &cayley::Kernels, &RunOptions::default()).unwrap();
+    let b = run_interpreted(&system);
+    assert_eq!(a.outcome, Outcome::Completed);
+    assert!(a.deployment.as_ref().unwrap().births > 0);
+    assert_eq!(a.samples.len(), b.samples.len());
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(bits(&x.q), bits(&y.q), "t = {}", x.t);
+        assert_eq!(bits(&x.v), bits(&y.v), "t = {}", x.t);
+        assert_eq!(x.deployment, y.deployment);
+    }
+}
+
+#[test]
+fn a_brake_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
+    use tros_runtime::simulate::{integrator_options, resume_to, run_to};
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY)).unwrap();
+    let mut system = tros_spec::parse(&text, CAYLEY).unwrap();
+    system.solver.t_end = 0.6;
+    let opts = RunOptions {
+        checkpoint_every: Some(0.37),
+        ..RunOptions::default()
+    };
+    let iopts = integrator_options(&system);
+    let mut whole = Keep::default();
+    run_to(&system, &cayley::Kernels, &opts, &iopts, &mut whole).unwrap();
+    let state = whole.first.clone().expect("a checkpoint");
+    let t_cp = state.stepper.t;
+    // Births before the checkpoint: the state there is longer than at 0.
+    assert!(state.stepper.y.len() > system.n_coords + system.n_dof);
+    let mut rest = Keep::default();
+    let rec = resume_to(&system, &cayley::Kernels, &opts, &iopts, state, &mut rest).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed);
+    let after: Vec<&Sample> = whole.samples.iter().filter(|s| s.t > t_cp).collect();
+    assert_eq!(after.len(), rest.samples.len());
+    for (a, b) in after.iter().zip(&rest.samples) {
+        assert_eq!(bits(&a.q), bits(&b.q), "t = {}", a.t);
+        assert_eq!(bits(&a.v), bits(&b.v), "t = {}", a.t);
+        assert_eq!(a.deployment, b.deployment, "t = {}", a.t);
+    }
 }

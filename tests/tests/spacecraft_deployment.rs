@@ -172,6 +172,7 @@ fn orbit_system(phi: f64, dphi: f64) -> (System, f64, f64) {
     let omega = (mu_e / (r * r * r)).sqrt();
     let c = match &system.deployers[0].law {
         tros_spec::DeployerLaw::Kinematic(p) => p.rate(0.0) / p.length(0.0),
+        _ => unreachable!("the spec's programme is exponential"),
     };
     let l0 = 100.0;
     let e = [phi.cos(), phi.sin()];
