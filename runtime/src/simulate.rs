@@ -925,15 +925,24 @@ impl Driver<'_> {
                 }
                 _ => {}
             }
-        } else if let Some(k) = info.event.filter(|&k| k >= nk) {
+        } else {
             let u = d.rate(self.deploy_state.piece, t);
             let y = self.stepper.y().to_vec();
+            let (nq, _) = d.split(y.len());
+            let l1 = y[nq - 2];
+            let l = d.deployer.element_length;
             // The birth threshold crossed upwards, or l₁ crossed 0 downwards
             // (a crossing the other way is the other side of an event just
-            // done).
-            let r = match k - nk {
-                0 if u > 0.0 => Some(d.birth(self.model, &mut self.deploy_state, t, &y)),
-                1 if u < 0.0 => Some(d.capture(self.model, &mut self.deploy_state, t, &y)),
+            // done). A crossing from exactly a threshold shows no sign
+            // change (a retrieval starting at s₀ = n₀ l, with l₁ = 0): a
+            // step that ends past one does the event there.
+            let r = match info.event.filter(|&k| k >= nk).map(|k| k - nk) {
+                Some(0) if u > 0.0 => Some(d.birth(self.model, &mut self.deploy_state, t, &y)),
+                Some(1) if u < 0.0 => Some(d.capture(self.model, &mut self.deploy_state, t, &y)),
+                _ if u > 0.0 && l1 > l => Some(d.birth(self.model, &mut self.deploy_state, t, &y)),
+                _ if u < 0.0 && l1 < 0.0 => {
+                    Some(d.capture(self.model, &mut self.deploy_state, t, &y))
+                }
                 _ => None,
             };
             if let Some(r) = r {

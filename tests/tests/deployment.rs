@@ -186,6 +186,43 @@ fn deploying_then_retrieving_returns_the_nodes_and_closes_the_ledger() {
     assert!(worst < 1e-12, "{worst:e}");
 }
 
+#[test]
+fn a_retrieval_starting_on_a_node_captures_it_at_once() {
+    // s₀ = 10 m = 10 l: l₁ starts at 0 and the first capture is due at
+    // t = 0, where the event function shows no sign change; the step that
+    // ends with l₁ < 0 does it.
+    let text = spec_text()
+        .replace("initial_length = 10.5", "initial_length = 10.0")
+        .replace("position = [10.5, 0.0]", "position = [10.0, 0.0]")
+        .replace("velocity = [1.0, 0.3]", "velocity = [-1.0, 0.3]")
+        .replace(
+            "programme = [{ rate = 1.0, until = 120.0 }]",
+            "programme = [{ rate = -1.0, until = 5.5 }]",
+        )
+        .replace("t_end = 120.0", "t_end = 6.0");
+    let mut system = tros_spec::parse(&text, SPEC).unwrap();
+    system.spec_hash = free_space::Kernels.spec_hash().to_string();
+    let rec = run_it(&system);
+    let report = rec.deployment.as_ref().unwrap();
+    // Captures at s = 10, 9, …, 5 m: six, the first at the first step.
+    assert_eq!((report.births, report.captures), (0, 6), "{report:?}");
+    assert!(report.events[0].t < 1e-2, "{:?}", report.events[0]);
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        assert!(
+            x.exit_rest_length >= -1e-12, // just past a root when a capture lands on an output time
+            "t = {}: l₁ = {}",
+            s.t,
+            x.exit_rest_length
+        );
+        assert!(
+            (x.deployed_length - (10.0 - s.t.min(5.5))).abs() < 1e-9,
+            "t = {}",
+            s.t
+        );
+    }
+}
+
 /// States of the deployed configuration with `n` nodes: the tip and the
 /// nodes at scattered places, `l₁` and `W` anything.
 fn state(system: &System, n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
