@@ -17,6 +17,9 @@ use tros_spec::System;
 mod two_body {
     tros_macro::model!("specs/two-body-payout.toml");
 }
+mod two_body_momentum {
+    tros_macro::model!("specs/two-body-momentum.toml");
+}
 mod orbit {
     tros_macro::model!("specs/orbit-exponential.toml");
 }
@@ -73,49 +76,44 @@ fn relative(s: &Sample, a: usize, b: usize) -> ([f64; 2], [f64; 2]) {
     )
 }
 
-#[test]
-fn two_bodies_in_free_space_conserve_mass_and_momentum_and_follow_the_closed_form() {
-    let system = tros_spec::parse(
-        &spec_text("specs/two-body-payout.toml"),
-        "specs/two-body-payout.toml",
-    )
-    .unwrap();
-    let model = &two_body::Kernels;
-    let rec = run_it(&system, model);
-    let d = &system.deployers[0];
-    let report = rec.deployment.as_ref().unwrap();
-    // s from 10.5 to 50.5 m: a birth every 0.4 m from 10.8 to 50.4.
-    assert_eq!((report.births, report.captures), (100, 0));
+/// The two-body spec, its programme's end (and `t_end`) moved to `t_end`:
+/// the kernels do not depend on the programme.
+fn two_body_system(t_end: f64) -> System {
+    let text = spec_text("specs/two-body-payout.toml")
+        .replace("until = 20.0 }]", &format!("until = {t_end:?} }}]"))
+        .replace("t_end = 20.0", &format!("t_end = {t_end:?}"));
+    let mut system = tros_spec::parse(&text, "specs/two-body-payout.toml").unwrap();
+    system.spec_hash = two_body::Kernels.spec_hash().to_string();
+    system
+}
 
+#[test]
+fn two_bodies_in_free_space_follow_the_closed_form_of_a_light_tether() {
+    let system = two_body_system(20.0);
+    let rec = run_it(&system, &two_body::Kernels);
+    let d = &system.deployers[0];
+    assert_eq!(rec.deployment.as_ref().unwrap().births, 20);
     let (mother, tip) = (point(&system, "mother"), point(&system, "tip"));
     let mu = d.node_mass / d.element_length;
-    // The tip's point mass already holds its half element, μ l/2.
-    let total = system.points[mother].mass
-        + system.points[tip].mass
-        + mu * (d.total_length - d.element_length / 2.0);
     let m_red = {
         let (a, b) = (system.points[mother].mass, system.points[tip].mass);
         a * b / (a + b)
     };
+    let tip_element = system
+        .elements
+        .iter()
+        .position(|e| e.name == "line#1")
+        .unwrap();
     let s0 = &rec.samples[0];
-    let (p0, h0, scale) = momenta(model, s0);
     let (r0, w0) = {
         let (x, v) = relative(s0, mother, tip);
         let r2 = x[0] * x[0] + x[1] * x[1];
         (r2.sqrt(), (x[0] * v[1] - x[1] * v[0]) / r2)
     };
-    let (mut worst_m, mut worst_p, mut worst_h, mut worst_cf) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut worst_cf, mut worst_t) = (0.0f64, 0.0f64);
     for s in &rec.samples {
-        // Σ of the mass matrix's point masses: the mother's own and its
-        // store's, the nodes', the tip's. Constant by construction, to
-        // rounding, whatever the node count.
-        let m: f64 = masses(model, &s.q, s.v.len()).iter().sum::<f64>() / 2.0;
-        worst_m = worst_m.max((m - total).abs() / total);
-        let (p, h, _) = momenta(model, s);
-        worst_p = worst_p.max((p[0] - p0[0]).hypot(p[1] - p0[1]) / scale);
-        worst_h = worst_h.max((h - h0).abs() / h0.abs());
         // Massless tether: h = m_red l² φ̇ about the pair's centre of mass.
-        // The tether holds a share of order μ s/m_red of h (5.5e-4 at the
+        // The tether holds a share of order μ s/m_red of h (3.4e-4 at the
         // end): bound 2μs/m_red, as for the hub.
         let x = s.deployment.unwrap();
         let (rel, vel) = relative(s, mother, tip);
@@ -130,13 +128,56 @@ fn two_bodies_in_free_space_conserve_mass_and_momentum_and_follow_the_closed_for
             s.t
         );
         worst_cf = worst_cf.max(err / (share / 2.0));
+        // The tension the tip feels, against m_red l₀⁴ φ̇₀²/l³.
+        let tension = m_red * w0 * w0 * r0.powi(4) / r2.powf(1.5);
+        worst_t = worst_t.max((s.elements[tip_element].tension / tension - 1.0).abs());
     }
     println!(
-        "two bodies, 100 births: |Δm|/m {worst_m:.1e}, |ΔP| {worst_p:.2e}, |ΔH|/H {worst_h:.2e}, \
-         φ̇ vs closed form up to {worst_cf:.2}·μs/m_red; ledger {:.2e} J of peak kinetic {:.3e} J; {} steps",
+        "two bodies, 20 births: φ̇ vs closed form up to {worst_cf:.2}·μs/m_red, tension within {worst_t:.2e}; {} steps",
+        rec.stats.accepted_steps
+    );
+    // The tension is the closed form's up to the tether's share (μ s/m_red
+    // and its Coriolis load 2μu/(m_red φ̇), ≤ 4e-4 here) and the pair's
+    // radial breathing, which the quiet start and the births leave at
+    // (3u/l)²/ω² ≈ 1e-3 and the slowing of its frequency grows as l^{9/4}
+    // (×4.4 to 30 m): bound 1 %.
+    assert!(worst_t < 1e-2, "tension off by {worst_t:e}");
+}
+
+#[test]
+fn two_bodies_in_free_space_conserve_mass_and_momentum_through_100_births() {
+    let text = spec_text("specs/two-body-momentum.toml");
+    let system = tros_spec::parse(&text, "specs/two-body-momentum.toml").unwrap();
+    let model = &two_body_momentum::Kernels;
+    let rec = run_it(&system, model);
+    let d = &system.deployers[0];
+    let report = rec.deployment.as_ref().unwrap();
+    // s from 10.5 to 110.5 m: a birth at every whole metre.
+    assert_eq!((report.births, report.captures), (100, 0));
+    let (mother, tip) = (point(&system, "mother"), point(&system, "tip"));
+    let mu = d.node_mass / d.element_length;
+    // The tip's point mass already holds its half element, μ l/2.
+    let total = system.points[mother].mass
+        + system.points[tip].mass
+        + mu * (d.total_length - d.element_length / 2.0);
+    let (p0, h0, scale) = momenta(model, &rec.samples[0]);
+    let (mut worst_m, mut worst_p, mut worst_h) = (0.0f64, 0.0f64, 0.0f64);
+    for s in &rec.samples {
+        // Σ of the mass matrix's point masses: the mother's own and its
+        // store's, the nodes', the tip's. Constant by construction, to
+        // rounding, whatever the node count.
+        let m: f64 = masses(model, &s.q, s.v.len()).iter().sum::<f64>() / 2.0;
+        worst_m = worst_m.max((m - total).abs() / total);
+        let (p, h, _) = momenta(model, s);
+        worst_p = worst_p.max((p[0] - p0[0]).hypot(p[1] - p0[1]) / scale);
+        worst_h = worst_h.max((h - h0).abs() / h0.abs());
+    }
+    println!(
+        "two bodies, 100 births: |Δm|/m {worst_m:.1e}, |ΔP| {worst_p:.2e}, |ΔH|/H {worst_h:.2e}; \
+         ledger {:.2e} J of peak kinetic {:.3e} J; {} steps",
         rec.audit.max_abs_drift, rec.audit.peak_kinetic, rec.stats.accepted_steps
     );
-    // A sum of ~250 masses from 4e-5 to 100 kg: rounding, ~n·ε.
+    // A sum of ~110 masses from 1e-4 to 100 kg: rounding, ~n·ε.
     assert!(worst_m < 1e-13, "{worst_m:e}");
     // Every event is an impulse pair at E: momentum is exact there, so
     // only the integrator (DOP853, rtol 1e-10) moves it.
@@ -186,16 +227,20 @@ fn orbit_system(phi: f64, dphi: f64) -> (System, f64, f64) {
         system.points[p].position = vec![cm[0] + f * rel[0], cm[1] + f * rel[1]];
         system.points[p].velocity = vec![vcm[0] + f * vrel[0], vcm[1] + f * vrel[1]];
     }
-    // The spec's material nodes start on the line between the ends.
+    // The spec's material nodes start on the line between the ends, turning
+    // with it and all sliding out at l̇ (as the spec's expansion puts them).
     let d = system.deployers[0].clone();
     for k in 1..=d.initial_nodes {
         let s = k as f64 * d.element_length / d.initial_length;
         let (a, b) = (&system.points[tip], &system.points[mother]);
         let lerp = |x: &[f64], y: &[f64]| vec![x[0] + s * (y[0] - x[0]), x[1] + s * (y[1] - x[1])];
-        let (x, v) = (
+        let (x, mut v) = (
             lerp(&a.position, &b.position),
             lerp(&a.velocity, &b.velocity),
         );
+        for i in 0..2 {
+            v[i] += s * c * l0 * e[i];
+        }
         let pt = &mut system.points[d.first_point + k - 1];
         pt.position = x;
         pt.velocity = v;
@@ -302,31 +347,45 @@ fn a_libration_about_the_steady_angle_decays_as_the_initial_over_the_current_len
             (wrap(phi - phi0), l)
         })
         .collect();
-    let mut peaks = Vec::new();
+    // The extremes of φ − φ₀ (maxima and minima in turn).
+    let mut extremes = Vec::new();
     for w in dev.windows(3) {
-        let (a, b, c) = (w[0].0.abs(), w[1].0.abs(), w[2].0.abs());
-        if b > a && b >= c && b > 1e-4 {
-            peaks.push((b, w[1].1));
+        let (a, b, c) = (w[0].0, w[1].0, w[2].0);
+        if (b > a && b >= c) || (b < a && b <= c) {
+            extremes.push(w[1]);
         }
     }
-    assert!(peaks.len() >= 4, "{peaks:?}");
-    let first = peaks[0].0 * peaks[0].1;
-    let mut worst = 0.0f64;
-    for &(a, l) in &peaks {
-        worst = worst.max((a * l / first - 1.0).abs());
-    }
+    // Half of each swing from one extreme to the next, which the centre's
+    // offset (the true steady angle of a tether with mass, ~0.015° off the
+    // closed form's) does not bias: (A₁ + A₂)/2 for A = C/l, so
+    // C = 2h/(1/l₁ + 1/l₂) must be constant.
+    let c_of: Vec<(f64, f64)> = extremes
+        .windows(2)
+        .map(|w| {
+            let h = (w[1].0 - w[0].0).abs() / 2.0;
+            (2.0 * h / (1.0 / w[0].1 + 1.0 / w[1].1), w[1].1)
+        })
+        .collect();
+    assert!(c_of.len() >= 4, "{extremes:?}");
+    let first = c_of[0].0;
+    let worst = c_of
+        .iter()
+        .map(|&(c, _)| (c / first - 1.0).abs())
+        .fold(0.0f64, f64::max);
     println!(
-        "{} swings: amplitude·l within {:.2e} of the first; amplitude {:.3}° at l = {:.0} m to {:.4}° at {:.0} m",
-        peaks.len(),
+        "{} swings: amplitude·l within {:.2e} of the first; half swing {:.3}° to {:.4}° at {:.0} m",
+        c_of.len(),
         worst,
-        peaks[0].0.to_degrees(),
-        peaks[0].1,
-        peaks.last().unwrap().0.to_degrees(),
-        peaks.last().unwrap().1
+        (extremes[1].0 - extremes[0].0).abs().to_degrees() / 2.0,
+        (extremes[extremes.len() - 1].0 - extremes[extremes.len() - 2].0)
+            .abs()
+            .to_degrees()
+            / 2.0,
+        c_of.last().unwrap().1
     );
-    // The peaks are read off 10 s samples of a ~3300 s swing (a relative
-    // error ≤ (π·10/3300)²/2 = 4.5e-5), the amplitude ~0.6° against a
-    // steady angle computed for a massless tether (the previous test's
-    // 0.014°) and the swing's O(amplitude²) nonlinearity: 5 %.
-    assert!(worst < 0.05, "{worst:e}: {peaks:?}");
+    // The extremes are read off 10 s samples of a ~3300 s swing (a relative
+    // error ≤ (π·10/3300)²/2 = 4.5e-5); the closed form is for a massless
+    // tether (mass share μ s/m_red ≤ 1.6e-3) and small swings (the first is
+    // 2.7°: O(amplitude²) = 2e-3): 1 %.
+    assert!(worst < 1e-2, "{worst:e}: {c_of:?}");
 }

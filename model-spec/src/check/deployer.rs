@@ -612,20 +612,41 @@ pub(super) fn expand(
             .map(|(u, v)| u + s * (v - u))
             .collect::<Vec<_>>()
     };
+    // The far end's speed away from E along the line, `(Δv·τ) τ`: the
+    // deployed material slides out of E as a whole, so every born node has
+    // it (a node's share `f` of it would be the rescaled mesh of
+    // docs/deployment.md, "Compared with MoorDyn", and start a wave).
+    let chord: Vec<f64> = xf.iter().zip(&xe).map(|(a, b)| a - b).collect();
+    let len = chord.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let radial: Vec<f64> = if len > 0.0 {
+        let along: f64 = chord
+            .iter()
+            .zip(vf.iter().zip(&ve))
+            .map(|(c, (a, b))| c * (a - b))
+            .sum::<f64>()
+            / len;
+        chord.iter().map(|c| along * c / len).collect()
+    } else {
+        vec![0.0; chord.len()]
+    };
     let first_point = points.len();
     for k in 1..=capacity {
-        // Born nodes on the straight line F → E at their arc length;
-        // the others at the exit.
-        let f = if k <= n0 && s0 > 0.0 {
-            k as f64 * l / s0
-        } else {
-            1.0
-        };
+        // Born nodes on the straight line F → E at their arc length, with
+        // the rotation of the line and its radial speed; the others at the
+        // exit.
+        let born = k <= n0 && s0 > 0.0;
+        let f = if born { k as f64 * l / s0 } else { 1.0 };
+        let mut velocity = lerp(&vf, &ve, f);
+        if born {
+            for (x, r) in velocity.iter_mut().zip(&radial) {
+                *x += f * r;
+            }
+        }
         points.push(Point {
             name: format!("{name}[{k}]"),
             mass: node_mass,
             position: lerp(&xf, &xe, f),
-            velocity: lerp(&vf, &ve, f),
+            velocity,
             kind: PointKind::Free,
             dof_offset: 0,
             origin: PointOrigin::TetherInterior { tether: ti, k },
