@@ -1414,6 +1414,40 @@ t_end = 10.0
         ],
     },
     Case {
+        file: "deployer-brake-at-node.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[node]]
+name = "ship"
+mass = 500.0
+position = [0.0, 0.0]
+[[node]]
+name = "tip"
+mass = 5.0
+position = [2.0, 0.0]
+[[tether]]
+name = "cable"
+from = "ship"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "brake"
+brake_force = 2.0
+element_length = 0.5
+initial_length = 2.0
+exit_damping = 3.0
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-brake-at-node.toml:19:1: tether.cable.deployer.at: a brake at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a brake at an anchor",
+            "deployer-brake-at-node.toml:24:1: tether.cable.deployer.exit_damping: unused: a brake is a force boundary on the newest node and has no exit element to damp",
+        ],
+    },
+    Case {
         file: "deployer-brake-static.toml",
         text: r#"[model]
 name = "m"
