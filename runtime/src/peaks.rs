@@ -119,6 +119,32 @@
 //! not resolve that quantity; two slack/taut switches of one element inside
 //! one step likewise. A quantity that is NaN is never a candidate.
 //!
+//! # Deploying runs
+//! With a deploying tether (`docs/deployment.md`) the state grows and
+//! shrinks at births and captures. The quantities keep one slot per element
+//! and point of the tether's whole capacity; [`ModelQuantities`] reads the
+//! node count `n` from the state's length at every evaluation (as the
+//! kernels do), and what does not exist with `n` nodes (element `k` of the
+//! tether before its b-end node is born or after it is absorbed, the
+//! nodes not deployed) is NaN, never a candidate, so each element's
+//! running extremum is over its lifetime and kept across the events; an
+//! element absorbed while slack closes its slack interval at the event.
+//! The runtime shows the tracker the step that ends on an event before the
+//! deployer replaces the state, then the new state ([`PeakTracker::on_set_state`]:
+//! its values are candidates, the rates start afresh), and likewise at the
+//! end of a programme piece (the rate `l̇₁` jumps there). The exit element
+//! runs from node `n` (or `F`) to `E` whatever `n` was at the start. Its
+//! tension and the newest element's depend on `l₁` (`q[nq − 2]`, rate
+//! `l̇₁ = f[nq − 2]`) as well as on their lengths, and their closed-form
+//! rates include it: the exit element's strain `ε = (D − l₁)/p(l₁)` has
+//! `ε̇ = (Ḋ − l̇₁)/p − (D − l₁) p'(l₁) l̇₁/p²`, the newest element's
+//! `ε = (L − l)/c`, `c = l + l₁ − p(l₁)`, has `ε̇ = L̇/c − (L − l)(1 − p') l̇₁/c²`,
+//! tensions `EA ε̇` while taut. A brake's exit element is its boundary's
+//! stretch, `N = T₀ + k u²` with `u = τ·v_n`, as in the samples:
+//! `Ṅ = 2 k u u̇`, `u̇ = τ·a_n + (|v_n|² − u²)/D`, `a_n` from `f`. No central
+//! differences. (The elastic tension is tracked, as `elements.csv` has it:
+//! the exit dashpot's force is not part of it.)
+//!
 //! # Checkpoints
 //! [`PeakTracker`] is `Serialize + Deserialize` as a [`TrackerState`]
 //! (plain numbers and vectors, `None` where nothing was seen or a value was
@@ -132,8 +158,9 @@
 
 use serde::{Deserialize, Serialize};
 use tros_spec::attitude;
-use tros_spec::{Law, PointKind, System};
+use tros_spec::{DeployerLaw, Law, PointKind, System};
 
+use crate::deploy::DeployLayout;
 use crate::integrate::{Method, OdeSystem, StepInfo, Stepper};
 use crate::model::{ElementState, Model};
 
@@ -806,7 +833,9 @@ impl PeakTracker {
                 }
             } else if below && !iv.open {
                 iv.open_at(t);
-            } else if s[i] > 0.0 && iv.open {
+            } else if (s[i] > 0.0 || s[i].is_nan()) && iv.open {
+                // Non-negative again, or no longer there (NaN: a deployed
+                // element absorbed at an event).
                 iv.close_at(t);
             }
         }
@@ -1356,6 +1385,9 @@ pub struct ModelQuantities<'a> {
     y2: Vec<f64>,
     speeds2: Vec<f64>,
     libration2: Vec<f64>,
+    /// A deploying tether: which elements and points exist, and the exit
+    /// and newest elements' laws (module docs, "Deploying runs").
+    deploy: Option<DeployQuantities>,
 }
 
 /// [`Quantities::resolution`] of the libration angles (degrees).
@@ -1506,6 +1538,7 @@ impl<'a> ModelQuantities<'a> {
             y2: Vec::new(),
             speeds2: Vec::new(),
             libration2: Vec::new(),
+            deploy: DeployQuantities::of(system, model.n_coords(), dims),
         }
     }
 
@@ -1518,6 +1551,14 @@ impl<'a> ModelQuantities<'a> {
     /// libration angles, slack intervals (negative strain) of the
     /// tension-only elements with the model's events marking their switches.
     pub fn tracker(&self) -> PeakTracker {
+        self.tracker_with_events(self.model.n_events())
+    }
+
+    /// [`ModelQuantities::tracker`] for a run that locates only the first
+    /// `located` of the model's events (the integrated system's events
+    /// `0 .. located`; a deploying run with `kinks = "step-across"`
+    /// locates none of them, its events are the deployer's).
+    pub fn tracker_with_events(&self, located: usize) -> PeakTracker {
         let l = &self.layout;
         let mut mins: Vec<usize> = (0..l.n_elements).map(|e| l.tension(e)).collect();
         for k in 0..l.n_tethers {
@@ -1529,7 +1570,7 @@ impl<'a> ModelQuantities<'a> {
             .filter(|&e| self.tension_only[e])
             .filter_map(|e| l.strain(e))
             .collect();
-        let events = (0..self.model.n_events())
+        let events = (0..self.model.n_events().min(located))
             .map(|k| {
                 let e = self.model.event_element(k);
                 if e < l.n_elements {
@@ -1551,8 +1592,19 @@ impl<'a> ModelQuantities<'a> {
             value: f64::NAN,
             t: f64::NAN,
         };
-        let elements: Vec<ElementPeaks> = (0..l.n_elements)
-            .map(|e| {
+        // A deploying tether's elements that were never deployed have no
+        // peaks and are left out (each entry is named).
+        let never = |e: usize| {
+            self.deploy.as_ref().is_some_and(|d| {
+                let lay = d.layout;
+                (lay.first_element..lay.first_element + lay.capacity).contains(&e)
+                    && tracker.max(l.tension(e)).is_none()
+            })
+        };
+        let kept: Vec<usize> = (0..l.n_elements).filter(|&e| !never(e)).collect();
+        let elements: Vec<ElementPeaks> = kept
+            .iter()
+            .map(|&e| {
                 let tmax = tracker.max(l.tension(e)).unwrap_or(nan);
                 let smax = match l.strain(e) {
                     Some(i) => tracker.max(i).unwrap_or(nan),
@@ -1575,7 +1627,7 @@ impl<'a> ModelQuantities<'a> {
             .collect();
         let pick = |value: &dyn Fn(&ElementPeaks) -> (f64, f64), larger: bool| {
             let mut best: Option<(usize, f64, f64)> = None;
-            for (e, p) in elements.iter().enumerate() {
+            for (&e, p) in kept.iter().zip(&elements) {
                 let (v, t) = value(p);
                 if v.is_nan() {
                     continue;
@@ -1825,6 +1877,7 @@ impl Quantities for ModelQuantities<'_> {
         self.layout.len()
     }
     fn eval(&mut self, y: &[f64], out: &mut [f64]) {
+        self.follow_length(y.len());
         let (q, v) = y.split_at(self.nq);
         let v = &v[..self.nv];
         self.model.element_states(q, &mut self.elements);
@@ -1836,6 +1889,7 @@ impl Quantities for ModelQuantities<'_> {
         }
         self.model.velocities(q, v, &mut self.velocities);
         squared_speeds(&self.speed_runs, self.dims, &self.velocities, out);
+        self.deployed_values(q, out);
         if self.tethers.is_empty() {
             return;
         }
@@ -1899,6 +1953,9 @@ impl Quantities for ModelQuantities<'_> {
                 _ => speed_rates::<3>(&self.speed_runs, vel, acc, rates),
             }
         }
+        if self.deploy.is_some() {
+            self.deployed_rates(q, f, rates);
+        }
         if self.moving_frame || !self.tethers.is_empty() {
             // Central differences along f of what has no closed form here.
             let inv = 0.5 / eps;
@@ -1944,11 +2001,7 @@ impl Quantities for ModelQuantities<'_> {
             }
             let (before, now) = (start[i] > 0.0, self.elements[e].strain > 0.0);
             if before != now {
-                rates[e] = if before {
-                    self.ea_per_length[e] * self.length_rates[e]
-                } else {
-                    0.0
-                };
+                rates[e] = if before { self.taut_rate(e) } else { 0.0 };
             }
         }
     }
@@ -1973,6 +2026,24 @@ impl Quantities for ModelQuantities<'_> {
         }
         for &(e, i) in &self.strains {
             out[i] = floor * self.inv_rest[e];
+        }
+        if let Some(d) = &self.deploy {
+            // The exit and newest elements are stiffer than their rest
+            // lengths say: EA/p(l₁) ≤ EA/l_s and EA/(l + l₁ − p(l₁)) ≤
+            // EA/(l − l_s); any deployed element can be the newest.
+            let lay = d.layout;
+            let deployed = lay.first_element..lay.first_element + lay.capacity;
+            let newest = match d.brake {
+                Some(_) => d.l,
+                None => d.l - d.ls,
+            };
+            for e in deployed.chain([lay.exit_element]) {
+                let c = if e == lay.exit_element { d.ls } else { newest };
+                out[e] = floor * d.ea / c;
+                if let Some(i) = self.layout.strain[e] {
+                    out[i] = floor / c;
+                }
+            }
         }
         for k in 0..self.tethers.len() {
             out[self.layout.in_plane(k)] = ANGLE_RESOLUTION_DEG;
@@ -2144,6 +2215,268 @@ impl Peaks {
             .filter(|v| !v.is_empty())
             .map(|v| v.join("; "))
             .collect()
+    }
+}
+
+/// What [`ModelQuantities`] needs of a deploying tether (module docs,
+/// "Deploying runs").
+#[derive(Debug, Clone, Copy)]
+struct DeployQuantities {
+    layout: DeployLayout,
+    /// Point indices of the far end `F` and of the exit `E`.
+    far: usize,
+    exit: usize,
+    /// `q.len() − v.len()` of every state (`l₁` and `W_dep`).
+    extra: usize,
+    first_dof: usize,
+    dims: usize,
+    /// `l`, `l_s`, `EA`, and the softening cubic's `p(x) = l_s + a x² + b x³`.
+    l: f64,
+    ls: f64,
+    ea: f64,
+    a: f64,
+    b: f64,
+    bilateral: bool,
+    /// A brake's `(T₀, k)`.
+    brake: Option<(f64, f64)>,
+    /// Deployed material nodes in the state last evaluated.
+    n: usize,
+    /// The exit and newest elements' tension rates while taut, at the last
+    /// [`Quantities::eval_with_rates`] (for [`Quantities::rates_inside`]).
+    exit_taut: f64,
+    newest_taut: f64,
+}
+
+/// A brake's boundary at the points' positions and velocities, as
+/// `DeployDriver::boundary` has it: node (point index), `D`, `τ`, `u`, `N`.
+struct BrakeBoundary {
+    point: usize,
+    length: f64,
+    tau: [f64; 3],
+    rate: f64,
+    tension: f64,
+}
+
+impl DeployQuantities {
+    fn of(system: &System, nq: usize, dims: usize) -> Option<Self> {
+        let d = system.deployers.first()?;
+        let t = system.tethers.get(d.tether)?;
+        let (l, ls) = (d.element_length, d.exit_softening);
+        Some(DeployQuantities {
+            layout: DeployLayout::of(d),
+            far: d.far,
+            exit: d.exit,
+            extra: system.n_coords.saturating_sub(system.n_dof),
+            first_dof: d.first_dof,
+            dims: dims.max(1),
+            l,
+            ls,
+            ea: t.ea,
+            a: (2.0 * l - 3.0 * ls) / (l * l),
+            b: (2.0 * ls - l) / (l * l * l),
+            bilateral: t.law == Law::Bilateral,
+            brake: match d.law {
+                DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
+                DeployerLaw::Kinematic(_) => None,
+            },
+            n: nq.saturating_sub(d.first_dof + 2) / dims.max(1),
+            exit_taut: 0.0,
+            newest_taut: 0.0,
+        })
+    }
+
+    /// Point index of material node `k` (the far end for 0).
+    fn point(&self, k: usize) -> usize {
+        if k == 0 {
+            self.far
+        } else {
+            self.layout.first_point + k - 1
+        }
+    }
+
+    /// `p(l₁)` and `p'(l₁)` of the exit element's softening.
+    fn softening(&self, x: f64) -> (f64, f64) {
+        (
+            self.ls + self.a * x * x + self.b * x * x * x,
+            2.0 * self.a * x + 3.0 * self.b * x * x,
+        )
+    }
+
+    fn brake_boundary(&self, positions: &[f64], velocities: &[f64]) -> Option<BrakeBoundary> {
+        let (t0, k) = self.brake?;
+        let (dims, p) = (self.dims, self.point(self.n));
+        let (x, e) = (&positions[p * dims..], &positions[self.exit * dims..]);
+        let w = &velocities[p * dims..(p + 1) * dims];
+        let mut d = [0.0; 3];
+        for i in 0..dims {
+            d[i] = x[i] - e[i];
+        }
+        let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
+        let length = norm(&d);
+        let mut tau = [0.0; 3];
+        if length > 0.0 {
+            tau = d.map(|c| c / length);
+        } else {
+            tau[..dims].copy_from_slice(w);
+            let s = norm(&tau);
+            if s > 0.0 {
+                tau = tau.map(|c| c / s);
+            }
+        }
+        let rate: f64 = (0..dims).map(|i| tau[i] * w[i]).sum();
+        Some(BrakeBoundary {
+            point: p,
+            length,
+            tau,
+            rate,
+            tension: t0 + k * rate * rate,
+        })
+    }
+}
+
+/// A deploying tether (module docs, "Deploying runs").
+impl ModelQuantities<'_> {
+    /// Follows the state's length: `q` and `v` of a state of `len` entries,
+    /// the nodes deployed, the exit element's node. Nothing without a
+    /// deployer.
+    fn follow_length(&mut self, len: usize) {
+        let Some(d) = &mut self.deploy else {
+            return;
+        };
+        let nq = (len + d.extra) / 2;
+        self.nq = nq;
+        self.nv = len - nq;
+        d.n = nq.saturating_sub(d.first_dof + 2) / d.dims;
+        let a = d.point(d.n);
+        if let Some(ends) = &mut self.ends {
+            ends[d.layout.exit_element].0 = a;
+        }
+    }
+
+    /// NaN (never a candidate) for the elements and points not deployed;
+    /// a brake's exit element is its boundary's stretch, as in the samples
+    /// (`DeployDriver::brake_element_state`).
+    fn deployed_values(&mut self, q: &[f64], out: &mut [f64]) {
+        let Some(d) = self.deploy else {
+            return;
+        };
+        if d.brake.is_some() {
+            self.model.positions(q, &mut self.positions);
+            if let Some(b) = d.brake_boundary(&self.positions, &self.velocities) {
+                let e = d.layout.exit_element;
+                let strain = b.tension / d.ea;
+                self.elements[e] = ElementState {
+                    tension: b.tension,
+                    length: b.length,
+                    strain,
+                };
+                out[self.layout.tension(e)] = b.tension;
+                if let Some(i) = self.layout.strain(e) {
+                    out[i] = strain;
+                }
+            }
+        }
+        self.not_deployed(&d, out);
+    }
+
+    /// NaN into the slots of what is not deployed.
+    fn not_deployed(&self, d: &DeployQuantities, out: &mut [f64]) {
+        let lay = d.layout;
+        for e in lay.first_element + d.n..lay.first_element + lay.capacity {
+            out[self.layout.tension(e)] = f64::NAN;
+            if let Some(i) = self.layout.strain(e) {
+                out[i] = f64::NAN;
+            }
+        }
+        for p in lay.first_point + d.n..lay.first_point + lay.capacity {
+            if let Some(i) = self.layout.speed(p) {
+                out[i] = f64::NAN;
+            }
+        }
+    }
+
+    /// The closed-form rates of the exit and newest elements, which depend
+    /// on `l₁` too (module docs, "Deploying runs"), over the ordinary
+    /// element rates; NaN for what is not deployed.
+    fn deployed_rates(&mut self, q: &[f64], f: &[f64], rates: &mut [f64]) {
+        let Some(mut d) = self.deploy else {
+            return;
+        };
+        let exit = d.layout.exit_element;
+        if let Some((_, k)) = d.brake {
+            // N = T₀ + k u², u = τ·v_n: Ṅ = 2 k u u̇ with
+            // u̇ = τ·a_n + (|v_n|² − u²)/D (τ̇ = (v_n − u τ)/D).
+            if let Some(b) = d.brake_boundary(&self.positions, &self.velocities) {
+                let dims = d.dims;
+                let (p0, p1) = (b.point * dims, (b.point + 1) * dims);
+                let (v, a) = (&self.velocities[p0..p1], &self.accelerations[p0..p1]);
+                let mut u_rate: f64 = (0..dims).map(|i| b.tau[i] * a[i]).sum();
+                if b.length > 0.0 {
+                    let v2: f64 = v.iter().map(|x| x * x).sum();
+                    u_rate += (v2 - b.rate * b.rate) / b.length;
+                }
+                let n_rate = 2.0 * k * b.rate * u_rate;
+                rates[self.layout.tension(exit)] = n_rate;
+                if let Some(i) = self.layout.strain(exit) {
+                    rates[i] = n_rate / d.ea;
+                }
+                self.length_rates[exit] = b.rate;
+                d.exit_taut = n_rate;
+            }
+        } else {
+            let nq = self.nq;
+            let (l1, l1_rate) = (q[nq - 2], f[nq - 2]);
+            let (p, dp) = d.softening(l1);
+            // The exit element: ε = (D − l₁)/p(l₁),
+            // ε̇ = (Ḋ − l̇₁)/p − (D − l₁) p' l̇₁/p².
+            let st = self.elements[exit];
+            let strain_rate =
+                (self.length_rates[exit] - l1_rate) / p - (st.length - l1) * dp * l1_rate / (p * p);
+            d.exit_taut = d.ea * strain_rate;
+            rates[self.layout.tension(exit)] = if st.strain > 0.0 || d.bilateral {
+                d.exit_taut
+            } else {
+                0.0
+            };
+            if let Some(i) = self.layout.strain(exit) {
+                rates[i] = strain_rate;
+            }
+            // The newest element: ε = (L − l)/c, c = l + l₁ − p(l₁),
+            // ε̇ = L̇/c − (L − l)(1 − p') l̇₁/c².
+            if d.n >= 1 {
+                let e = d.layout.first_element + d.n - 1;
+                let st = self.elements[e];
+                let c = d.l + l1 - p;
+                let strain_rate =
+                    self.length_rates[e] / c - (st.length - d.l) * (1.0 - dp) * l1_rate / (c * c);
+                d.newest_taut = d.ea * strain_rate;
+                rates[self.layout.tension(e)] = if st.strain > 0.0 || d.bilateral {
+                    d.newest_taut
+                } else {
+                    0.0
+                };
+                if let Some(i) = self.layout.strain(e) {
+                    rates[i] = strain_rate;
+                }
+            }
+        }
+        self.not_deployed(&d, rates);
+        self.deploy = Some(d);
+    }
+
+    /// A taut element's tension rate at the last
+    /// [`Quantities::eval_with_rates`]: `(EA/l)·dL/dt`, the exit and
+    /// newest elements' closed forms with `l₁`.
+    fn taut_rate(&self, e: usize) -> f64 {
+        if let Some(d) = &self.deploy {
+            if e == d.layout.exit_element {
+                return d.exit_taut;
+            }
+            if d.brake.is_none() && d.n >= 1 && e == d.layout.first_element + d.n - 1 {
+                return d.newest_taut;
+            }
+        }
+        self.ea_per_length[e] * self.length_rates[e]
     }
 }
 

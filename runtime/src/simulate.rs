@@ -669,9 +669,9 @@ pub fn run_to(
     let stepper = Stepper::new(dynamics, 0.0, &y0, s.t_end, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut quantities = ModelQuantities::new(model, system, &y0);
-    // Peaks over a changing set of elements are not tracked yet.
-    let peaks = (!opts.no_peaks && deployer.is_none()).then(|| {
-        let mut tracker = quantities.tracker();
+    let located = stepper.system().n_kink_events();
+    let peaks = (!opts.no_peaks).then(|| {
+        let mut tracker = quantities.tracker_with_events(located);
         tracker.start(0.0, &y0, &mut quantities);
         tracker
     });
@@ -967,6 +967,20 @@ impl Driver<'_> {
         Ok(())
     }
 
+    /// After [`Driver::deploy_step`]: a state it replaced (a birth, a
+    /// capture, a new programme piece) is new to the peaks' tracker, with
+    /// the elements and points that exist now, and its derivative history
+    /// starts there.
+    fn peaks_after_deploy(&mut self, t: f64) {
+        if self.stepper.has_last_step() {
+            return;
+        }
+        if let Some(tracker) = &mut self.peaks {
+            let y = self.stepper.y().to_vec();
+            tracker.on_set_state(t, &y, &mut self.quantities);
+        }
+    }
+
     fn audit_step(&mut self, t: f64) -> Result<(), String> {
         let (q, v) = self.stepper.y().split_at(self.n);
         let e = self.model.energy(q, v);
@@ -1017,12 +1031,15 @@ impl Driver<'_> {
                             self.stepper.set_stop_time(next);
                         }
                     }
-                    if let Err((reason, point)) = self.deploy_step(&info) {
-                        break Outcome::Diverged { t, point, reason };
-                    }
+                    // The peaks first: a birth or a capture replaces the
+                    // state, and the step's dense output with it.
                     if let Some(tracker) = &mut self.peaks {
                         tracker.on_step(&mut self.stepper, &info, &mut self.quantities);
                     }
+                    if let Err((reason, point)) = self.deploy_step(&info) {
+                        break Outcome::Diverged { t, point, reason };
+                    }
+                    self.peaks_after_deploy(t);
                     let reason = match self.model.singularity(&self.stepper.y()[..self.n]) {
                         Some(why) => Some(why),
                         None => self.audit_step(t).err(),

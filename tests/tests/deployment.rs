@@ -409,7 +409,7 @@ fn a_deploying_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
     };
     let iopts = integrator_options(&system);
     let mut whole = Keep::default();
-    run_to(&system, &free_space::Kernels, &opts, &iopts, &mut whole).unwrap();
+    let whole_rec = run_to(&system, &free_space::Kernels, &opts, &iopts, &mut whole).unwrap();
     let state = whole.first.clone().expect("a checkpoint");
     let t_cp = state.stepper.t;
     // Nine births before the checkpoint: the state there is longer than
@@ -435,6 +435,9 @@ fn a_deploying_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
         assert_eq!(a.deployment, b.deployment, "t = {}", a.t);
     }
     assert_eq!(rec.deployment.unwrap().births, 25);
+    // The located peaks too, over elements born before and after it.
+    assert!(rec.peaks.is_some());
+    assert_eq!(whole_rec.peaks, rec.peaks);
 }
 
 #[test]
@@ -864,7 +867,7 @@ fn a_brake_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
     };
     let iopts = integrator_options(&system);
     let mut whole = Keep::default();
-    run_to(&system, &cayley::Kernels, &opts, &iopts, &mut whole).unwrap();
+    let whole_rec = run_to(&system, &cayley::Kernels, &opts, &iopts, &mut whole).unwrap();
     let state = whole.first.clone().expect("a checkpoint");
     let t_cp = state.stepper.t;
     // Births before the checkpoint: the state there is longer than at 0.
@@ -878,5 +881,248 @@ fn a_brake_run_resumed_from_a_checkpoint_continues_bit_for_bit() {
         assert_eq!(bits(&a.q), bits(&b.q), "t = {}", a.t);
         assert_eq!(bits(&a.v), bits(&b.v), "t = {}", a.t);
         assert_eq!(a.deployment, b.deployment, "t = {}", a.t);
+    }
+    assert!(rec.peaks.is_some());
+    assert_eq!(whole_rec.peaks, rec.peaks);
+}
+
+/// Per element, the largest tension of the samples (the elements that do
+/// not exist are 0 there), and the largest over all with its element and
+/// time; keeps the first checkpoint.
+#[derive(Default)]
+struct Tensions {
+    per_element: Vec<f64>,
+    max: (f64, f64, usize),
+    first: Option<tros_runtime::simulate::DriverState>,
+}
+
+impl tros_runtime::simulate::RunSink for Tensions {
+    fn sample(&mut self, s: &Sample) -> Result<(), String> {
+        self.per_element.resize(s.elements.len(), f64::NEG_INFINITY);
+        for (e, x) in s.elements.iter().enumerate() {
+            self.per_element[e] = self.per_element[e].max(x.tension);
+            if x.tension > self.max.0 {
+                self.max = (x.tension, s.t, e);
+            }
+        }
+        Ok(())
+    }
+    fn checkpoint(&mut self, d: &tros_runtime::simulate::DriverState) -> Result<(), String> {
+        self.first.get_or_insert_with(|| d.clone());
+        Ok(())
+    }
+}
+
+/// Material nodes deployed at `t` by a run's events (at an event's time
+/// the larger count: both states are the run's there).
+fn nodes_at(system: &System, rec: &RunRecord, t: f64) -> usize {
+    let events = &rec.deployment.as_ref().unwrap().events;
+    let born = events.iter().filter(|e| e.birth && e.t <= t).count();
+    let gone = events.iter().filter(|e| !e.birth && e.t < t).count();
+    system.deployers[0].initial_nodes + born - gone
+}
+
+/// The crane run's end: lowered, braked (20–22 s), held.
+const T_CRANE: f64 = 24.0;
+
+/// The true peaks of a deploying run (the crane lowering 500 kg, then
+/// braking it to a hold: 18 births, the largest tension at the sheave while
+/// the load decelerates): located inside the steps over the elements that
+/// exist, above every output sample of every element, in agreement with a
+/// run sampled 500 times as finely, and continued bit for bit from a
+/// checkpoint.
+#[test]
+fn a_deploying_crane_locates_its_peak_tensions_inside_the_steps() {
+    use tros_runtime::simulate::{integrator_options, resume_to, run_to};
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/crane-test.toml"),
+    )
+    .unwrap();
+    let mut system = tros_spec::parse(&text, "specs/crane-test.toml").unwrap();
+    system.solver.t_end = T_CRANE;
+    let iopts = integrator_options(&system);
+    let opts = RunOptions {
+        checkpoint_every: Some(11.3),
+        ..RunOptions::default()
+    };
+    let mut coarse = Tensions::default();
+    let rec = run_to(&system, &crane::Kernels, &opts, &iopts, &mut coarse).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed);
+    let report = rec.deployment.as_ref().unwrap();
+    assert!(report.births >= 10, "{}", report.births);
+    let peaks = rec.peaks.as_ref().expect("peaks are located in deploying runs");
+    let pt = peaks.max_tension.clone().unwrap();
+    // It names an element that existed then.
+    let n = nodes_at(&system, &rec, pt.t);
+    assert!(
+        system.element_exists(pt.element_index, n),
+        "{pt:?} with {n} nodes"
+    );
+    assert_eq!(pt.element, system.elements[pt.element_index].name);
+    // Each element's located maximum (over its lifetime) is at least every
+    // sample of it, and is reached while it exists; elements never born are
+    // not reported.
+    let d = &system.deployers[0];
+    let born = d.initial_nodes + report.births as usize;
+    let mut reported = 0;
+    for (e, x) in system.elements.iter().enumerate() {
+        let sampled = coarse.per_element[e];
+        match peaks.elements.iter().find(|p| p.element == x.name) {
+            Some(p) => {
+                reported += 1;
+                assert!(p.max_tension >= sampled, "{}: {p:?} < {sampled}", x.name);
+                let n = nodes_at(&system, &rec, p.t_max);
+                assert!(system.element_exists(e, n), "{p:?} with {n} nodes");
+            }
+            // (paying out only: the nodes never born are those past the last)
+            None => assert!(e >= d.first_element + born, "{} is missing", x.name),
+        }
+    }
+    assert_eq!(reported, system.elements.len() - (d.capacity - born));
+    assert!(pt.value >= coarse.max.0);
+
+    // The fine grid, 1e-4 s (500 samples per 0.05 s output interval): its
+    // steps land on every output time, so its samples are the integrator's
+    // own states.
+    let mut fine_system = system.clone();
+    fine_system.output.interval = 1e-4;
+    let mut fine = Tensions::default();
+    let no_peaks = RunOptions {
+        no_peaks: true,
+        ..RunOptions::default()
+    };
+    run_to(&fine_system, &crane::Kernels, &no_peaks, &iopts, &mut fine).unwrap();
+    let rel = (pt.value - fine.max.0) / pt.value;
+    println!(
+        "crane to {T_CRANE} s: located {:.9} N at {:.6} s in {}; fine grid {:.9} N at {:.6} s in {}; \
+         0.05 s grid {:.9} N at {:.6} s; located − fine {rel:.3e} of it; {} births",
+        pt.value,
+        pt.t,
+        pt.element,
+        fine.max.0,
+        fine.max.1,
+        system.elements[fine.max.2].name,
+        coarse.max.0,
+        coarse.max.1,
+        report.births
+    );
+    // Below the fine grid's largest sample only by the two runs'
+    // integration errors (rtol 1e-9 per step, different steps: 1e-8 is ten
+    // of it); above it by at most the grid's miss ½|T̈|(Δ/2)²: the peak is
+    // the load's deceleration on the rope (ω ≈ √(EA/(s m)) ≈ 30 rad/s,
+    // |T̈| ≲ ΔT ω² ≈ 10⁶ N/s² with ΔT ≲ 1 kN) gives 1.3e-3 N, 2.2e-7 of it.
+    // Measured 1.9e-9 (the located peak 8 µs from the nearest fine sample).
+    assert!(rel > -1e-8 && rel < 5e-7, "{rel:e}");
+    assert!((pt.t - fine.max.1).abs() <= 0.5e-4 + 1e-9, "{} vs {}", pt.t, fine.max.1);
+    assert_eq!(pt.element_index, fine.max.2);
+
+    // Resumed from a checkpoint, the same peaks bit for bit.
+    let state = coarse.first.clone().expect("a checkpoint");
+    assert!(state.stepper.y.len() > system.n_coords + system.n_dof);
+    let mut rest = Tensions::default();
+    let resumed = resume_to(&system, &crane::Kernels, &opts, &iopts, state, &mut rest).unwrap();
+    assert_eq!(resumed.peaks, rec.peaks);
+}
+
+/// The worst relative disagreement of the peaks' closed-form rates
+/// (`Quantities::eval_with_rates`) with central differences of their values
+/// along `f = [v, l̇₁, Ẇ, v̇]` (a point system's `q̇ = v`), `l̇₁` and `v̇`
+/// random, at the state `y`; and the exit element's alone. A rate without
+/// `l₁`'s term would be off by `(∂N/∂l₁) l̇₁`, of the order of the rate.
+fn rate_errors(model: &dyn Model, system: &System, y: &[f64], seed: u64) -> (f64, f64) {
+    use tros_runtime::peaks::{ModelQuantities, Quantities};
+    let (q0, v0) = system.initial_state();
+    let y0: Vec<f64> = q0.iter().chain(&v0).copied().collect();
+    let mut mq = ModelQuantities::new(model, system, &y0);
+    let m = mq.len();
+    let extra = system.n_coords - system.n_dof;
+    let nq = (y.len() + extra) / 2;
+    let nv = y.len() - nq;
+    let mut x = seed;
+    let mut rnd = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    // Velocities of a metre per second between neighbours (a state's own
+    // are close to each other: the rates would be near the differences'
+    // rounding, u·EA·X/(l ε)).
+    let mut y = y.to_vec();
+    for v in &mut y[nq..] {
+        *v += rnd();
+    }
+    let y = &y[..];
+    let mut f = vec![0.0; y.len()];
+    f[..nv].copy_from_slice(&y[nq..]);
+    f[nq - 2] = rnd();
+    f[nq - 1] = rnd();
+    for a in &mut f[nq..] {
+        *a = 10.0 * rnd();
+    }
+    let eps = 1e-6;
+    let (mut s, mut r, mut sp, mut sm) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    assert!(mq.eval_with_rates(y, &f, eps, &mut s, &mut r));
+    let along = |k: f64| -> Vec<f64> { y.iter().zip(&f).map(|(y, f)| y + k * f).collect() };
+    mq.eval(&along(eps), &mut sp);
+    mq.eval(&along(-eps), &mut sm);
+    let exit = system.deployers[0].exit_element;
+    let (mut worst, mut at_exit) = (0.0f64, f64::NAN);
+    for i in 0..m {
+        if s[i].is_nan() {
+            assert!(r[i].is_nan(), "quantity {i}: a rate for what does not exist");
+            continue;
+        }
+        let diff = (sp[i] - sm[i]) / (2.0 * eps);
+        let err = (r[i] - diff).abs() / (r[i].abs() + diff.abs()).max(1e-300);
+        worst = worst.max(err);
+        if i == exit {
+            at_exit = err;
+        }
+    }
+    (worst, at_exit)
+}
+
+/// The exit and newest elements' rates with `l₁` (and a brake's `2 k u u̇`)
+/// are the derivatives of their values: a bilateral payout at random
+/// states, the crane (tension-only, taut) and Cayley's brake along their
+/// runs.
+#[test]
+fn the_peaks_closed_form_rates_of_a_deploying_tether_are_the_derivatives() {
+    let system = tros_spec::parse(&spec_text(), SPEC).unwrap();
+    for (n, seed) in [(0, 1), (1, 2), (4, 3), (12, 4)] {
+        let (q, v) = state(&system, n, seed);
+        let y: Vec<f64> = q.iter().chain(&v).copied().collect();
+        let (worst, exit) = rate_errors(&free_space::Kernels, &system, &y, seed);
+        println!("free-space payout, {n} nodes: worst {worst:.2e}, exit {exit:.2e}");
+        assert!(worst < 1e-6, "{n} nodes: {worst:e}");
+    }
+    let crane_text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/crane-test.toml"),
+    )
+    .unwrap();
+    let mut crane_system = tros_spec::parse(&crane_text, "specs/crane-test.toml").unwrap();
+    crane_system.solver.t_end = 8.0;
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(CAYLEY)).unwrap();
+    let mut cayley_system = tros_spec::parse(&text, CAYLEY).unwrap();
+    cayley_system.solver.t_end = 0.6;
+    let cases: [(&str, &System, &dyn Model); 2] = [
+        ("crane", &crane_system, &crane::Kernels),
+        ("cayley brake", &cayley_system, &cayley::Kernels),
+    ];
+    for (name, system, model) in cases {
+        let rec = run(system, model, &RunOptions::default()).unwrap();
+        let k = rec.samples.len();
+        for (j, s) in [k / 3, 2 * k / 3, k - 1].into_iter().enumerate() {
+            let s = &rec.samples[s];
+            let y: Vec<f64> = s.q.iter().chain(&s.v).copied().collect();
+            let (worst, exit) = rate_errors(model, system, &y, 10 + j as u64);
+            println!(
+                "{name} at t = {}, {} nodes: worst {worst:.2e}, exit {exit:.2e}",
+                s.t,
+                s.deployment.unwrap().nodes
+            );
+            assert!(worst < 1e-6, "{name} at {}: {worst:e}", s.t);
+        }
     }
 }

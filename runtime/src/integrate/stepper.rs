@@ -587,6 +587,13 @@ impl<S: OdeSystem> Stepper<S> {
         Some(&self.interp)
     }
 
+    /// Whether the last accepted step is still the stepper's (its dense
+    /// output and [`Stepper::solve_at`] are available): false before the
+    /// first step and after [`Stepper::set_state`].
+    pub fn has_last_step(&self) -> bool {
+        self.has_last
+    }
+
     /// The last step's dense output at `t` (meant for `t` within the step).
     /// Returns false (and leaves `out`) when there is no last step.
     pub fn interpolate(&mut self, t: f64, out: &mut [f64]) -> bool {
