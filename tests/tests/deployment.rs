@@ -950,7 +950,10 @@ fn a_deploying_crane_locates_its_peak_tensions_inside_the_steps() {
     assert_eq!(rec.outcome, Outcome::Completed);
     let report = rec.deployment.as_ref().unwrap();
     assert!(report.births >= 10, "{}", report.births);
-    let peaks = rec.peaks.as_ref().expect("peaks are located in deploying runs");
+    let peaks = rec
+        .peaks
+        .as_ref()
+        .expect("peaks are located in deploying runs");
     let pt = peaks.max_tension.clone().unwrap();
     // It names an element that existed then.
     let n = nodes_at(&system, &rec, pt.t);
@@ -1013,7 +1016,12 @@ fn a_deploying_crane_locates_its_peak_tensions_inside_the_steps() {
     // |T̈| ≲ ΔT ω² ≈ 10⁶ N/s² with ΔT ≲ 1 kN) gives 1.3e-3 N, 2.2e-7 of it.
     // Measured 1.9e-9 (the located peak 8 µs from the nearest fine sample).
     assert!(rel > -1e-8 && rel < 5e-7, "{rel:e}");
-    assert!((pt.t - fine.max.1).abs() <= 0.5e-4 + 1e-9, "{} vs {}", pt.t, fine.max.1);
+    assert!(
+        (pt.t - fine.max.1).abs() <= 0.5e-4 + 1e-9,
+        "{} vs {}",
+        pt.t,
+        fine.max.1
+    );
     assert_eq!(pt.element_index, fine.max.2);
 
     // Resumed from a checkpoint, the same peaks bit for bit.
@@ -1070,7 +1078,10 @@ fn rate_errors(model: &dyn Model, system: &System, y: &[f64], seed: u64) -> (f64
     let (mut worst, mut at_exit) = (0.0f64, f64::NAN);
     for i in 0..m {
         if s[i].is_nan() {
-            assert!(r[i].is_nan(), "quantity {i}: a rate for what does not exist");
+            assert!(
+                r[i].is_nan(),
+                "quantity {i}: a rate for what does not exist"
+            );
             continue;
         }
         let diff = (sp[i] - sm[i]) / (2.0 * eps);
