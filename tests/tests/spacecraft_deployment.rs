@@ -29,7 +29,13 @@ fn spec_text(path: &str) -> String {
 }
 
 fn run_it(system: &System, model: &dyn Model) -> RunRecord {
-    let rec = run(system, model, &RunOptions::default()).unwrap();
+    // Peaks are not what these tests check (tests/tests/deployment.rs
+    // does); locating them doubles the orbital runs' cost.
+    let opts = RunOptions {
+        no_peaks: true,
+        ..RunOptions::default()
+    };
+    let rec = run(system, model, &opts).unwrap();
     assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
     rec
 }
