@@ -479,7 +479,11 @@ pub fn compile(system: &System) -> ModelIr {
     let deploy = system.deployers.first().map(|d| {
         let exit = match d.law {
             tros_spec::DeployerLaw::Brake { .. } => brake_exit_kernel(&mut g, system, d, dim),
-            tros_spec::DeployerLaw::Kinematic(_) => exit_kernel(&mut g, system, d, dim),
+            // A mechanism moves l₁ as a kinematic programme does, by a
+            // rate the runtime supplies: the same elastic exit element.
+            tros_spec::DeployerLaw::Kinematic(_) | tros_spec::DeployerLaw::Mechanism(_) => {
+                exit_kernel(&mut g, system, d, dim)
+            }
         };
         let exit_event = exit.event.map(|_| {
             event_elements.push(d.exit_element);
@@ -673,7 +677,7 @@ fn newest_kernel(
     // element is an ordinary one.
     let compliance = match d.law {
         tros_spec::DeployerLaw::Brake { .. } => l,
-        tros_spec::DeployerLaw::Kinematic(_) => {
+        tros_spec::DeployerLaw::Kinematic(_) | tros_spec::DeployerLaw::Mechanism(_) => {
             let p = softening(g, d, l1);
             let lp = g.add(l, l1);
             g.sub(lp, p)

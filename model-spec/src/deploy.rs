@@ -87,14 +87,56 @@ pub enum DeployerLaw {
         /// `k` (kg/m).
         coefficient: f64,
     },
+    /// A mechanism with inertia: `m₃ u̇ = N_exit − F_c`, `u = ṡ = l̇₁` a
+    /// state, and the feedback force around the nominal programme
+    /// `s_p(t)`: `F_c = F_n + K_L (s − s_p) + K_V (u − ṡ_p)`
+    /// (`docs/deployment.md`). `N_exit` is the exit element's pull on its
+    /// rest length, `−∂U/∂l₁` plus its dashpot.
+    Mechanism(Mechanism),
+}
+
+/// The mechanism law's figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mechanism {
+    /// The nominal programme `s_p(t)`, `ṡ_p(t)`.
+    pub programme: Programme,
+    /// `m₃` (kg): the mechanism's equivalent mass (a reel's `I/r²`).
+    pub inertia: f64,
+    /// `F_n` (N).
+    pub nominal_force: f64,
+    /// `K_L` (N/m).
+    pub position_gain: f64,
+    /// `K_V` (N·s/m).
+    pub rate_gain: f64,
+}
+
+impl Mechanism {
+    /// `F_c` at `t` by programme piece `piece` (as [`Programme::rate_in`]),
+    /// deployed length `s` and payout rate `u`.
+    pub fn control_force(&self, piece: Option<usize>, t: f64, s: f64, u: f64) -> f64 {
+        let (sp, up) = (
+            self.programme.length_in(piece, t),
+            self.programme.rate_in(piece, t),
+        );
+        self.nominal_force + self.position_gain * (s - sp) + self.rate_gain * (u - up)
+    }
 }
 
 impl DeployerLaw {
-    /// The programme of a kinematic law.
+    /// The programme of a kinematic law, or a mechanism's nominal one.
     pub fn programme(&self) -> Option<&Programme> {
         match self {
             DeployerLaw::Kinematic(p) => Some(p),
+            DeployerLaw::Mechanism(m) => Some(&m.programme),
             DeployerLaw::Brake { .. } => None,
+        }
+    }
+
+    /// The mechanism law, if it is one.
+    pub fn mechanism(&self) -> Option<&Mechanism> {
+        match self {
+            DeployerLaw::Mechanism(m) => Some(m),
+            _ => None,
         }
     }
 }

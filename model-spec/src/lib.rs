@@ -15,7 +15,7 @@ mod schema;
 pub mod system;
 mod tree;
 
-pub use deploy::{Deployer, DeployerLaw, ExitKind, Piece, Programme};
+pub use deploy::{Deployer, DeployerLaw, ExitKind, Mechanism, Piece, Programme};
 pub use error::{SpecError, SpecErrors};
 pub use system::*;
 

@@ -281,7 +281,9 @@ struct Deployer {
     /// then its own plus the stored tether's); default "from".
     at: Option<EndWord>,
     /// "kinematic": s(t) prescribed by `programme`; "brake": the exit
-    /// tension is brake_force + brake_coefficient·u².
+    /// tension is brake_force + brake_coefficient·u²; "mechanism":
+    /// inertia·u̇ = N_exit − F_c, F_c = nominal_force + position_gain·(s −
+    /// s_p) + rate_gain·(u − ṡ_p) around `programme` (s_p).
     law: DeployerLawWord,
     /// "spool" (a stationary spool, the default).
     exit: Option<ExitWord>,
@@ -300,9 +302,9 @@ struct Deployer {
     /// law only.
     #[schemars(range(min = 0))]
     exit_damping: Option<f64>,
-    /// Kinematic law (required): pieces one after another from t = 0, then
-    /// a hold; s(t) must stay within (0, rest_length − element_length/2]
-    /// until t_end.
+    /// Kinematic law and mechanism's nominal programme (required): pieces
+    /// one after another from t = 0, then a hold; s(t) must stay within
+    /// (0, rest_length − element_length/2] until t_end.
     #[schemars(length(min = 1))]
     programme: Option<Vec<PieceSpec>>,
     /// Brake law (required): T₀ (N), >= 0.
@@ -310,6 +312,17 @@ struct Deployer {
     brake_force: Option<f64>,
     /// Brake law: k (kg/m), at least mass_per_length (its default).
     brake_coefficient: Option<f64>,
+    /// Mechanism law (required): m₃ (kg), the mechanism's equivalent mass
+    /// (a reel's I/r²), > 0.
+    inertia: Option<f64>,
+    /// Mechanism law: F_n (N), the control force at zero error; default 0.
+    nominal_force: Option<f64>,
+    /// Mechanism law: K_L (N/m) on s − s_p, >= 0, default 0.
+    #[schemars(range(min = 0))]
+    position_gain: Option<f64>,
+    /// Mechanism law: K_V (N·s/m) on u − ṡ_p, >= 0, default 0.
+    #[schemars(range(min = 0))]
+    rate_gain: Option<f64>,
 }
 
 #[derive(JsonSchema)]
@@ -324,6 +337,7 @@ enum EndWord {
 enum DeployerLawWord {
     Kinematic,
     Brake,
+    Mechanism,
 }
 
 #[derive(JsonSchema)]

@@ -19,7 +19,12 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "programme",
     "brake_force",
     "brake_coefficient",
+    "inertia",
+    "nominal_force",
+    "position_gain",
+    "rate_gain",
 ];
+const MECHANISM_KEYS: &[&str] = &["inertia", "nominal_force", "position_gain", "rate_gain"];
 const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
 
 /// Which end of the tether holds the deployer.
@@ -40,6 +45,8 @@ pub(super) struct DeployerSpec {
     /// `law = "brake"`: `T₀` (N) and `k` (kg/m, default μ, which needs the
     /// tether: checked by [`deployer_checks`]).
     pub brake: Option<(Option<f64>, Option<f64>)>,
+    /// `law = "mechanism"`: `m₃`, `F_n`, `K_L`, `K_V` (`None` where wrong).
+    pub mechanism: Option<[Option<f64>; 4]>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
@@ -59,13 +66,10 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
     };
     let at_span = t.get("at").map_or(head.clone(), |i| i.span.clone());
     let span_of = |k: &str| t.get(k).map_or(head.clone(), |i| i.span.clone());
+    let mut mechanism = false;
     let brake = match ctx.choice(&t, "law", &["kinematic", "brake", "mechanism"]) {
         Some(Some("mechanism")) => {
-            ctx.error(
-                span_of("law"),
-                &t.field("law"),
-                "the mechanism law is planned (docs/deployment.md) but not built yet: expected \"kinematic\" or \"brake\"",
-            );
+            mechanism = true;
             false
         }
         Some(Some("brake")) => true,
@@ -73,7 +77,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             ctx.missing(
                 &t,
                 "law",
-                "\"kinematic\" (s(t) prescribed by `programme`) or \"brake\" (exit tension brake_force + brake_coefficient·u²)",
+                "\"kinematic\" (s(t) prescribed by `programme`), \"brake\" (exit tension brake_force + brake_coefficient·u²) or \"mechanism\" (inertia·u̇ = N_exit − F_c, F_c a feedback around `programme`)",
             );
             false
         }
@@ -86,7 +90,19 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
                 ctx.error(
                     span,
                     &t.field(key),
-                    "unused: only law = \"brake\" has a brake (a kinematic deployer pays out its programme)",
+                    "unused: only law = \"brake\" has a brake (a kinematic deployer pays out its programme, a mechanism has its own control force)",
+                );
+            }
+        }
+    }
+    let mechanism = mechanism.then(|| mechanism_law(ctx, &t));
+    if mechanism.is_none() {
+        for key in MECHANISM_KEYS {
+            if let Some(span) = t.key_span(key) {
+                ctx.error(
+                    span,
+                    &t.field(key),
+                    "unused: only law = \"mechanism\" has an inertia and a feedback force",
                 );
             }
         }
@@ -169,6 +185,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         exit_damping,
         programme,
         brake,
+        mechanism,
         head,
         at_span,
         initial_span,
@@ -193,6 +210,20 @@ fn brake_law(ctx: &mut Ctx, t: &Tbl) -> (Option<f64>, Option<f64>) {
     }
     let coefficient = ctx.number(t, "brake_coefficient", false, Bound::Any);
     (force, coefficient)
+}
+
+/// `inertia` (`m₃ > 0`, required), `nominal_force` (`F_n`, N, default 0)
+/// and the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
+/// (`K_V ≥ 0`, N·s/m), both default 0, of a mechanism law.
+fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> [Option<f64>; 4] {
+    [
+        ctx.number(t, "inertia", true, Bound::Positive),
+        ctx.number(t, "nominal_force", false, Bound::Any).or(Some(0.0)),
+        ctx.number(t, "position_gain", false, Bound::NonNegative)
+            .or(Some(0.0)),
+        ctx.number(t, "rate_gain", false, Bound::NonNegative)
+            .or(Some(0.0)),
+    ]
 }
 
 /// The pieces of a programme, each starting where the one before ends.
@@ -660,7 +691,19 @@ pub(super) fn expand(
             force: force?,
             coefficient: coefficient.unwrap_or(mu),
         },
-        None => DeployerLaw::Kinematic(Programme::new(s0, d.programme.clone()?)),
+        None => {
+            let programme = Programme::new(s0, d.programme.clone()?);
+            match d.mechanism {
+                Some([m, f, kl, kv]) => DeployerLaw::Mechanism(crate::deploy::Mechanism {
+                    programme,
+                    inertia: m?,
+                    nominal_force: f?,
+                    position_gain: kl?,
+                    rate_gain: kv?,
+                }),
+                None => DeployerLaw::Kinematic(programme),
+            }
+        }
     };
     let deployer = Deployer {
         tether: ti,
