@@ -10,7 +10,7 @@
 //! kernels deploy alike.
 
 use serde::{Deserialize, Serialize};
-use tros_spec::{Deployer, DeployerLaw, PointKind, Programme, System};
+use tros_spec::{Deployer, DeployerLaw, Mechanism, PointKind, Programme, System};
 
 use crate::model::Model;
 
@@ -53,7 +53,8 @@ pub struct DeploySample {
     pub nodes: usize,
     /// `s = n·l + l₁` (m).
     pub deployed_length: f64,
-    /// `ṡ` (m/s); a brake's `u`, the newest node's speed away from `E`.
+    /// `ṡ` (m/s); a brake's `u`, the newest node's speed away from `E`; a
+    /// mechanism's state `u`.
     pub rate: f64,
     /// The exit element's tension `N₁` (N): the force on the deployer (a
     /// brake's `T₀ + k u²`).
@@ -135,6 +136,9 @@ pub struct DeployDriver<'s> {
     programme: Option<&'s Programme>,
     /// The brake law's `(T₀, k)`.
     brake: Option<(f64, f64)>,
+    /// The mechanism law: its `u` is the last entry of the state, after
+    /// `v` (`y = [q, v, u]`), so the kernels see the kinematic layout.
+    mechanism: Option<&'s Mechanism>,
 }
 
 /// The exit of a brake as a force boundary on the newest node `n` (the far
@@ -210,13 +214,14 @@ impl<'s> DeployDriver<'s> {
         let deployer = system.deployers.first()?;
         let brake = match deployer.law {
             DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
-            DeployerLaw::Kinematic(_) => None,
+            _ => None,
         };
         Some(DeployDriver {
             system,
             deployer,
             programme: deployer.law.programme(),
             brake,
+            mechanism: deployer.law.mechanism(),
         })
     }
 
@@ -228,9 +233,63 @@ impl<'s> DeployDriver<'s> {
     }
 
     /// `l̇₁ = ṡ` at `t` by the piece in force (a step never crosses a piece's
-    /// end: the driver stops there and moves to the next piece).
+    /// end: the driver stops there and moves to the next piece); a
+    /// mechanism's nominal `ṡ_p`.
     pub fn rate(&self, piece: Option<usize>, t: f64) -> f64 {
         self.programme.map_or(0.0, |p| p.rate_in(piece, t))
+    }
+
+    /// The mechanism law, if it is one.
+    pub fn mechanism(&self) -> Option<&'s Mechanism> {
+        self.mechanism
+    }
+
+    /// Entries of the state after `[q, v]`: a mechanism's `u`.
+    pub fn tail(&self) -> usize {
+        usize::from(self.mechanism.is_some())
+    }
+
+    /// The payout rate `l̇₁` in the state `y` at `t`: the programme's, or a
+    /// mechanism's `u` (the state's last entry).
+    pub fn payout(&self, piece: Option<usize>, t: f64, y: &[f64]) -> f64 {
+        match self.mechanism {
+            Some(_) => y[y.len() - 1],
+            None => self.rate(piece, t),
+        }
+    }
+
+    /// The mechanism's kinetic energy `½ m₃ u²` in the state `y` (0 for
+    /// the other laws): the system's, beside the kernels' energy.
+    pub fn kinetic(&self, y: &[f64]) -> f64 {
+        self.mechanism
+            .map_or(0.0, |m| 0.5 * m.inertia * y[y.len() - 1].powi(2))
+    }
+
+    /// `(q, v, tail)` of the state `y`.
+    pub fn parts<'y>(&self, y: &'y [f64]) -> (&'y [f64], &'y [f64], &'y [f64]) {
+        let (nq, nv) = self.split(y.len());
+        let (q, rest) = y.split_at(nq);
+        let (v, tail) = rest.split_at(nv);
+        (q, v, tail)
+    }
+
+    /// `u̇` of a mechanism, `(N_exit − F_c)/m₃` with `N_exit = −∂U/∂l₁ +
+    /// c (Ḋ − u)` (the elastic pull on the exit's rest length and the
+    /// dashpot's), and `F_c u`, the control force's power.
+    pub fn mechanism_rates(
+        &self,
+        piece: Option<usize>,
+        t: f64,
+        l1: f64,
+        u: f64,
+        exit: &crate::model::ExitState,
+        damping_tension: f64,
+    ) -> Option<(f64, f64)> {
+        let m = self.mechanism?;
+        let s = exit.node as f64 * self.deployer.element_length + l1;
+        let fc = m.control_force(piece, t, s, u);
+        let pull = -exit.energy_rate + damping_tension;
+        Some(((pull - fc) / m.inertia, fc * u))
     }
 
     /// The end of the piece in force, where the run must stop.
@@ -297,9 +356,10 @@ impl<'s> DeployDriver<'s> {
         })
     }
 
-    /// `(nq, nv)` of a state of `y_len` entries.
+    /// `(nq, nv)` of a state of `y_len` entries (a mechanism's `u` after).
     pub fn split(&self, y_len: usize) -> (usize, usize) {
         let extra = self.system.n_coords - self.system.n_dof;
+        let y_len = y_len - self.tail();
         ((y_len + extra) / 2, (y_len - extra) / 2)
     }
 
@@ -369,7 +429,8 @@ impl<'s> DeployDriver<'s> {
     /// `E` for a deployer at a node), added to the accelerations `acc`
     /// (point masses: the blocks are diagonal). Returns its power on the
     /// system, `−c (Ḋ − l̇₁) Ḋ`, which the ledger integrates with the
-    /// deployer's work. A slack tension-only exit element has none.
+    /// deployer's work, and its tension `c (Ḋ − l̇₁)` (a mechanism feels
+    /// it). A slack tension-only exit element has none.
     pub fn exit_damper(
         &self,
         q: &[f64],
@@ -377,12 +438,12 @@ impl<'s> DeployDriver<'s> {
         l1_rate: f64,
         exit: &crate::model::ExitState,
         acc: &mut [f64],
-    ) -> f64 {
+    ) -> (f64, f64) {
         let c = self.deployer.exit_damping;
         let taut = exit.length > exit.rest_length
             || self.system.tethers[self.deployer.tether].law == tros_spec::Law::Bilateral;
         if c == 0.0 || !taut {
-            return 0.0;
+            return (0.0, 0.0);
         }
         let dim = self.system.dimensions;
         let n = exit.node;
@@ -412,15 +473,15 @@ impl<'s> DeployDriver<'s> {
                 acc[ed + i] -= k * (q[a + i] - e[i]) / big;
             }
         }
-        k * rate * d_len
+        (k * rate * d_len, -k * d_len)
     }
 
     /// The figures of the state `y` at `t` for the outputs.
     pub fn sample(&self, model: &dyn Model, st: &DeployState, t: f64, y: &[f64]) -> DeploySample {
-        let (nq, _) = self.split(y.len());
-        let q = &y[..nq];
+        let (q, v, _) = self.parts(y);
+        let nq = q.len();
         let n = self.nodes(nq);
-        if let Some(b) = self.boundary(q, &y[nq..]) {
+        if let Some(b) = self.boundary(q, v) {
             return DeploySample {
                 nodes: n,
                 deployed_length: n as f64 * self.deployer.element_length + b.rest_length,
@@ -436,7 +497,7 @@ impl<'s> DeployDriver<'s> {
         DeploySample {
             nodes: n,
             deployed_length: n as f64 * self.deployer.element_length + l1,
-            rate: self.rate(st.piece, t),
+            rate: self.payout(st.piece, t, y),
             exit_tension: exit.tension,
             exit_rest_length: l1,
             work: q[nq - 1],
@@ -456,8 +517,8 @@ impl<'s> DeployDriver<'s> {
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
         let dim = self.system.dimensions;
-        let (nq, _) = self.split(y.len());
-        let (q, v) = y.split_at(nq);
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
         let n = self.nodes(nq);
         if n + 1 > self.deployer.capacity {
             return Err(DeployStop::Exhausted { node: n + 1 });
@@ -473,7 +534,7 @@ impl<'s> DeployDriver<'s> {
         } else {
             vec![0.0; dim]
         };
-        let u = self.rate(st.piece, t);
+        let u = self.payout(st.piece, t, y);
         let before = model.energy(q, v).total();
         // The node is born where the new exit element, softened to l_s,
         // carries the old one's tension N: D_b = N l_s/EA out along τ. The
@@ -518,6 +579,8 @@ impl<'s> DeployDriver<'s> {
         out.extend((0..dim).map(|i| ve[i] + to_node * u * tau[i]));
         let (q2, v2) = out.split_at(nq + dim);
         let after = model.energy(q2, v2).total();
+        // A mechanism's u goes on: the event moves no rest length.
+        out.extend_from_slice(tail);
         st.event_energy += after - before;
         st.births += 1;
         // The deployer pushes the node out: it receives −J at E.
@@ -545,8 +608,8 @@ impl<'s> DeployDriver<'s> {
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
         let dim = self.system.dimensions;
-        let (nq, nv) = self.split(y.len());
-        let (q, v) = y.split_at(nq);
+        let (q, v, tail) = self.parts(y);
+        let (nq, nv) = (q.len(), v.len());
         let n = self.nodes(nq);
         if n == 0 {
             return Err(DeployStop::FullyRetrieved);
@@ -580,6 +643,7 @@ impl<'s> DeployDriver<'s> {
         };
         let (q2, v2) = out.split_at(nq - dim);
         let after = model.energy(q2, v2).total();
+        out.extend_from_slice(tail);
         st.event_energy += after - before;
         st.captures += 1;
         st.events.push(DeployEvent {

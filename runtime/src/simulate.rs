@@ -483,11 +483,13 @@ impl Dynamics<'_> {
 
 impl OdeSystem for Dynamics<'_> {
     fn len(&self) -> usize {
-        self.nq + self.nv
+        self.nq + self.nv + self.deploy.as_ref().map_or(0, |d| d.driver.tail())
     }
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) {
-        let (q, v) = y.split_at(self.nq);
-        let (dq, dv) = dy.split_at_mut(self.nq);
+        let (q, rest) = y.split_at(self.nq);
+        let v = &rest[..self.nv];
+        let (dq, rest) = dy.split_at_mut(self.nq);
+        let (dv, dtail) = rest.split_at_mut(self.nv);
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
         if let Some(d) = &self.deploy {
@@ -502,11 +504,25 @@ impl OdeSystem for Dynamics<'_> {
                 dq[self.nq - 1] = -b.tension * b.rate;
                 return;
             }
-            let u = d.driver.rate(d.piece, t);
+            let u = d.driver.payout(d.piece, t, y);
             let exit = self.model.exit_state(q).unwrap_or_default();
-            let damper = d.driver.exit_damper(q, v, u, &exit, dv);
+            let (damper, damping_tension) = d.driver.exit_damper(q, v, u, &exit, dv);
             dq[self.nq - 2] = u;
-            dq[self.nq - 1] = exit.energy_rate * u + damper;
+            let l1 = q[self.nq - 2];
+            match d
+                .driver
+                .mechanism_rates(d.piece, t, l1, u, &exit, damping_tension)
+            {
+                // A mechanism: m₃ u̇ = N_exit − F_c. Its ½ m₃ u² is the
+                // system's, so W_dep is what leaves it: the control force's
+                // work and the dashpot's loss −c (Ḋ − u)² (its power on the
+                // node plus its pull on l₁).
+                Some((du, fc_power)) => {
+                    dtail[0] = du;
+                    dq[self.nq - 1] = damper + damping_tension * u - fc_power;
+                }
+                None => dq[self.nq - 1] = exit.energy_rate * u + damper,
+            }
         }
     }
     fn n_events(&self) -> usize {
@@ -518,7 +534,8 @@ impl OdeSystem for Dynamics<'_> {
             }
     }
     fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
-        let (q, v) = y.split_at(self.nq);
+        let (q, rest) = y.split_at(self.nq);
+        let v = &rest[..self.nv];
         let nk = self.n_kink_events();
         if nk > 0 {
             self.model.events(q, &mut g[..nk]);
@@ -656,6 +673,17 @@ pub fn run_to(
     }
     let deployer = DeployDriver::of(system);
     let deploy_state = deployer.map(|d| d.initial_state()).unwrap_or_default();
+    // A mechanism's u, after [q, v]: at rest with the tether for a static
+    // or relative-equilibrium start (nothing leaves the exit yet), the
+    // nominal ṡ_p(0) for a state as given.
+    let mut y0_full = y0.clone();
+    if let Some(d) = deployer.filter(|d| d.mechanism().is_some()) {
+        y0_full.push(match system.initial {
+            Initial::AsGiven => d.rate(deploy_state.piece, 0.0),
+            _ => 0.0,
+        });
+    }
+    let e0_total = e0.total() + deployer.map_or(0.0, |d| d.kinetic(&y0_full));
     let dynamics = Dynamics {
         model,
         nq: n,
@@ -666,7 +694,7 @@ pub fn run_to(
             kinks: s.kinks == Kinks::Locate,
         }),
     };
-    let stepper = Stepper::new(dynamics, 0.0, &y0, s.t_end, iopts)
+    let stepper = Stepper::new(dynamics, 0.0, &y0_full, s.t_end, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut quantities = ModelQuantities::new(model, system, &y0);
     // Peaks over a changing set of elements are not tracked yet.
@@ -683,11 +711,11 @@ pub fn run_to(
         stepper,
         grid: OutputGrid::new(system),
         audit: EnergyAudit {
-            initial_total: e0.total(),
+            initial_total: e0_total,
             peak_kinetic: e0.kinetic,
             ..EnergyAudit::default()
         },
-        last_total: e0.total(),
+        last_total: e0_total,
         external0: e0.external,
         statics,
         next_checkpoint: opts.checkpoint_every.filter(|d| *d > 0.0),
@@ -702,7 +730,7 @@ pub fn run_to(
     };
     if driver.grid.peek() == Some(0.0) {
         driver.grid.next();
-        driver.write_sample(0.0, &y0, sink)?;
+        driver.write_sample(0.0, &y0_full, sink)?;
     }
     driver.run(sink)
 }
@@ -806,7 +834,8 @@ struct Driver<'a> {
 
 impl Driver<'_> {
     fn write_sample(&mut self, t: f64, y: &[f64], sink: &mut dyn RunSink) -> Result<(), RunError> {
-        let (q, v) = y.split_at(self.n);
+        let (q, v) = self.qv(y);
+        let energy = self.energy(y);
         let s = &mut self.sample;
         let (np, dims, ne) = (
             self.system.points.len(),
@@ -824,7 +853,7 @@ impl Driver<'_> {
         self.model.positions(q, &mut s.positions);
         self.model.velocities(q, v, &mut s.velocities);
         self.model.element_states(q, &mut s.elements);
-        s.energy = self.model.energy(q, v);
+        s.energy = energy;
         s.work = -(s.energy.external - self.external0);
         s.momentum = self.model.momentum(q, v);
         s.body = self.model.body_state(q, v);
@@ -864,6 +893,28 @@ impl Driver<'_> {
             peaks: self.peaks.clone().map(TrackerState::from),
             deploy: self.deployer.map(|_| self.deploy_state.clone()),
         }
+    }
+
+    /// `(q, v)` of the state `y` (a mechanism's `u` after them left out).
+    fn qv<'y>(&self, y: &'y [f64]) -> (&'y [f64], &'y [f64]) {
+        match self.deployer {
+            Some(d) => {
+                let (q, v, _) = d.parts(y);
+                (q, v)
+            }
+            None => y.split_at(self.n),
+        }
+    }
+
+    /// The system's energy in the state `y`: the kernels', and a
+    /// mechanism's `½ m₃ u²` in the kinetic.
+    fn energy(&self, y: &[f64]) -> crate::model::Energy {
+        let (q, v) = self.qv(y);
+        let mut e = self.model.energy(q, v);
+        if let Some(d) = self.deployer {
+            e.kinetic += d.kinetic(y);
+        }
+        e
     }
 
     /// The deployer's share of the energy audit: `W_dep` (the last
@@ -926,8 +977,8 @@ impl Driver<'_> {
                 _ => {}
             }
         } else if let Some(k) = info.event.filter(|&k| k >= nk) {
-            let u = d.rate(self.deploy_state.piece, t);
             let y = self.stepper.y().to_vec();
+            let u = d.payout(self.deploy_state.piece, t, &y);
             // The birth threshold crossed upwards, or l₁ crossed 0 downwards
             // (a crossing the other way is the other side of an event just
             // done).
@@ -968,9 +1019,9 @@ impl Driver<'_> {
     }
 
     fn audit_step(&mut self, t: f64) -> Result<(), String> {
-        let (q, v) = self.stepper.y().split_at(self.n);
-        let e = self.model.energy(q, v);
-        let total = e.total() - self.deploy_energy(q);
+        let y = self.stepper.y();
+        let e = self.energy(y);
+        let total = e.total() - self.deploy_energy(&y[..self.n]);
         if !total.is_finite() {
             return Err("the energy became NaN or infinite".into());
         }

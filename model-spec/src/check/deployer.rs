@@ -218,7 +218,8 @@ fn brake_law(ctx: &mut Ctx, t: &Tbl) -> (Option<f64>, Option<f64>) {
 fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> [Option<f64>; 4] {
     [
         ctx.number(t, "inertia", true, Bound::Positive),
-        ctx.number(t, "nominal_force", false, Bound::Any).or(Some(0.0)),
+        ctx.number(t, "nominal_force", false, Bound::Any)
+            .or(Some(0.0)),
         ctx.number(t, "position_gain", false, Bound::NonNegative)
             .or(Some(0.0)),
         ctx.number(t, "rate_gain", false, Bound::NonNegative)

@@ -1,0 +1,176 @@
+//! The mechanism law (docs/deployment.md): a deployer with inertia `m₃`,
+//! `m₃ u̇ = N_exit − F_c`, `F_c = F_n + K_L (s − s_p) + K_V (u − ṡ_p)`.
+//! A winch lowering a load in uniform gravity on a light stiff line,
+//! against the closed forms of a rigid line: the load and the mechanism
+//! move together, `(M + m₃) s̈ = M g − F_c`.
+
+use std::path::Path;
+
+use tros_runtime::simulate::{run, RunOptions};
+use tros_runtime::{Outcome, RunRecord};
+use tros_spec::System;
+
+const SPEC: &str = "specs/mechanism-winch.toml";
+const G: f64 = 9.81;
+
+fn system(law: &str, programme: &str, t_end: f64) -> System {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(SPEC))
+        .unwrap()
+        .replace("nominal_force = 600.0", law)
+        .replace(
+            "programme = [{ rate = 0.0, until = 4.0 }]",
+            &format!("programme = {programme}"),
+        )
+        .replace("t_end = 4.0", &format!("t_end = {t_end:?}"));
+    tros_spec::parse(&text, SPEC).unwrap()
+}
+
+fn run_it(system: &System) -> RunRecord {
+    let model = tros::interpreted::InterpretedModel::new(system);
+    let rec = run(system, &model, &RunOptions::default()).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    rec
+}
+
+/// `(M, m₃, μ, l, EA)` of the test spec.
+fn figures(system: &System) -> (f64, f64, f64, f64, f64) {
+    let d = &system.deployers[0];
+    let m3 = d.law.mechanism().unwrap().inertia;
+    let load = system.points.iter().find(|p| p.name == "load").unwrap();
+    // The far end's lumped mass includes half an element of line.
+    let mu = d.node_mass / d.element_length;
+    let big = load.mass - d.node_mass / 2.0;
+    let ea = system.tethers[d.tether].ea;
+    (big, m3, mu, d.element_length, ea)
+}
+
+#[test]
+fn a_constant_control_force_lowers_the_load_with_the_mechanism_s_inertia() {
+    let system = system(
+        "nominal_force = 600.0",
+        "[{ rate = 0.0, until = 4.0 }]",
+        4.0,
+    );
+    let rec = run_it(&system);
+    let (big, m3, mu, l, ea) = figures(&system);
+    let fc = 600.0;
+    let a = (big * G - fc) / (big + m3);
+    let s0 = system.deployers[0].initial_length;
+    let s_max = s0 + 0.5 * a * 16.0;
+    // What the rigid light line leaves out, to first order in the line's
+    // mass: the hanging line μs (at most μ(s + l) lumped) adds to both the
+    // weight and the inertia, ∂a/∂(μs) = (g − a)/(M + m₃), so |Δs| ≤
+    // μ (s_max + l)(g − a)/(M + m₃)·t²/2; and the static start, where the
+    // line carries M g rather than the moving F_c + m₃ a, rings by the
+    // stretch difference (M g − F_c − m₃ a) s/EA.
+    let mass_bound = |t: f64| mu * (s_max + l) * (G - a) / (big + m3) * t * t / 2.0;
+    let ring = (big * G - fc - m3 * a) * s_max / ea;
+    let mut worst = 0.0f64;
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        let closed = s0 + 0.5 * a * s.t * s.t;
+        let err = (x.deployed_length - closed).abs();
+        let bound = mass_bound(s.t) + ring;
+        assert!(
+            err <= bound,
+            "t = {}: s off by {err:e} m, bound {bound:e}",
+            s.t
+        );
+        worst = worst.max(err / bound);
+    }
+    let last = rec.samples.last().unwrap().deployment.unwrap();
+    let u_closed = a * 4.0;
+    println!(
+        "constant F_c: s(4) = {:.4} m (closed form {:.4}), u = {:.4} m/s ({u_closed:.4}); \
+         error up to {worst:.2} of its bound; ledger drift {:.2e} of peak kinetic {:.3e} J; {} births, {} steps",
+        last.deployed_length,
+        s0 + 8.0 * a,
+        last.rate,
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic,
+        rec.audit.peak_kinetic,
+        rec.deployment.as_ref().unwrap().births,
+        rec.stats.accepted_steps,
+    );
+    // The rate obeys the same bound's derivative.
+    assert!((last.rate - u_closed).abs() <= mu * (s_max + l) * (G - a) / (big + m3) * 4.0 + 1e-2);
+    // The ledger E + ½ m₃ u² − W_dep − Σ events (W_dep = −∫F_c u dt and the
+    // dashpot's loss): the integrator's error alone (rtol 1e-9).
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}
+
+#[test]
+fn the_feedback_tracks_a_constant_rate_with_the_closed_loop_s_error() {
+    // s_p = s₀ + v t from a static start (u(0) = 0): e = s − s_p obeys
+    // (M + m₃) ë + K_V ė + K_L e = M g − F_n, e(0) = 0, ė(0) = −v.
+    let (fn_, kl, kv, v, t_end) = (900.0, 200.0, 400.0, 2.0, 20.0);
+    let system = system(
+        &format!("nominal_force = {fn_:?}\nposition_gain = {kl:?}\nrate_gain = {kv:?}"),
+        &format!("[{{ rate = {v:?}, until = {t_end:?} }}]"),
+        t_end,
+    );
+    let rec = run_it(&system);
+    let (big, m3, mu, l, _) = figures(&system);
+    let s0 = system.deployers[0].initial_length;
+    let mt = big + m3;
+    // The line hanging at t = 0 is in the constant forcing; what it gains,
+    // μ g (s − s₀), is a slow ramp the loop follows quasi-statically.
+    let force = (big + mu * s0) * G - fn_;
+    let e_inf = force / kl;
+    let disc = kv * kv - 4.0 * mt * kl;
+    assert!(disc > 0.0, "the test's loop is overdamped");
+    let (r1, r2) = (
+        (-kv + disc.sqrt()) / (2.0 * mt),
+        (-kv - disc.sqrt()) / (2.0 * mt),
+    );
+    let a = (-v + r2 * e_inf) / (r1 - r2);
+    let b = -e_inf - a;
+    let closed =
+        |t: f64, s: f64| e_inf + a * (r1 * t).exp() + b * (r2 * t).exp() + mu * G * (s - s0) / kl;
+    // The ramp's lag μ g v K_V/K_L² (and a transient of that size), the
+    // lumped line's half element μ g l/K_L, the line's stretch (EA) a mm.
+    let lag = mu * G * v * kv / (kl * kl);
+    let tol = 2.0 * lag + mu * G * l / kl + 1e-3;
+    let mut worst = 0.0f64;
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        let e = x.deployed_length - (s0 + v * s.t);
+        let err = (e - closed(s.t, x.deployed_length)).abs();
+        assert!(
+            err <= tol,
+            "t = {}: e = {e} m, closed form {}, tol {tol:e}",
+            s.t,
+            closed(s.t, x.deployed_length)
+        );
+        worst = worst.max(err);
+    }
+    let last = rec.samples.last().unwrap().deployment.unwrap();
+    let e_end = last.deployed_length - (s0 + v * t_end);
+    let steady = ((big + mu * last.deployed_length) * G - fn_) / kl;
+    println!(
+        "tracking: e(t_end) = {e_end:.5} m, steady ((M + μs) g − F_n)/K_L = {steady:.5} m \
+         (rigid (M g − F_n)/K_L = {:.5}); worst |e − closed form| {worst:.2e} m (tol {tol:.2e}); \
+         u = {:.6} m/s; ledger drift {:.2e} of peak kinetic; {} births",
+        (big * G - fn_) / kl,
+        last.rate,
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic,
+        rec.deployment.as_ref().unwrap().births,
+    );
+    assert!((e_end - steady).abs() <= tol, "{e_end} vs {steady}");
+    // The ramp μ g (s − s₀)/K_L in e makes u run ahead of v by μ g v/K_L
+    // (9.8e-4 m/s here); measured within 4e-5 of it, the births' ringing.
+    let u_steady = v + mu * G * v / kl;
+    assert!(
+        (last.rate - u_steady).abs() < 1e-4,
+        "u = {} vs {u_steady}",
+        last.rate
+    );
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}
