@@ -2277,7 +2277,8 @@ impl DeployQuantities {
             bilateral: t.law == Law::Bilateral,
             brake: match d.law {
                 DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
-                DeployerLaw::Kinematic(_) => None,
+                // (A mechanism's runs have no peaks yet: `run` skips them.)
+                DeployerLaw::Kinematic(_) | DeployerLaw::Mechanism(_) => None,
             },
             n: nq.saturating_sub(d.first_dof + 2) / dims.max(1),
             exit_taut: 0.0,
