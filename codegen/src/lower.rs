@@ -592,21 +592,40 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     // p'(l) = 1 (docs/deployment.md): smooth in l₁, so the integrator meets
     // no kink, and the element's own length at a birth.
     let l_eff = softening(g, d, l1);
-    let ext = g.sub(length, l1);
+    let mut k = compliant_element(g, t, length, l1, l_eff, (&qa, l1, &qe));
+    k.softening = d.exit_softening;
+    k.regularisation = delta;
+    k.exit_position = fixed_e;
+    k
+}
+
+/// An element of length `length`, rest length `rest` and compliance
+/// `compliance` (its stiffness is `EA/compliance`; both may depend on
+/// `l₁`): `U = ½ EA stretch²/compliance`, its tension, strain, forces and
+/// Jacobian over `[qa, second]`, and `∂U/∂l₁`. The exit and the newest
+/// element are this with their own length and compliance.
+fn compliant_element(
+    g: &mut Graph,
+    t: &tros_spec::Tether,
+    length: ExprId,
+    rest: ExprId,
+    compliance: ExprId,
+    (qa, l1, second): (&[ExprId], ExprId, &[ExprId]),
+) -> ExitKernel {
+    let ext = g.sub(length, rest);
     let stretch = match t.law {
         Law::Bilateral => ext,
         Law::TensionOnly => g.relu(ext),
     };
     let ea = g.constant(t.ea);
-    let strain_taut = g.div(stretch, l_eff);
+    let strain_taut = g.div(stretch, compliance);
     let tension = g.mul(ea, strain_taut);
-    // U₁ = ½ EA stretch²/l_eff.
     let s2 = g.powi(stretch, 2);
     let half_ea = g.constant(0.5 * t.ea);
     let u = g.mul(half_ea, s2);
-    let energy = g.div(u, l_eff);
-    let strain = g.div(ext, l_eff);
-    let local: Vec<ExprId> = qa.iter().chain(&qe).copied().collect();
+    let energy = g.div(u, compliance);
+    let strain = g.div(ext, compliance);
+    let local: Vec<ExprId> = qa.iter().chain(second).copied().collect();
     let force: Vec<ExprId> = local
         .iter()
         .map(|&qj| {
@@ -618,17 +637,17 @@ fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usi
     let energy_rate = g.diff(energy, l1);
     let eval_force = factor_outputs(g, &force);
     let eval_jacobian = factor_outputs(g, &jac);
-    let mut coords = qa.clone();
+    let mut coords = qa.to_vec();
     coords.push(l1);
-    coords.extend(&qe);
+    coords.extend(second);
     ExitKernel {
         law: t.law,
         ea: t.ea,
-        softening: d.exit_softening,
-        regularisation: delta,
-        exit_position: fixed_e,
+        softening: 0.0,
+        regularisation: 0.0,
+        exit_position: None,
         coords,
-        rest_length: l1,
+        rest_length: rest,
         energy,
         tension,
         length,
@@ -683,53 +702,9 @@ fn newest_kernel(
             g.sub(lp, p)
         }
     };
-    let ext = g.sub(length, l);
-    let stretch = match t.law {
-        Law::Bilateral => ext,
-        Law::TensionOnly => g.relu(ext),
-    };
-    let ea = g.constant(t.ea);
-    let strain_taut = g.div(stretch, compliance);
-    let tension = g.mul(ea, strain_taut);
-    let s2 = g.powi(stretch, 2);
-    let half_ea = g.constant(0.5 * t.ea);
-    let u = g.mul(half_ea, s2);
-    let energy = g.div(u, compliance);
-    let strain = g.div(ext, compliance);
-    let local: Vec<ExprId> = qa.iter().chain(&qb).copied().collect();
-    let force: Vec<ExprId> = local
-        .iter()
-        .map(|&qj| {
-            let dv = g.diff(energy, qj);
-            g.neg(dv)
-        })
-        .collect();
-    let jac = jacobian(g, &force, &local, true);
-    let energy_rate = g.diff(energy, l1);
-    let eval_force = factor_outputs(g, &force);
-    let eval_jacobian = factor_outputs(g, &jac);
-    let mut coords = qa.clone();
-    coords.push(l1);
-    coords.extend(&qb);
-    ExitKernel {
-        law: t.law,
-        ea: t.ea,
-        softening: d.exit_softening,
-        regularisation: 0.0,
-        exit_position: None,
-        coords,
-        rest_length: l,
-        energy,
-        tension,
-        length,
-        strain,
-        event: (t.law == Law::TensionOnly).then_some(ext),
-        energy_rate,
-        force,
-        jacobian: jac,
-        eval_force,
-        eval_jacobian,
-    }
+    let mut k = compliant_element(g, t, length, l, compliance, (&qa, l1, &qb));
+    k.softening = d.exit_softening;
+    k
 }
 
 /// The lowered model of `system` from its kernels.

@@ -95,6 +95,31 @@ pub struct DeployEvent {
     pub angular_momentum: [f64; 3],
 }
 
+/// The unit vector `τ` from `E` to a node at `x` moving at `w` (along `w`
+/// for a node on `E`: one just born leaves along its velocity), their
+/// distance and the node's speed away from `E`, `τ·w` (a brake's `u`).
+pub(crate) fn away_from_exit(x: &[f64], e: &[f64], w: &[f64]) -> ([f64; 3], f64, f64) {
+    let dim = w.len();
+    let mut d = [0.0; 3];
+    for i in 0..dim {
+        d[i] = x[i] - e[i];
+    }
+    let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
+    let length = norm(&d);
+    let mut tau = [0.0; 3];
+    if length > 0.0 {
+        tau = d.map(|c| c / length);
+    } else {
+        tau[..dim].copy_from_slice(w);
+        let s = norm(&tau);
+        if s > 0.0 {
+            tau = tau.map(|c| c / s);
+        }
+    }
+    let rate = (0..dim).map(|i| tau[i] * w[i]).sum();
+    (tau, length, rate)
+}
+
 /// `m (r × v)` of a point in 2 or 3 dimensions (z alone in 2).
 fn moment(m: f64, r: &[f64], v: &[f64]) -> [f64; 3] {
     let c = |a: usize, b: usize| {
@@ -323,25 +348,7 @@ impl<'s> DeployDriver<'s> {
             (far.dof_offset, far.mass)
         };
         let e = self.exit_position(q);
-        let (x, w) = (&q[dof..dof + dim], &v[dof..dof + dim]);
-        let mut d = [0.0; 3];
-        for i in 0..dim {
-            d[i] = x[i] - e[i];
-        }
-        let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
-        let length = norm(&d);
-        let mut tau = [0.0; 3];
-        if length > 0.0 {
-            tau = d.map(|c| c / length);
-        } else {
-            // A node just born sits on E and leaves along its velocity.
-            tau[..dim].copy_from_slice(w);
-            let s = norm(&tau);
-            if s > 0.0 {
-                tau = tau.map(|c| c / s);
-            }
-        }
-        let rate: f64 = (0..dim).map(|i| tau[i] * w[i]).sum();
+        let (tau, length, rate) = away_from_exit(&q[dof..dof + dim], &e, &v[dof..dof + dim]);
         let tension = t0 + k * rate * rate;
         let ea = self.system.tethers[self.deployer.tether].ea;
         Some(Boundary {

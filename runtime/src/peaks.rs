@@ -2306,25 +2306,11 @@ impl DeployQuantities {
     fn brake_boundary(&self, positions: &[f64], velocities: &[f64]) -> Option<BrakeBoundary> {
         let (t0, k) = self.brake?;
         let (dims, p) = (self.dims, self.point(self.n));
-        let (x, e) = (&positions[p * dims..], &positions[self.exit * dims..]);
-        let w = &velocities[p * dims..(p + 1) * dims];
-        let mut d = [0.0; 3];
-        for i in 0..dims {
-            d[i] = x[i] - e[i];
-        }
-        let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
-        let length = norm(&d);
-        let mut tau = [0.0; 3];
-        if length > 0.0 {
-            tau = d.map(|c| c / length);
-        } else {
-            tau[..dims].copy_from_slice(w);
-            let s = norm(&tau);
-            if s > 0.0 {
-                tau = tau.map(|c| c / s);
-            }
-        }
-        let rate: f64 = (0..dims).map(|i| tau[i] * w[i]).sum();
+        let (tau, length, rate) = crate::deploy::away_from_exit(
+            &positions[p * dims..(p + 1) * dims],
+            &positions[self.exit * dims..(self.exit + 1) * dims],
+            &velocities[p * dims..(p + 1) * dims],
+        );
         Some(BrakeBoundary {
             point: p,
             length,
