@@ -148,7 +148,14 @@ impl Model for InterpretedModel {
                 energy_rate: x[3],
                 node,
             }),
-            Kernels::Body(_) => None,
+            Kernels::Body(k) => k.exit_state(q).map(|(x, node)| ExitState {
+                tension: x[0],
+                length: x[1],
+                strain: x[2],
+                rest_length: q[q.len() - 2],
+                energy_rate: x[3],
+                node,
+            }),
         }
     }
     fn momentum(&self, q: &[f64], v: &[f64]) -> Option<Momentum> {

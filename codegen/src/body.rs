@@ -82,6 +82,9 @@ pub struct BodyIr {
     pub gimbal: Option<ExprId>,
     pub attachments: Vec<AttachmentIr>,
     pub nodes: Vec<NodeKernel>,
+    /// A deploying body: the store's share `m_s P_Eᵀ P_E` of the body block
+    /// (row-major 6×6, in `bq*` and the symbol `store_m`), `None` otherwise.
+    pub store_block: Option<Vec<ExprId>>,
 }
 
 /// A body's attachment point.
@@ -719,6 +722,13 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
     let mut fa_all = Vec::new();
     let mut force = q_b.clone();
     let mut force_rel = q_b_rel;
+    // A deploying body: the store sits at the exit attachment `E`.
+    let store_at = system
+        .deployers
+        .first()
+        .map(|d| d.exit)
+        .filter(|&e| matches!(system.points[e].kind, PointKind::Attached { .. }));
+    let mut store_e: Option<(V3, Vec<ExprId>, V3)> = None;
     for (pi, p) in system.points.iter().enumerate() {
         let PointKind::Attached { offset, .. } = p.kind else {
             continue;
@@ -747,6 +757,9 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
             }
         };
         let p_p = partials(g, &vp, &w);
+        if store_at == Some(pi) {
+            store_e = Some((vp, p_p.clone(), pc));
+        }
         let share = transpose_mul(g, &p_p, 6, &fa);
         for (a, b) in force.iter_mut().zip(&share) {
             *a = g.add(*a, *b);
@@ -763,26 +776,26 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         });
         fa_all.extend(fa);
     }
-    let rhs: Vec<ExprId> = (0..6)
+    let mut rhs: Vec<ExprId> = (0..6)
         .map(|i| {
             let h = g.add(h_trans[i], h_rot[i]);
             g.sub(force_rel[i], h)
         })
         .collect();
-    let acceleration: Vec<ExprId> = (0..6)
-        .map(|r| {
-            let terms: Vec<ExprId> = (0..6)
-                .map(|c| {
-                    let k = g.constant(mass_inverse[6 * r + c]);
-                    g.mul(k, rhs[c])
-                })
-                .collect();
-            g.sum(terms)
-        })
-        .collect();
-
-    // Energy and momentum of the body alone.
-    let kinetic = {
+    let a_inv = |g: &mut Graph, x: &[ExprId]| -> Vec<ExprId> {
+        (0..6)
+            .map(|r| {
+                let terms: Vec<ExprId> = (0..6)
+                    .map(|c| {
+                        let k = g.constant(mass_inverse[6 * r + c]);
+                        g.mul(k, x[c])
+                    })
+                    .collect();
+                g.sum(terms)
+            })
+            .collect()
+    };
+    let mut kinetic = {
         let vv = g.dot(&vc, &vc);
         let hm = g.constant(0.5 * body.mass);
         let t = g.mul(hm, vv);
@@ -791,12 +804,99 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         let r = g.mul(half, wjw);
         g.add(t, r)
     };
+    let mut u_b = u_b;
     let mb = g.constant(body.mass);
-    let lin = scale3(g, mb, &xc_dot);
-    let ang = {
+    let mut lin = scale3(g, mb, &xc_dot);
+    let mut ang = {
         let orb = cross(g, &xc, &lin);
         let spin = mat_t_vec(g, &lambda, &jw);
         add3(g, &orb, &spin)
+    };
+    let mut store_block = None;
+    let acceleration: Vec<ExprId> = match store_e {
+        None => a_inv(g, &rhs),
+        Some((vp, p_e, pe)) => {
+            // The store, a point mass `m_s` rigidly at `E` (docs/deployment.md,
+            // "A deployer at a body"): its velocity terms, gravity and mass
+            // join the body's equations, `(A + m_s PᵀP) u̇ = b`, solved by
+            // Woodbury's identity around the constant `A⁻¹`:
+            // `u̇ = y − A⁻¹Pᵀ f`, `y = A⁻¹b`, `f = m_s (E + m_s C)⁻¹ P y`,
+            // `C = P A⁻¹ Pᵀ` (E's collision matrix on the bare body).
+            let ms = g.symbol("store_m");
+            let c_e = {
+                let t: Vec<ExprId> = vp
+                    .iter()
+                    .map(|&e| rate(g, e, &bq, &coordinate_rates))
+                    .collect();
+                let oxv = cross(g, &frame_omega, &vp);
+                add3(g, &v3(&t), &oxv)
+            };
+            let lt_e = mat_t_vec(g, &lambda, &pe);
+            let xe = add3(g, &r0, &lt_e);
+            let u_s1 = point_gravity(g, &system.gravity, 1.0, &xe, &r0, &lt_e);
+            let u_s = g.mul(ms, u_s1);
+            let grad: Vec<ExprId> = bq.iter().map(|&s| g.diff(u_s, s)).collect();
+            let q_s: Vec<ExprId> = transpose_mul(g, &k_b, 6, &grad)
+                .into_iter()
+                .map(|x| g.neg(x))
+                .collect();
+            // Less the reference field's share, as for the body.
+            let q_s_rel = match (&reference, &system.gravity) {
+                (Some(_), Gravity::Central { mu, .. }) => {
+                    let tidal = encke_difference(g, *mu, &r0, &lt_e);
+                    let f = scale3(g, ms, &tidal);
+                    transpose_mul(g, &p_e, 6, &f)
+                }
+                _ => q_s.clone(),
+            };
+            let inertia = {
+                let mc = scale3(g, ms, &c_e);
+                transpose_mul(g, &p_e, 6, &mc)
+            };
+            for i in 0..6 {
+                force[i] = g.add(force[i], q_s[i]);
+                let b = g.add(rhs[i], q_s_rel[i]);
+                rhs[i] = g.sub(b, inertia[i]);
+            }
+            let y = a_inv(g, &rhs);
+            let z: Vec<ExprId> = (0..3).map(|i| g.dot(&p_e[6 * i..6 * i + 6], &y)).collect();
+            // C = P A⁻¹ Pᵀ, then E + m_s C and its adjugate.
+            let mut big: M3 = [Graph::ZERO; 9];
+            for i in 0..3 {
+                let col: Vec<ExprId> = (0..6).map(|k| p_e[6 * i + k]).collect();
+                let ac = a_inv(g, &col);
+                for j in 0..3 {
+                    let cij = g.dot(&p_e[6 * j..6 * j + 6], &ac);
+                    let m = g.mul(ms, cij);
+                    big[3 * j + i] = if i == j { g.add(Graph::ONE, m) } else { m };
+                }
+            }
+            let det = det3(g, &big);
+            let adj = adjugate3(g, &big);
+            let az = mat_vec(g, &adj, &v3(&z));
+            let k = g.div(ms, det);
+            let f = scale3(g, k, &az);
+            let pf = transpose_mul(g, &p_e, 6, &f);
+            let apf = a_inv(g, &pf);
+            // Energy, momentum and mass block of the store.
+            let vv = g.dot(&vp, &vp);
+            let half = g.constant(0.5);
+            let hm = g.mul(half, ms);
+            let t = g.mul(hm, vv);
+            kinetic = g.add(kinetic, t);
+            u_b = g.add(u_b, u_s);
+            let ve = match frame {
+                Formulation::BodyFrame => mat_t_vec(g, &lambda, &vp),
+                Formulation::Inertial => vp,
+            };
+            let ls = scale3(g, ms, &ve);
+            let hs = cross(g, &xe, &ls);
+            lin = add3(g, &lin, &ls);
+            ang = add3(g, &ang, &hs);
+            let block = gram(g, 1.0, &p_e, 6, &p_e, 6);
+            store_block = Some(block.iter().map(|&x| g.mul(ms, x)).collect());
+            (0..6).map(|i| g.sub(y[i], apf[i])).collect()
+        }
     };
     let momentum = lin.iter().chain(&ang).copied().collect();
     let context = r0.iter().chain(&lambda).copied().collect();
@@ -827,6 +927,7 @@ pub(crate) fn lower_body(g: &mut Graph, system: &System) -> BodyIr {
         gimbal,
         attachments,
         nodes,
+        store_block,
     }
 }
 
@@ -845,10 +946,17 @@ fn node_kernels(
         }
     }
     let mut kinds: Vec<(Vec<u64>, NodeKernel)> = Vec::new();
+    // A deploying tether's material nodes: their runs exist as far as the
+    // deployed count `nd` goes.
+    let material = system
+        .deployers
+        .first()
+        .map_or(0..0, |d| d.first_point..d.first_point + d.capacity);
     for (pi, p) in system.points.iter().enumerate() {
         if !matches!(p.kind, PointKind::Free) {
             continue;
         }
+        let deployed = material.contains(&pi).then_some(0);
         let mut key = vec![p.mass.to_bits()];
         if let Some(e) = &external[pi] {
             key.extend(e.iter().map(|x| x.to_bits()));
@@ -865,14 +973,18 @@ fn node_kernels(
         };
         let k = &mut kinds[ki].1;
         match k.runs.last_mut() {
-            Some(r) if r.point + r.count == pi && r.dof + 3 * r.count == p.dof_offset => {
+            Some(r)
+                if r.point + r.count == pi
+                    && r.dof + 3 * r.count == p.dof_offset
+                    && r.deployed == deployed =>
+            {
                 r.count += 1
             }
             _ => k.runs.push(PointRun {
                 point: pi,
                 dof: p.dof_offset,
                 count: 1,
-                deployed: None,
+                deployed,
             }),
         }
     }

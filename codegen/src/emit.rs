@@ -287,7 +287,7 @@ pub(crate) fn deployed_nodes(ir: &ModelIr) -> TokenStream {
     match &ir.deploy {
         None => TokenStream::new(),
         Some(d) => {
-            let base = usize_lit(d.first_dof + 2);
+            let base = usize_lit(d.first_dof + 2 + d.body_coords);
             let dim = usize_lit(ir.dimensions);
             // A deployer at a node carries the store, μ (L_tot − (n + ½) l).
             let store = d.store.map(|[mu, total, l]| {

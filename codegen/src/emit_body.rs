@@ -18,19 +18,38 @@ fn sym_index(name: &str, prefix: &str) -> Option<usize> {
     name.strip_prefix(prefix)?.parse().ok()
 }
 
+/// Where the body's coordinates and velocities start: fixed offsets, or
+/// (a deploying body, after the deployed nodes) the locals `cb`, `db` each
+/// method computes from the state's length.
+#[derive(Clone, Copy)]
+enum Offsets {
+    Fixed(usize, usize),
+    Deployed,
+}
+
 /// Where a symbol of a body-system kernel lives at run time.
-fn load(name: &str, cb: usize, db: usize) -> TokenStream {
+fn load(name: &str, off: Offsets) -> TokenStream {
+    if name == "store_m" {
+        return quote!(store_m);
+    }
     if let Some(rest) = name.strip_prefix("fa") {
         let (k, i) = rest.split_once('_').expect("fa<k>_<i>");
         let ix = usize_lit(3 * k.parse::<usize>().unwrap() + i.parse::<usize>().unwrap());
         return quote!(fa[#ix]);
     }
-    let at = |base: usize, i: usize| usize_lit(base + i);
+    let at = |coords: bool, i: usize| match off {
+        Offsets::Fixed(cb, db) => {
+            let x = usize_lit(if coords { cb } else { db } + i);
+            quote!(#x)
+        }
+        Offsets::Deployed if coords => index(quote!(cb), i),
+        Offsets::Deployed => index(quote!(db), i),
+    };
     if let Some(i) = sym_index(name, "bq") {
-        let ix = at(cb, i);
+        let ix = at(true, i);
         quote!(q[#ix])
     } else if let Some(i) = sym_index(name, "w") {
-        let ix = at(db, i);
+        let ix = at(false, i);
         quote!(v[#ix])
     } else if let Some(i) = sym_index(name, "ab") {
         let ix = usize_lit(i);
@@ -56,12 +75,12 @@ fn load(name: &str, cb: usize, db: usize) -> TokenStream {
 }
 
 /// One straight-line block computing `outputs` and storing them.
-fn block(g: &Graph, outs: Vec<(ExprId, Store)>, cb: usize, db: usize) -> TokenStream {
+fn block(g: &Graph, outs: Vec<(ExprId, Store)>, off: Offsets) -> TokenStream {
     if outs.is_empty() {
         return TokenStream::new();
     }
     let ids: Vec<ExprId> = outs.iter().map(|o| o.0).collect();
-    let body = Body::new(g, &ids, &|n| load(n, cb, db));
+    let body = Body::new(g, &ids, &|n| load(n, off));
     let mut stmts = body.stmts.clone();
     for (id, st) in &outs {
         stmts.push(st(body.expr(*id)));
@@ -154,7 +173,7 @@ fn nodes_code(
         if outs.is_empty() {
             continue;
         }
-        let inner = block(&ir.graph, outs, b.coord_offset, b.dof_offset);
+        let inner = block(&ir.graph, outs, offsets(ir, b));
         code.extend(point_loop(3, &k.runs, need_point, inner));
     }
     code
@@ -181,16 +200,59 @@ fn vec_store(
         .collect()
 }
 
+fn offsets(ir: &ModelIr, b: &BodyIr) -> Offsets {
+    match ir.deploy {
+        Some(_) => Offsets::Deployed,
+        None => Offsets::Fixed(b.coord_offset, b.dof_offset),
+    }
+}
+
 /// The items `pub struct Kernels;` and its `Model` implementation for a
 /// system with a body.
 pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     let g = &ir.graph;
-    let (cb, db) = (b.coord_offset, b.dof_offset);
+    let off = offsets(ir, b);
+    let deploying = ir.deploy.is_some();
+    // The body's `i`-th coordinate or velocity slot: a literal, or after
+    // the locals `cb`, `db` of a deploying body.
+    let at_db = move |i: usize| match off {
+        Offsets::Fixed(_, db) => {
+            let x = usize_lit(db + i);
+            quote!(#x)
+        }
+        Offsets::Deployed => index(quote!(db), i),
+    };
+    let at_cb = move |i: usize| match off {
+        Offsets::Fixed(cb, _) => {
+            let x = usize_lit(cb + i);
+            quote!(#x)
+        }
+        Offsets::Deployed => index(quote!(cb), i),
+    };
+    // A deploying body's preamble in every method: the deployed count, the
+    // store's mass, where the body's unknowns start (after the nodes, the
+    // same in `q` and `v`).
+    let nd = crate::emit::deployed_nodes(ir);
+    let pre = match &ir.deploy {
+        Some(d) => {
+            let (first, dim) = (usize_lit(d.first_dof), usize_lit(ir.dimensions));
+            quote!(#nd let cb = #first + #dim * nd; let db = cb;)
+        }
+        None => TokenStream::new(),
+    };
+    let exit = crate::emit_deploy::exit_code(ir);
+    let (ex_forces, ex_jac, ex_energy, ex_states, ex_events, ex_state) = (
+        &exit.forces,
+        &exit.jacobian,
+        &exit.energy,
+        &exit.states,
+        &exit.events,
+        &exit.exit_state,
+    );
     let name = &ir.name;
     let hash = &ir.spec_hash;
     let n_dof = usize_lit(ir.n_dof);
-    let n_node_dofs = usize_lit(db);
-    let n_coords_v = cb + b.coords.len();
+    let n_coords_v = b.coord_offset + b.coords.len() + if deploying { 2 } else { 0 };
     let n_coords = usize_lit(n_coords_v);
     let n_points = usize_lit(ir.n_points);
     let n_elements = usize_lit(ir.n_elements);
@@ -200,7 +262,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         element: false,
         event: false,
     };
-    let body_block = |outs: Vec<(ExprId, Store)>| block(g, outs, cb, db);
+    let body_block = |outs: Vec<(ExprId, Store)>| block(g, outs, off);
 
     // Context and attachment positions.
     let ctx_code = body_block(vec_store(
@@ -250,9 +312,12 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     });
     let body_force = body_block(vec_store(
         &b.force,
-        move |i| {
-            let ix = usize_lit(db + i);
-            quote!(f[#ix])
+        {
+            let at = at_db;
+            move |i| {
+                let ix = at(i);
+                quote!(f[#ix])
+            }
         },
         false,
     ));
@@ -268,9 +333,12 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     // body's accelerations relative to it) in `acc`.
     let body_acc_reference = body_block(vec_store(
         &b.reference_acceleration,
-        move |i| {
-            let ix = usize_lit(db + i);
-            quote!(acc[#ix])
+        {
+            let at = at_db;
+            move |i| {
+                let ix = at(i);
+                quote!(acc[#ix])
+            }
         },
         true,
     ));
@@ -286,9 +354,12 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     });
     let body_rates = body_block(vec_store(
         &b.coordinate_rates,
-        move |i| {
-            let ix = usize_lit(cb + i);
-            quote!(qdot[#ix])
+        {
+            let at = at_cb;
+            move |i| {
+                let ix = at(i);
+                quote!(qdot[#ix])
+            }
         },
         false,
     ));
@@ -339,7 +410,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         for e in 0..18 {
             if k.coupling[e] != Graph::ZERO {
                 let ri = index(quote!(d), e / 6);
-                let ci = usize_lit(db + e % 6);
+                let ci = at_db(e % 6);
                 let (r2, c2) = (ri.clone(), ci.clone());
                 v.push((k.coupling[e], store(move |x| quote!(m.push(#ri, #ci, #x);))));
                 v.push((k.coupling[e], store(move |x| quote!(m.push(#c2, #r2, #x);))));
@@ -347,7 +418,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         }
         for e in 0..36 {
             if k.body_block[e] != Graph::ZERO {
-                let (ri, ci) = (usize_lit(db + e / 6), usize_lit(db + e % 6));
+                let (ri, ci) = (at_db(e / 6), at_db(e % 6));
                 v.push((
                     k.body_block[e],
                     store(move |x| quote!(m.push(#ri, #ci, #x);)),
@@ -358,12 +429,26 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
     });
     let body_mass = {
         let rows = (0..36).filter(|&e| b.mass_matrix[e] != 0.0).map(|e| {
-            let (ri, ci) = (usize_lit(db + e / 6), usize_lit(db + e % 6));
+            let (ri, ci) = (at_db(e / 6), at_db(e % 6));
             let x = b.mass_matrix[e];
             let lit: proc_macro2::Literal = format!("{x:?}_f64").parse().unwrap();
             quote!(m.push(#ri, #ci, #lit);)
         });
         quote!(#(#rows)*)
+    };
+    // A deploying body's store, `m_s P_Eᵀ P_E`, in the body block.
+    let store_mass = match &b.store_block {
+        Some(block) => body_block(
+            (0..36)
+                .filter(|&e| block[e] != Graph::ZERO)
+                .map(|e| {
+                    let (ri, ci) = (at_db(e / 6), at_db(e % 6));
+                    let st: Store = store(move |x| quote!(m.push(#ri, #ci, #x);));
+                    (block[e], st)
+                })
+                .collect(),
+        ),
+        None => TokenStream::new(),
     };
 
     // Energy.
@@ -511,7 +596,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         Some(c) => {
             let check = body_block(vec![(c, store(|e| quote!(let cos_theta3 = #e;)))]);
             let body_name = &b.name;
-            let th3 = usize_lit(cb + 5);
+            let th3 = at_cb(5);
             quote! {
                 #check
                 ::tros_runtime::gimbal_lock(#body_name, cos_theta3, q[#th3])
@@ -520,6 +605,45 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
         None => quote!(None),
     };
     let att_len = na3.clone();
+
+    // The body's slice of `acc` and the node rates before it.
+    let (acc_body, rates_copy, rates_tail) = match off {
+        Offsets::Fixed(cb, db) => {
+            let (cb, db) = (usize_lit(cb), usize_lit(db));
+            let _ = cb;
+            (
+                quote!(acc[#db..#n_dof].copy_from_slice(&ub);),
+                quote!(qdot[..#db].copy_from_slice(&v[..#db]);),
+                TokenStream::new(),
+            )
+        }
+        Offsets::Deployed => (
+            quote!(acc[db..db + 6].copy_from_slice(&ub);),
+            quote!(qdot[..db].copy_from_slice(&v[..db]);),
+            // l₁ and W_dep move by the deployer law (the runtime's).
+            quote!(let nq = q.len(); qdot[nq - 2..].fill(0.0);),
+        ),
+    };
+    let dims_fill = match off {
+        Offsets::Fixed(..) => quote!(#n_dof),
+        Offsets::Deployed => quote!(v.len()),
+    };
+    let f_fill = match off {
+        Offsets::Fixed(..) => quote!(f[..#n_dof].fill(0.0);),
+        Offsets::Deployed => quote!(f.fill(0.0);),
+    };
+    let exit_state_method = if deploying {
+        ex_state.clone()
+    } else {
+        TokenStream::new()
+    };
+    let context_pre = match &ir.deploy {
+        Some(d) => {
+            let k = usize_lit(2 + d.body_coords);
+            quote!(let cb = q.len() - #k;)
+        }
+        None => TokenStream::new(),
+    };
 
     quote! {
         /// Kernels of the model, generated by tros-codegen.
@@ -530,6 +654,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             /// `R₀` then `Λ` (row-major) of the body.
             #[inline]
             fn context(q: &[f64]) -> [f64; 12] {
+                #context_pre
                 let mut ctx = [0.0; 12];
                 #ctx_code
                 ctx
@@ -544,7 +669,9 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             /// Element forces on node coordinates (into `f`) and attachments.
             #[inline]
             fn element_forces(q: &[f64], att: &[f64; #att_len], f: &mut [f64], fa: &mut [f64; #att_len]) {
+                #pre
                 #el_forces
+                #ex_forces
             }
         }
 
@@ -559,11 +686,14 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
             fn n_elements(&self) -> usize { #n_elements }
             fn n_events(&self) -> usize { #n_events }
             fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
-                qdot[..#n_node_dofs].copy_from_slice(&v[..#n_node_dofs]);
+                #pre
+                #rates_copy
                 #body_rates
+                #rates_tail
             }
             fn forces(&self, q: &[f64], f: &mut [f64]) {
-                f[..#n_dof].fill(0.0);
+                #pre
+                #f_fill
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 let mut fa = [0.0; #na3];
@@ -572,7 +702,8 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                 #body_force
             }
             fn accelerations(&self, q: &[f64], v: &[f64], acc: &mut [f64]) {
-                acc[..#n_dof].fill(0.0);
+                #pre
+                acc[..#dims_fill].fill(0.0);
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 let mut fa = [0.0; #na3];
@@ -580,38 +711,48 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                 let mut ub = [0.0; 6];
                 #body_acc
                 #node_acc
-                acc[#n_node_dofs..#n_dof].copy_from_slice(&ub);
+                #acc_body
                 #body_acc_reference
             }
             fn jacobian(&self, q: &[f64], jac: &mut ::tros_runtime::Triplets) {
+                #pre
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 #el_jac
+                #ex_jac
                 #node_jac
             }
             fn mass_matrix(&self, q: &[f64], m: &mut ::tros_runtime::Triplets) {
+                #pre
                 let ctx = Self::context(q);
                 #body_mass
+                #store_mass
                 #node_mass
             }
             fn energy(&self, q: &[f64], v: &[f64]) -> ::tros_runtime::Energy {
+                #pre
                 let (mut kinetic, mut elastic, mut gravity, mut external) = (0.0, 0.0, 0.0, 0.0);
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 #body_energy
                 #el_energy
+                #ex_energy
                 #node_energy
                 ::tros_runtime::Energy { kinetic, elastic, gravity, external }
             }
             fn element_states(&self, q: &[f64], out: &mut [::tros_runtime::ElementState]) {
+                #pre
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 #el_states
+                #ex_states
             }
             fn events(&self, q: &[f64], g: &mut [f64]) {
+                #pre
                 let ctx = Self::context(q);
                 let att = Self::attachments(q, &ctx);
                 #el_events
+                #ex_events
             }
             fn event_element(&self, k: usize) -> usize {
                 match k {
@@ -620,16 +761,19 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                 }
             }
             fn positions(&self, q: &[f64], out: &mut [f64]) {
+                #pre
                 let ctx = Self::context(q);
                 #att_positions
                 #node_positions
             }
             fn velocities(&self, q: &[f64], v: &[f64], out: &mut [f64]) {
+                #pre
                 let ctx = Self::context(q);
                 #att_velocities
                 #node_velocities
             }
             fn momentum(&self, q: &[f64], v: &[f64]) -> Option<::tros_runtime::Momentum> {
+                #pre
                 let ctx = Self::context(q);
                 let mut h = [0.0; 6];
                 #body_momentum
@@ -637,9 +781,11 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                 Some(::tros_runtime::Momentum { linear: [h[0], h[1], h[2]], angular: [h[3], h[4], h[5]] })
             }
             fn singularity(&self, q: &[f64]) -> Option<String> {
+                #pre
                 #singularity
             }
             fn body_state(&self, q: &[f64], v: &[f64]) -> Option<::tros_runtime::BodyState> {
+                #pre
                 let mut s = [0.0; 18];
                 #body_state
                 Some(::tros_runtime::BodyState {
@@ -649,6 +795,7 @@ pub(crate) fn emit_body_tokens(ir: &ModelIr, b: &BodyIr) -> TokenStream {
                     angular_velocity: [s[15], s[16], s[17]],
                 })
             }
+            #exit_state_method
         }
     }
 }

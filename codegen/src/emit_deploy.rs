@@ -18,17 +18,25 @@ pub(crate) struct ExitCode {
     pub energy: TokenStream,
     pub states: TokenStream,
     pub events: TokenStream,
+    /// `n_coords`, `coordinate_rates` (point systems) and `exit_state`.
     pub methods: TokenStream,
+    /// `exit_state` alone (a body system writes its own rates).
+    pub exit_state: TokenStream,
 }
 
 /// `qa<i>` → `q[a + i]`, `qe<i>` → `q[e + i]` (a deployer at a node),
 /// `qb<i>` → `q[b + i]` (the newest element's node `n`), `exit_l` → the
 /// exit rest length slot.
-fn exit_load(name: &str) -> TokenStream {
+fn exit_load(name: &str, att: Option<usize>) -> TokenStream {
     if name == "exit_l" {
         return quote!(q[q.len() - 2]);
     }
     let i: usize = name[2..].parse().expect("symbol index");
+    // A deploying body: `E` is the attachment's frame position.
+    if let (Some(k), "qe") = (att, &name[..2]) {
+        let ix = usize_lit(3 * k + i);
+        return quote!(att[#ix]);
+    }
     let base = match &name[..2] {
         "qe" => quote!(e),
         "qb" => quote!(b),
@@ -57,6 +65,9 @@ struct Placed<'k> {
     second: TokenStream,
     /// `if` condition for the kernel to exist (`nd > 0` for the newest).
     guard: Option<TokenStream>,
+    /// `E`'s attachment index when `E` is on a body: its symbols read
+    /// `att`, its forces go to `fa`, it has no Jacobian rows.
+    att: Option<usize>,
 }
 
 impl Placed<'_> {
@@ -65,7 +76,8 @@ impl Placed<'_> {
             return TokenStream::new();
         }
         let ids: Vec<_> = outs.iter().map(|o| o.0).collect();
-        let body = Body::new(g, &ids, &exit_load);
+        let att = self.att;
+        let body = Body::new(g, &ids, &|n| exit_load(n, att));
         let stmts = &body.stmts;
         let stores = outs.iter().map(|(id, store)| store(body.expr(*id)));
         let ends = &self.ends;
@@ -79,9 +91,15 @@ impl Placed<'_> {
     fn forces(&self, g: &crate::ir::Graph, dim: usize) -> TokenStream {
         let outs: Vec<_> = (0..self.k.n_local())
             .filter(|&i| self.k.eval_force[i] != crate::ir::Graph::ZERO)
-            .map(|i| {
-                let ix = local_dof(i, dim, &self.second);
-                accumulate(g, self.k.eval_force[i], quote!(f[#ix]))
+            .map(|i| match self.att {
+                Some(k) if i >= dim => {
+                    let ix = usize_lit(3 * k + i - dim);
+                    accumulate(g, self.k.eval_force[i], quote!(fa[#ix]))
+                }
+                _ => {
+                    let ix = local_dof(i, dim, &self.second);
+                    accumulate(g, self.k.eval_force[i], quote!(f[#ix]))
+                }
             })
             .collect();
         self.block(g, &outs)
@@ -89,8 +107,10 @@ impl Placed<'_> {
 
     fn jacobian(&self, g: &crate::ir::Graph, dim: usize) -> TokenStream {
         let n = self.k.n_local();
+        let own = |i: usize| self.att.is_none() || i < dim;
         let outs: Vec<_> = (0..n * n)
             .filter(|&e| self.k.eval_jacobian[e] != crate::ir::Graph::ZERO)
+            .filter(|&e| own(e / n) && own(e % n))
             .map(|e| {
                 let (r, c) = (
                     local_dof(e / n, dim, &self.second),
@@ -123,6 +143,7 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         ends: quote!(let a = if nd > 0 { #first + (nd - 1) * #dl } else { #far }; #e_dof),
         second: quote!(e),
         guard: None,
+        att: d.exit_attachment,
     };
     // The newest element: from node n − 1 (the far end for n = 1) to node n.
     let newest = Placed {
@@ -133,6 +154,7 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         },
         second: quote!(b),
         guard: Some(quote!(nd > 0)),
+        att: None,
     };
     let both = [&exit, &newest];
     let forces: TokenStream = both.iter().map(|p| p.forces(g, dim)).collect();
@@ -155,7 +177,8 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
     .into_iter()
     .map(|(p, at)| {
         let k = p.k;
-        let body = Body::new(g, &[k.tension, k.length, k.strain], &exit_load);
+        let att = p.att;
+        let body = Body::new(g, &[k.tension, k.length, k.strain], &|n| exit_load(n, att));
         let stmts = &body.stmts;
         let (t, l, s) = (
             body.expr(k.tension),
@@ -191,7 +214,8 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
     let exit_state = {
         let k = &d.exit;
         let ids = [k.tension, k.length, k.strain, k.energy_rate];
-        let body = Body::new(g, &ids, &exit_load);
+        let att = d.exit_attachment;
+        let body = Body::new(g, &ids, &|n| exit_load(n, att));
         let stmts = &body.stmts;
         let (t, l, s, r) = (
             body.expr(k.tension),
@@ -209,10 +233,18 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
             )],
         );
         let ends = &exit.ends;
-        let base = usize_lit(d.first_dof + 2);
+        let base = usize_lit(d.first_dof + 2 + d.body_coords);
+        // A deploying body's `E` is an attachment, from the body's state.
+        let att = d.exit_attachment.map(|_| {
+            quote! {
+                let ctx = Self::context(q);
+                let att = Self::attachments(q, &ctx);
+            }
+        });
         quote! {
             fn exit_state(&self, q: &[f64]) -> Option<::tros_runtime::ExitState> {
                 let nd = (q.len() - #base) / #dl;
+                #att
                 let (tension, length, strain, mut energy_rate) = {
                     #ends
                     #(#stmts)*
@@ -248,5 +280,6 @@ pub(crate) fn exit_code(ir: &ModelIr) -> ExitCode {
         states,
         events,
         methods,
+        exit_state,
     }
 }

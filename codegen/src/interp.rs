@@ -253,7 +253,7 @@ fn end_dof(i: usize, (a, b): (usize, usize), dim: usize) -> usize {
 
 /// Instances of `count` that exist with `nd` deployed nodes (as the emitted
 /// `run_count`).
-fn live(count: usize, deployed: Option<isize>, nd: usize) -> usize {
+pub(crate) fn live(count: usize, deployed: Option<isize>, nd: usize) -> usize {
     match deployed {
         None => count,
         Some(off) => (nd as isize + off).clamp(0, count as isize) as usize,

@@ -3,7 +3,7 @@
 //! attachments, element forces, body accelerations, nodes). Scalar and
 //! unhurried: it is the reference semantics and runs uncompiled specs.
 
-use crate::interp::nonzero_block;
+use crate::interp::{live, nonzero_block};
 use crate::ir::{ExprId, Graph};
 use crate::lower::{BodyIr, ElementRun, ModelIr, PointRun};
 use crate::tape::Tape;
@@ -50,6 +50,48 @@ struct NodeT {
     runs: Vec<PointRun>,
 }
 
+/// One of a deploying tether's kernels (the exit element, the newest).
+struct DeployT {
+    force: T,
+    /// Every entry of the local Jacobian (`[qa, second]` row-major).
+    jacobian: T,
+    states: T,
+    energy: T,
+    event: Option<T>,
+    /// tension, length, strain, ∂U/∂l₁.
+    exit_state: T,
+}
+
+impl DeployT {
+    fn new(g: &Graph, k: &crate::lower::ExitKernel) -> Self {
+        DeployT {
+            force: T::new(g, &k.eval_force),
+            jacobian: T::new(g, &k.eval_jacobian),
+            states: T::new(g, &[k.tension, k.length, k.strain]),
+            energy: T::new(g, &[k.energy]),
+            event: k.event.map(|e| T::new(g, &[e])),
+            exit_state: T::new(g, &[k.tension, k.length, k.strain, k.energy_rate]),
+        }
+    }
+}
+
+/// A deploying body's tether: its two kernels and where they sit.
+struct BodyDeploy {
+    exit: DeployT,
+    newest: DeployT,
+    first_dof: usize,
+    far_dof: usize,
+    /// `E`'s attachment.
+    attachment: usize,
+    exit_element: usize,
+    exit_event: Option<usize>,
+    first_element: usize,
+    first_event: Option<usize>,
+    /// `(μ, L_tot, l)` of the store.
+    store: [f64; 3],
+    body_coords: usize,
+}
+
 /// Symbol numbers of a group `prefix0 … prefix{n−1}` (`None` if unused).
 fn syms(g: &Graph, prefix: &str, n: usize) -> Vec<Option<usize>> {
     (0..n)
@@ -81,6 +123,10 @@ pub struct BodyInterpreter {
     s_fa: Vec<Option<usize>>,
     s_qa: Vec<Option<usize>>,
     s_qb: Vec<Option<usize>>,
+    s_qe: Vec<Option<usize>>,
+    s_l1: Option<usize>,
+    s_store: Option<usize>,
+    deploy: Option<BodyDeploy>,
     context: T,
     attachments: T,
     body_force: T,
@@ -94,6 +140,7 @@ pub struct BodyInterpreter {
     att_velocity: T,
     gimbal: Option<T>,
     mass_matrix: Vec<f64>,
+    store_block: Option<T>,
     elements: Vec<ElementT>,
     nodes: Vec<NodeT>,
 }
@@ -212,6 +259,24 @@ impl BodyInterpreter {
             s_fa: fa_names,
             s_qa: syms(g, "qa", 3),
             s_qb: syms(g, "qb", 3),
+            s_qe: syms(g, "qe", 3),
+            s_l1: g.symbol_index("exit_l").map(|s| s as usize),
+            s_store: g.symbol_index("store_m").map(|s| s as usize),
+            deploy: ir.deploy.as_ref().map(|d| BodyDeploy {
+                exit: DeployT::new(g, &d.exit),
+                newest: DeployT::new(g, &d.newest),
+                first_dof: d.first_dof,
+                far_dof: d.far_dof,
+                attachment: d
+                    .exit_attachment
+                    .expect("a deploying body's E is an attachment"),
+                exit_element: d.exit_element,
+                exit_event: d.exit_event,
+                first_element: d.first_element,
+                first_event: d.first_event,
+                store: d.store.expect("a deploying body carries the store"),
+                body_coords: d.body_coords,
+            }),
             context: T::new(g, &b.context),
             attachments: T::new(g, &att_frame),
             body_force: T::new(g, &b.force),
@@ -225,6 +290,7 @@ impl BodyInterpreter {
             att_velocity: T::new(g, &att_vel),
             gimbal: b.gimbal.map(|c| T::new(g, &[c])),
             mass_matrix: b.mass_matrix.clone(),
+            store_block: b.store_block.as_ref().map(|x| T::new(g, x)),
             elements,
             nodes,
         }
@@ -234,7 +300,27 @@ impl BodyInterpreter {
         self.n_dof
     }
     pub fn n_coords(&self) -> usize {
-        self.cb + self.n_body_coords
+        self.cb + self.n_body_coords + if self.deploy.is_some() { 2 } else { 0 }
+    }
+
+    /// Deployed material nodes in `q` (0 without a deployer).
+    fn nd(&self, q: &[f64]) -> usize {
+        match &self.deploy {
+            Some(d) => (q.len() - d.first_dof - 2 - d.body_coords) / 3,
+            None => 0,
+        }
+    }
+
+    /// Where the body's coordinates and velocities start: after the
+    /// deployed nodes for a deploying body (the same in `q` and `v`).
+    fn offsets(&self, q: &[f64]) -> (usize, usize) {
+        match &self.deploy {
+            Some(d) => {
+                let c = d.first_dof + 3 * self.nd(q);
+                (c, c)
+            }
+            None => (self.cb, self.db),
+        }
     }
     pub fn n_events(&self) -> usize {
         self.event_elements.len()
@@ -254,13 +340,16 @@ impl BodyInterpreter {
     /// attachment positions.
     fn env(&self, q: &[f64], v: Option<&[f64]>) -> (Vec<f64>, Vec<f64>) {
         let mut env = vec![0.0; self.n_symbols];
-        set(
-            &mut env,
-            &self.s_bq,
-            &q[self.cb..self.cb + self.n_body_coords],
-        );
+        let (cb, db) = self.offsets(q);
+        set(&mut env, &self.s_bq, &q[cb..cb + self.n_body_coords]);
         if let Some(v) = v {
-            set(&mut env, &self.s_w, &v[self.db..self.db + 6]);
+            set(&mut env, &self.s_w, &v[db..db + 6]);
+        }
+        if let Some(d) = &self.deploy {
+            let [mu, total, l] = d.store;
+            let store = mu * (total - (self.nd(q) as f64 + 0.5) * l);
+            set(&mut env, &[self.s_store], &[store]);
+            set(&mut env, &[self.s_l1], &[q[q.len() - 2]]);
         }
         let ctx = self.context.eval(&env);
         set(&mut env, &self.s_o, &ctx[..3]);
@@ -278,9 +367,10 @@ impl BodyInterpreter {
         att: &[f64],
         mut f: impl FnMut(&ElementT, &[f64], usize, usize, usize, usize),
     ) {
+        let nd = self.nd(q);
         for k in &self.elements {
             for r in &k.runs {
-                for i in 0..r.count {
+                for i in 0..live(r.count, r.deployed, nd) {
                     let da = r.dof_a
                         + if k.attached[0].is_none() {
                             i * k.stride
@@ -323,13 +413,71 @@ impl BodyInterpreter {
                 }
             }
         });
+        let e = self.deploy.as_ref().map_or(0, |d| d.attachment);
+        self.each_deploy(env, q, att, |k, exit, env, _, a, b, _| {
+            for (i, x) in k.force.eval(env).iter().enumerate() {
+                match (i < 3, exit) {
+                    (true, _) => f[a + i] += x,
+                    (false, true) => fa[3 * e + i - 3] += x,
+                    (false, false) => f[b + i - 3] += x,
+                }
+            }
+        });
         fa
     }
 
-    fn each_node(&self, mut f: impl FnMut(&NodeT, usize, usize)) {
+    /// Calls `f(kernel, element, dof_a, dof_b, event)` for the deploying
+    /// tether's exit and newest elements (those that exist) with their
+    /// coordinates loaded into `env`: `dof_b` is the newest's node `n`;
+    /// the exit's second end is the attachment `E`.
+    fn each_deploy(
+        &self,
+        env: &mut [f64],
+        q: &[f64],
+        att: &[f64],
+        mut f: impl FnMut(&DeployT, bool, &[f64], usize, usize, usize, Option<usize>),
+    ) {
+        let Some(d) = &self.deploy else { return };
+        let nd = self.nd(q);
+        let node = |k: usize| d.first_dof + 3 * (k - 1);
+        let a = if nd > 0 { node(nd) } else { d.far_dof };
+        set(env, &self.s_qa, &q[a..a + 3]);
+        let k = d.attachment;
+        set(env, &self.s_qe, &att[3 * k..3 * k + 3]);
+        f(&d.exit, true, env, d.exit_element, a, 0, d.exit_event);
+        if nd > 0 {
+            let a = if nd > 1 { node(nd - 1) } else { d.far_dof };
+            let b = node(nd);
+            set(env, &self.s_qa, &q[a..a + 3]);
+            set(env, &self.s_qb, &q[b..b + 3]);
+            let ev = d.first_event.map(|e| e + nd - 1);
+            f(&d.newest, false, env, d.first_element + nd - 1, a, b, ev);
+        }
+    }
+
+    /// The exit element's `[tension, length, strain, ∂U/∂l₁]` (the rate
+    /// the exit's and the newest element's together) and the deployed
+    /// node count, for a deploying body.
+    pub fn exit_state(&self, q: &[f64]) -> Option<([f64; 4], usize)> {
+        self.deploy.as_ref()?;
+        let (mut env, att) = self.env(q, None);
+        let mut out = [0.0; 4];
+        self.each_deploy(&mut env, q, &att, |k, exit, env, _, _, _, _| {
+            let s = k.exit_state.eval(env);
+            if exit {
+                out = [s[0], s[1], s[2], s[3]];
+            } else {
+                out[3] += s[3];
+            }
+        });
+        Some((out, self.nd(q)))
+    }
+
+    fn each_node(&self, q: &[f64], mut f: impl FnMut(&NodeT, usize, usize)) {
+        let nd = self.nd(q);
         for k in &self.nodes {
             for r in &k.runs {
-                for i in 0..r.count {
+                for i in 0..live(r.count, r.deployed, nd) {
                     f(k, r.dof + 3 * i, r.point + i);
                 }
             }
@@ -344,42 +492,50 @@ impl BodyInterpreter {
     }
 
     pub fn coordinate_rates(&self, q: &[f64], v: &[f64], qdot: &mut [f64]) {
-        qdot[..self.db].copy_from_slice(&v[..self.db]);
+        let (cb, db) = self.offsets(q);
+        qdot[..db].copy_from_slice(&v[..db]);
         let (env, _) = self.env(q, Some(v));
         let r = self.body_rates.eval(&env);
-        qdot[self.cb..self.cb + r.len()].copy_from_slice(&r);
+        qdot[cb..cb + r.len()].copy_from_slice(&r);
+        // l₁ and W_dep move by the deployer law (the runtime's).
+        if self.deploy.is_some() {
+            let n = q.len();
+            qdot[n - 2..].fill(0.0);
+        }
     }
 
     pub fn forces(&self, q: &[f64], f: &mut [f64]) {
-        f[..self.n_dof].fill(0.0);
+        let (_, db) = self.offsets(q);
+        f[..db + 6].fill(0.0);
         let (mut env, att) = self.env(q, None);
         let fa = self.element_forces(&mut env, q, &att, f);
         set(&mut env, &self.s_fa, &fa);
-        self.each_node(|k, d, _| {
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, None, d);
             for (i, x) in k.force.eval(&env).iter().enumerate() {
                 f[d + i] += x;
             }
         });
         let bf = self.body_force.eval(&env);
-        f[self.db..self.db + 6].copy_from_slice(&bf);
+        f[db..db + 6].copy_from_slice(&bf);
     }
 
     pub fn accelerations(&self, q: &[f64], v: &[f64], acc: &mut [f64]) {
-        acc[..self.n_dof].fill(0.0);
+        let (_, db) = self.offsets(q);
+        acc[..db + 6].fill(0.0);
         let (mut env, att) = self.env(q, Some(v));
         let fa = self.element_forces(&mut env, q, &att, acc);
         set(&mut env, &self.s_fa, &fa);
         let ub = self.body_acc.eval(&env);
         set(&mut env, &self.s_ab, &ub);
-        self.each_node(|k, d, _| {
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, Some(v), d);
             set(&mut env, &self.s_f, &acc[d..d + 3]);
             let a = k.acceleration.eval(&env);
             acc[d..d + 3].copy_from_slice(&a);
         });
         let u0 = self.body_acc_reference.eval(&env);
-        for (a, (u, r)) in acc[self.db..self.db + 6].iter_mut().zip(ub.iter().zip(u0)) {
+        for (a, (u, r)) in acc[db..db + 6].iter_mut().zip(ub.iter().zip(u0)) {
             *a = u + r;
         }
     }
@@ -401,7 +557,18 @@ impl BodyInterpreter {
                 }
             }
         });
-        self.each_node(|k, d, _| {
+        self.each_deploy(&mut env, q, &att, |k, exit, env, _, a, b, _| {
+            let vals = k.jacobian.eval(env);
+            for (e, x) in vals.into_iter().enumerate() {
+                let (r, c) = (e / 6, e % 6);
+                if x == 0.0 || (exit && (r >= 3 || c >= 3)) {
+                    continue;
+                }
+                let at = |i: usize| if i < 3 { a + i } else { b + i - 3 };
+                out.push((at(r), at(c), x));
+            }
+        });
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, None, d);
             for (&(r, c), x) in k.jacobian_at.iter().zip(k.jacobian.eval(&env)) {
                 out.push((d + r, d + c, x));
@@ -412,14 +579,21 @@ impl BodyInterpreter {
 
     pub fn mass_matrix(&self, q: &[f64]) -> Vec<(usize, usize, f64)> {
         let mut out = Vec::new();
+        let (_, db) = self.offsets(q);
         for (e, &x) in self.mass_matrix.iter().enumerate() {
             if x != 0.0 {
-                out.push((self.db + e / 6, self.db + e % 6, x));
+                out.push((db + e / 6, db + e % 6, x));
             }
         }
         let (mut env, _) = self.env(q, None);
-        let db = self.db;
-        self.each_node(|k, d, _| {
+        if let Some(t) = &self.store_block {
+            for (e, x) in t.eval(&env).into_iter().enumerate() {
+                if x != 0.0 {
+                    out.push((db + e / 6, db + e % 6, x));
+                }
+            }
+        }
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, None, d);
             let at = |i: usize| if i < 3 { d + i } else { db + i - 3 };
             for (&(r, c), x) in k.mass_at.iter().zip(k.mass.eval(&env)) {
@@ -440,7 +614,10 @@ impl BodyInterpreter {
         self.each_element(&mut env, q, &att, |k, env, _, _, _, _| {
             e[1] += k.energy.eval(env)[0];
         });
-        self.each_node(|k, d, _| {
+        self.each_deploy(&mut env, q, &att, |k, _, env, _, _, _, _| {
+            e[1] += k.energy.eval(env)[0];
+        });
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, Some(v), d);
             let x = k.energy.eval(&env);
             e[0] += x[0];
@@ -458,6 +635,10 @@ impl BodyInterpreter {
             let s = k.states.eval(env);
             out[e] = [s[0], s[1], s[2]];
         });
+        self.each_deploy(&mut env, q, &att, |k, _, env, e, _, _, _| {
+            let s = k.states.eval(env);
+            out[e] = [s[0], s[1], s[2]];
+        });
         out
     }
 
@@ -465,6 +646,11 @@ impl BodyInterpreter {
         let (mut env, att) = self.env(q, None);
         self.each_element(&mut env, q, &att, |k, env, _, _, _, ev| {
             if let Some(t) = &k.event {
+                g[ev] = t.eval(env)[0];
+            }
+        });
+        self.each_deploy(&mut env, q, &att, |k, _, env, _, _, _, ev| {
+            if let (Some(t), Some(ev)) = (&k.event, ev) {
                 g[ev] = t.eval(env)[0];
             }
         });
@@ -476,7 +662,7 @@ impl BodyInterpreter {
         for (k, &p) in self.attachment_points.iter().enumerate() {
             out[3 * p..3 * p + 3].copy_from_slice(&ap[3 * k..3 * k + 3]);
         }
-        self.each_node(|k, d, p| {
+        self.each_node(q, |k, d, p| {
             self.set_node(&mut env, q, None, d);
             out[3 * p..3 * p + 3].copy_from_slice(&k.position.eval(&env));
         });
@@ -488,7 +674,7 @@ impl BodyInterpreter {
         for (k, &p) in self.attachment_points.iter().enumerate() {
             out[3 * p..3 * p + 3].copy_from_slice(&av[3 * k..3 * k + 3]);
         }
-        self.each_node(|k, d, p| {
+        self.each_node(q, |k, d, p| {
             self.set_node(&mut env, q, Some(v), d);
             out[3 * p..3 * p + 3].copy_from_slice(&k.velocity.eval(&env));
         });
@@ -498,7 +684,7 @@ impl BodyInterpreter {
     pub fn momentum(&self, q: &[f64], v: &[f64]) -> [f64; 6] {
         let (mut env, _) = self.env(q, Some(v));
         let mut h: [f64; 6] = self.body_momentum.eval(&env).try_into().expect("6");
-        self.each_node(|k, d, _| {
+        self.each_node(q, |k, d, _| {
             self.set_node(&mut env, q, Some(v), d);
             for (a, b) in h.iter_mut().zip(k.momentum.eval(&env)) {
                 *a += b;
@@ -511,7 +697,7 @@ impl BodyInterpreter {
         let t = self.gimbal.as_ref()?;
         let (env, _) = self.env(q, None);
         let c = t.eval(&env)[0];
-        tros_spec::attitude::gimbal_lock(&self.body_name, c, q[self.cb + 5])
+        tros_spec::attitude::gimbal_lock(&self.body_name, c, q[self.offsets(q).0 + 5])
     }
 
     /// Position (3), velocity (3) of `O`, `Λ` (9), `ω` (3).

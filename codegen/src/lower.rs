@@ -149,6 +149,12 @@ pub struct DeployIr {
     pub exit_event: Option<usize>,
     /// `E`'s dof for a deployer at a node.
     pub exit_dof: Option<usize>,
+    /// `E`'s attachment index for a deploying body (its `qe*` are the
+    /// attachment's frame position, its forces there go to the body).
+    pub exit_attachment: Option<usize>,
+    /// Entries of `q` between the deployed nodes and `l₁`: a deploying
+    /// body's coordinates (0 without a body).
+    pub body_coords: usize,
     /// The newest nominal element `(n−1)–n` (`F–n` for `n = 1`): rest
     /// length `l`, stiffness `EA/q(l₁)` with `q = l + l₁ − p(l₁)`, so that it
     /// and the exit element together have the compliance of `l + l₁` of
@@ -476,13 +482,28 @@ pub fn compile(system: &System) -> ModelIr {
     // ---- elements
     let (elements, mut event_elements) =
         lower_elements(&mut g, system, dim, |pi| (system.points[pi].clone(), None));
-    let deploy = system.deployers.first().map(|d| {
+    let deploy = deploy_ir(&mut g, system, dim, &mut event_elements, None);
+    let mut ir = model_ir(system, g, (elements, event_elements), points, None);
+    ir.deploy = deploy;
+    ir
+}
+
+/// The deploying tether's kernels (exit and newest element) and where they
+/// sit; `attachment` is `E`'s attachment index for a deploying body.
+fn deploy_ir(
+    g: &mut Graph,
+    system: &System,
+    dim: usize,
+    event_elements: &mut Vec<usize>,
+    attachment: Option<usize>,
+) -> Option<DeployIr> {
+    system.deployers.first().map(|d| {
         let exit = match d.law {
-            tros_spec::DeployerLaw::Brake { .. } => brake_exit_kernel(&mut g, system, d, dim),
+            tros_spec::DeployerLaw::Brake { .. } => brake_exit_kernel(g, system, d, dim),
             // A mechanism moves l₁ as a kinematic programme does, by a
             // rate the runtime supplies: the same elastic exit element.
             tros_spec::DeployerLaw::Kinematic(_) | tros_spec::DeployerLaw::Mechanism(_) => {
-                exit_kernel(&mut g, system, d, dim)
+                exit_kernel(g, system, d, dim, attachment.is_some())
             }
         };
         let exit_event = exit.event.map(|_| {
@@ -490,7 +511,7 @@ pub fn compile(system: &System) -> ModelIr {
             event_elements.len() - 1
         });
         let far = &system.points[d.far];
-        let newest = newest_kernel(&mut g, system, d, dim);
+        let newest = newest_kernel(g, system, d, dim);
         let first_event = event_elements.iter().position(|&e| e == d.first_element);
         DeployIr {
             exit,
@@ -504,15 +525,14 @@ pub fn compile(system: &System) -> ModelIr {
             exit_element: d.exit_element,
             exit_event,
             exit_dof: d.exit_dof,
-            store: d.exit_dof.map(|_| {
+            exit_attachment: attachment,
+            body_coords: d.body_after.0,
+            store: (d.exit_dof.is_some() || attachment.is_some()).then(|| {
                 let l = d.element_length;
                 [d.node_mass / l, d.total_length, l]
             }),
         }
-    });
-    let mut ir = model_ir(system, g, (elements, event_elements), points, None);
-    ir.deploy = deploy;
-    ir
+    })
 }
 
 /// The exit of a brake ([`tros_spec::DeployerLaw::Brake`]): no elastic
@@ -564,14 +584,21 @@ fn brake_exit_kernel(
 }
 
 /// The exit element's kernel ([`ExitKernel`]).
-fn exit_kernel(g: &mut Graph, system: &System, d: &tros_spec::Deployer, dim: usize) -> ExitKernel {
+fn exit_kernel(
+    g: &mut Graph,
+    system: &System,
+    d: &tros_spec::Deployer,
+    dim: usize,
+    at_body: bool,
+) -> ExitKernel {
     let t = &system.tethers[d.tether];
     let qa = symbols(g, "qa", dim);
     let l1 = g.symbol("exit_l");
-    // E: an anchor's position, or a node's coordinates `qe*`.
-    let (fixed_e, qe) = match d.exit_dof {
-        None => (Some(system.points[d.exit].position.clone()), Vec::new()),
-        Some(_) => (None, symbols(g, "qe", dim)),
+    // E: an anchor's position, or `qe*`: a node's coordinates, a body
+    // attachment's frame position.
+    let (fixed_e, qe) = match (d.exit_dof, at_body) {
+        (None, false) => (Some(system.points[d.exit].position.clone()), Vec::new()),
+        _ => (None, symbols(g, "qe", dim)),
     };
     let e: Vec<ExprId> = match &fixed_e {
         Some(x) => x.iter().map(|&c| g.constant(c)).collect(),
@@ -739,7 +766,7 @@ fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
     let attachment_of = |pi: usize| body.attachments.iter().position(|a| a.point == pi);
     // Both ends read frame coordinates (three each); an attachment's are its
     // position, computed from the body's state.
-    let elements = lower_elements(&mut g, system, 3, |pi| {
+    let (elements, mut event_elements) = lower_elements(&mut g, system, 3, |pi| {
         let p = &system.points[pi];
         let free = tros_spec::Point {
             kind: PointKind::Free,
@@ -747,7 +774,17 @@ fn compile_with_body(system: &System, mut g: Graph) -> ModelIr {
         };
         (free, attachment_of(pi))
     });
-    model_ir(system, g, elements, Vec::new(), Some(body))
+    let exit_attachment = system.deployers.first().and_then(|d| attachment_of(d.exit));
+    let deploy = deploy_ir(&mut g, system, 3, &mut event_elements, exit_attachment);
+    let mut ir = model_ir(
+        system,
+        g,
+        (elements, event_elements),
+        Vec::new(),
+        Some(body),
+    );
+    ir.deploy = deploy;
+    ir
 }
 
 /// Element kinds and their runs, and the element of each event. `end(p)`

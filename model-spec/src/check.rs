@@ -2151,6 +2151,10 @@ fn expand(p: Parts) -> Option<System> {
         });
         n_coords = n_dof + 6 + attitude.n_coords() - 3;
         n_dof += 6;
+        // A deploying body: the deployed nodes come before it.
+        for d in &mut deployers {
+            d.body_after = (3 + attitude.n_coords(), 6);
+        }
     }
     // The exit element's rest length l₁ and the deployer's work W_dep
     // follow every other coordinate (docs/deployment.md, state layout).

@@ -45,6 +45,10 @@ pub struct Deployer {
     pub exit_element: usize,
     /// Mass of a material node, `μ l` (kg).
     pub node_mass: f64,
+    /// Entries of `q` and of `v` after the deployed nodes and before `l₁`,
+    /// `W_dep`: a deploying body's coordinates (`R₀`, attitude) and its six
+    /// velocities, which follow the nodes; `(0, 0)` without a body.
+    pub body_after: (usize, usize),
 }
 
 impl Deployer {
@@ -54,6 +58,11 @@ impl Deployer {
     pub fn store_mass(&self, n: usize) -> f64 {
         let mu = self.node_mass / self.element_length;
         mu * (self.total_length - (n as f64 + 0.5) * self.element_length)
+    }
+
+    /// Material nodes deployed in a state whose `q` has `nq` entries.
+    pub fn nodes_in(&self, nq: usize, dimensions: usize) -> usize {
+        (nq - self.first_dof - 2 - self.body_after.0) / dimensions
     }
 
     /// Exit element rest length at `t = 0`: `s₀ − n₀ l`.

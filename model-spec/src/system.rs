@@ -627,7 +627,7 @@ impl System {
     /// (`None` without a deployer).
     pub fn deployed_nodes(&self, q_len: usize) -> Option<usize> {
         let d = self.deployers.first()?;
-        Some((q_len - d.first_dof - 2) / self.dimensions)
+        Some(d.nodes_in(q_len, self.dimensions))
     }
 
     /// Whether point `p` exists with `n` material nodes deployed.

@@ -14,6 +14,9 @@ use tros_spec::{Deployer, DeployerLaw, Mechanism, PointKind, Programme, System};
 
 use crate::model::Model;
 
+mod body;
+use body::{add, cross, dot, scale, solve, sub, Composite, V3};
+
 /// Where a deploying tether's nodes and elements sit (for the outputs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DeployLayout {
@@ -372,7 +375,7 @@ impl<'s> DeployDriver<'s> {
 
     /// Deployed nodes in a state with `nq` coordinates.
     pub fn nodes(&self, nq: usize) -> usize {
-        (nq - self.deployer.first_dof - 2) / self.system.dimensions
+        self.deployer.nodes_in(nq, self.system.dimensions)
     }
 
     /// Event functions the deployer adds ([`DeployDriver::events`]).
@@ -391,6 +394,14 @@ impl<'s> DeployDriver<'s> {
         let l1 = q[q.len() - 2];
         g[0] = l1 - self.deployer.element_length;
         g[1] = l1;
+    }
+
+    /// Whether the deployer is a body (`E` one of its attachments).
+    pub fn at_body(&self) -> bool {
+        matches!(
+            self.system.points[self.deployer.exit].kind,
+            PointKind::Attached { .. }
+        )
     }
 
     /// The exit point `E`: an anchor's position, or the deployer node's.
@@ -440,6 +451,7 @@ impl<'s> DeployDriver<'s> {
     /// it). A slack tension-only exit element has none.
     pub fn exit_damper(
         &self,
+        model: &dyn Model,
         q: &[f64],
         v: &[f64],
         l1_rate: f64,
@@ -451,6 +463,9 @@ impl<'s> DeployDriver<'s> {
             || self.system.tethers[self.deployer.tether].law == tros_spec::Law::Bilateral;
         if c == 0.0 || !taut {
             return (0.0, 0.0);
+        }
+        if self.at_body() {
+            return self.body_damper(model, q, v, l1_rate, exit, acc);
         }
         let dim = self.system.dimensions;
         let n = exit.node;
@@ -523,6 +538,9 @@ impl<'s> DeployDriver<'s> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
+        if self.at_body() {
+            return self.body_birth(model, st, t, y);
+        }
         let dim = self.system.dimensions;
         let (q, v, tail) = self.parts(y);
         let nq = q.len();
@@ -614,6 +632,9 @@ impl<'s> DeployDriver<'s> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
+        if self.at_body() {
+            return self.body_capture(model, st, t, y);
+        }
         let dim = self.system.dimensions;
         let (q, v, tail) = self.parts(y);
         let (nq, nv) = (q.len(), v.len());
@@ -661,6 +682,235 @@ impl<'s> DeployDriver<'s> {
             energy: after - before,
             momentum,
             angular_momentum,
+        });
+        Ok(out)
+    }
+}
+
+/// A deploying body (`docs/deployment.md`, "A deployer at a body"): its
+/// events and exit dashpot act on the rigid composite of the body and its
+/// store ([`Composite`]).
+impl DeployDriver<'_> {
+    fn v3(x: &[f64], at: usize) -> V3 {
+        [x[at], x[at + 1], x[at + 2]]
+    }
+
+    /// The exit element's node: the newest material node, or the far end.
+    fn exit_node_dof(&self, n: usize) -> (usize, f64) {
+        if n > 0 {
+            (
+                self.deployer.first_dof + (n - 1) * 3,
+                self.deployer.node_mass,
+            )
+        } else {
+            let far = &self.system.points[self.deployer.far];
+            (far.dof_offset, far.mass)
+        }
+    }
+
+    /// The exit dashpot of a deploying body: `k (x_n − x_E)` on the node,
+    /// its reaction at `E` on the composite, which moves every node's
+    /// relative acceleration with it.
+    fn body_damper(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+        l1_rate: f64,
+        exit: &crate::model::ExitState,
+        acc: &mut [f64],
+    ) -> (f64, f64) {
+        let c = self.deployer.exit_damping;
+        let n = exit.node;
+        let Some(s) = model.body_state(q, v) else {
+            return (0.0, 0.0);
+        };
+        let comp = Composite::of(self.system, n, &s);
+        let (a, m) = self.exit_node_dof(n);
+        let (ra, va) = (Self::v3(q, a), Self::v3(v, a));
+        let e = comp.exit_frame();
+        let rel = comp.to_inertial(sub(ra, e));
+        // V_n − V_E, inertial.
+        let w = add(
+            comp.relative_velocity(ra, va),
+            cross(comp.omega_inertial(), rel),
+        );
+        let d_len = exit.length;
+        let rate = dot(rel, w) / d_len;
+        let k = -c * (rate - l1_rate) / d_len;
+        let f = scale(k, rel);
+        let ff = comp.to_frame(f);
+        for i in 0..3 {
+            acc[a + i] += ff[i] / m;
+        }
+        let db = self.deployer.first_dof + 3 * n;
+        let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.from_com(comp.exit_body));
+        comp.rigid_change(q, acc, db, dvg, dw);
+        (k * rate * d_len, -k * d_len)
+    }
+
+    /// A birth at a body: node `n + 1` leaves `E` at `u τ` relative to it,
+    /// by the impulse pair `J = K⁻¹ u τ` (`K` the composite's collision
+    /// matrix at `E`, the store already without the node); it is placed
+    /// `N l_s/EA` out along `τ` and the body moved back so that the pair's
+    /// centre of mass stays, and the angular momentum that move carries,
+    /// `m δ × (ω × r_E)`, is given back to the body as a couple.
+    fn body_birth(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
+        let n = self.nodes(nq);
+        if n + 1 > self.deployer.capacity {
+            return Err(DeployStop::Exhausted { node: n + 1 });
+        }
+        let s = model.body_state(q, v).expect("a deploying body");
+        let mut comp = Composite::of(self.system, n + 1, &s);
+        let (a, _) = self.exit_node_dof(n);
+        let e = comp.exit_frame();
+        let chord = comp.to_inertial(sub(Self::v3(q, a), e));
+        let len = dot(chord, chord).sqrt();
+        let tau = if len > 0.0 {
+            scale(1.0 / len, chord)
+        } else {
+            [0.0; 3]
+        };
+        let u = self.payout(st.piece, t, y);
+        let before = model.energy(q, v).total();
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
+        let ea = self.system.tethers[self.deployer.tether].ea;
+        let d_b = tension.max(0.0) * self.deployer.exit_softening / ea;
+        let m = self.deployer.node_mass;
+        let big = comp.mass;
+        let (to_node, to_deployer) = (big / (m + big), m / (m + big));
+        let r = comp.from_com(comp.exit_body);
+        let j = solve(&comp.collision(m, r), scale(u, tau));
+        // The node inserted after node n, before the body's unknowns.
+        let cut = self.deployer.first_dof + 3 * n;
+        let delta_n = scale(to_node * d_b, tau);
+        let node = add(e, comp.to_frame(delta_n));
+        // Its velocity relative to the body point it is at, V_E + J/m less
+        // that point's: J/m − ω × δ.
+        let w = sub(scale(1.0 / m, j), cross(comp.omega_inertial(), delta_n));
+        let rates = comp.rates_for(node, w);
+        let mut out_q = Vec::with_capacity(nq + 3);
+        out_q.extend_from_slice(&q[..cut]);
+        out_q.extend_from_slice(&node);
+        out_q.extend_from_slice(&q[cut..]);
+        let l1 = out_q.len() - 2;
+        out_q[l1] -= self.deployer.element_length;
+        let mut out_v = Vec::with_capacity(v.len() + 3);
+        out_v.extend_from_slice(&v[..cut]);
+        out_v.extend_from_slice(&rates);
+        out_v.extend_from_slice(&v[cut..]);
+        let db = cut + 3;
+        let (dvg, dw) = comp.impulse(scale(-1.0, j), r);
+        comp.rigid_change(&out_q, &mut out_v, db, dvg, dw);
+        comp.turn(dw);
+        comp.shift(&mut out_q, &mut out_v, db, scale(-to_deployer * d_b, tau));
+        let dl = scale(m, cross(delta_n, cross(comp.omega_inertial(), r)));
+        let dw = comp.couple(scale(-1.0, dl));
+        comp.rigid_change(&out_q, &mut out_v, db, [0.0; 3], dw);
+        let after = model.energy(&out_q, &out_v).total();
+        let mut out = out_q;
+        out.extend_from_slice(&out_v);
+        out.extend_from_slice(tail);
+        st.event_energy += after - before;
+        st.births += 1;
+        let push = scale(-1.0, j);
+        let x_e = add(s.position, comp.to_inertial(e));
+        st.events.push(DeployEvent {
+            t,
+            node: n + 1,
+            birth: true,
+            tension,
+            energy: after - before,
+            momentum: push,
+            angular_momentum: cross(x_e, push),
+        });
+        Ok(out)
+    }
+
+    /// A capture at a body: node `n` hits the body where it is, perfectly
+    /// inelastically (the impulse `K⁻¹ Δv` at its place, `Δv` its velocity
+    /// relative to the body point there), and its mass joins the store at
+    /// `E`, the body moved so that their centre of mass stays; the linear
+    /// and angular momentum that move carries are given back to the body.
+    fn body_capture(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
+        let n = self.nodes(nq);
+        if n == 0 {
+            return Err(DeployStop::FullyRetrieved);
+        }
+        let s = model.body_state(q, v).expect("a deploying body");
+        let mut comp = Composite::of(self.system, n, &s);
+        let before = model.energy(q, v).total();
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
+        let m = self.deployer.node_mass;
+        let cut = self.deployer.first_dof + 3 * (n - 1);
+        let (rn, vn) = (Self::v3(q, cut), Self::v3(v, cut));
+        let e = comp.exit_frame();
+        let r_c = comp.from_com(comp.node_body(rn));
+        let j = solve(&comp.collision(m, r_c), comp.relative_velocity(rn, vn));
+        let mut out_q = Vec::with_capacity(nq - 3);
+        out_q.extend_from_slice(&q[..cut]);
+        out_q.extend_from_slice(&q[cut + 3..]);
+        let l1 = out_q.len() - 2;
+        out_q[l1] += self.deployer.element_length;
+        let mut out_v = Vec::with_capacity(v.len() - 3);
+        out_v.extend_from_slice(&v[..cut]);
+        out_v.extend_from_slice(&v[cut + 3..]);
+        let db = cut;
+        let (dvg, dw) = comp.impulse(j, r_c);
+        comp.rigid_change(&out_q, &mut out_v, db, dvg, dw);
+        comp.turn(dw);
+        // The node, now moving with the body at X_n, joins the store at E.
+        let mut merged = Composite::of(self.system, n - 1, &s);
+        merged.omega = comp.omega;
+        let (big, total) = (comp.mass, merged.mass);
+        let ne = comp.to_inertial(sub(rn, e)); // X_n − X_E
+        merged.shift(&mut out_q, &mut out_v, db, scale(m / total, ne));
+        let delta_n = scale(-big / total, ne);
+        let om = comp.omega_inertial();
+        let dp = scale(m, cross(om, scale(-1.0, ne)));
+        let r_e = comp.from_com(comp.exit_body);
+        let dl = add(
+            scale(m, cross(delta_n, cross(om, r_e))),
+            cross(scale(big / total, r_c), dp),
+        );
+        merged.rigid_change(
+            &out_q,
+            &mut out_v,
+            db,
+            scale(-1.0 / total, dp),
+            merged.couple(scale(-1.0, dl)),
+        );
+        let after = model.energy(&out_q, &out_v).total();
+        let mut out = out_q;
+        out.extend_from_slice(&out_v);
+        out.extend_from_slice(tail);
+        st.event_energy += after - before;
+        st.captures += 1;
+        let x_n = add(s.position, comp.to_inertial(rn));
+        st.events.push(DeployEvent {
+            t,
+            node: n,
+            birth: false,
+            tension,
+            energy: after - before,
+            momentum: j,
+            angular_momentum: cross(x_n, j),
         });
         Ok(out)
     }

@@ -506,7 +506,7 @@ impl OdeSystem for Dynamics<'_> {
             }
             let u = d.driver.payout(d.piece, t, y);
             let exit = self.model.exit_state(q).unwrap_or_default();
-            let (damper, damping_tension) = d.driver.exit_damper(q, v, u, &exit, dv);
+            let (damper, damping_tension) = d.driver.exit_damper(self.model, q, v, u, &exit, dv);
             dq[self.nq - 2] = u;
             let l1 = q[self.nq - 2];
             match d

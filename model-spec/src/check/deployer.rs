@@ -544,17 +544,28 @@ pub(super) fn deployer_checks(
             );
         }
         seen = true;
-        if has_body {
-            ctx.error(
-                d.head.clone(),
-                &d.path,
-                "deployers on a model with a body are planned (docs/deployment.md) but not built yet: expected a deployer at an anchor",
-            );
-        }
         let exit = match d.at {
             End::From => t.from,
             End::To => t.to,
         };
+        // With a body, the deployer is the body (its attachment is `E`,
+        // the store part of its mass properties); attachments are the
+        // points after the anchors and nodes.
+        let at_body = exit.is_some_and(|p| p >= n_points);
+        if has_body && exit.is_some() && !at_body {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
+            );
+        }
+        if at_body && (d.brake.is_some() || d.mechanism.is_some()) {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "a brake or a mechanism at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" at a body",
+            );
+        }
         // At an anchor, or at a free node: a spacecraft as a point mass
         // carrying the store (a node on a line or plane would need the
         // store's mass in a constrained block: not built).
@@ -755,6 +766,7 @@ pub(super) fn expand(
         first_element,
         exit_element,
         node_mass,
+        body_after: (0, 0),
     };
     let tether = Tether {
         name,
