@@ -1,0 +1,308 @@
+//! Deployment from a rigid body (docs/deployment.md, "A deployer at a
+//! body"): the store is a point mass at the exit attachment, part of the
+//! body's mass, centre of mass and inertia, and every birth and capture is
+//! an impulse pair between the node and the body with the composite's
+//! collision matrix. Checked against what must hold exactly (total mass,
+//! linear and angular momentum through every event, the energy ledger,
+//! `Σ rest lengths = s(t)`) and against the other formulation: body frame
+//! and inertial integrate different unknowns with the same physics, so
+//! they agree to their global errors.
+
+use tros_runtime::simulate::{run, RunOptions};
+use tros_runtime::{Model, Outcome, RunRecord, Sample, Triplets};
+use tros_spec::System;
+
+mod common;
+
+mod free_body_frame {
+    tros_macro::model!("specs/body-deployment.toml");
+}
+mod free_inertial {
+    tros_macro::model!("specs/body-deployment-inertial.toml");
+}
+mod orbit_body_frame {
+    tros_macro::model!("specs/body-orbit-deployment.toml");
+}
+mod orbit_inertial {
+    tros_macro::model!("specs/body-orbit-deployment-inertial.toml");
+}
+
+fn spec(path: &str) -> System {
+    let full = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
+    tros_spec::load(&full).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn run_it(system: &System, model: &dyn Model) -> RunRecord {
+    // Peaks are tested elsewhere (tests/tests/deployment.rs).
+    let opts = RunOptions {
+        no_peaks: true,
+        ..RunOptions::default()
+    };
+    let rec = run(system, model, &opts).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    rec
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+fn diff(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+/// The largest change of linear and angular momentum over the samples,
+/// relative to their sizes at `t = 0`.
+fn momentum_drift(rec: &RunRecord) -> (f64, f64) {
+    let m0 = rec.samples[0].momentum.expect("a body model's momentum");
+    let (mut dp, mut dh) = (0.0f64, 0.0f64);
+    for s in &rec.samples {
+        let m = s.momentum.unwrap();
+        dp = dp.max(norm(diff(m.linear, m0.linear)) / norm(m0.linear));
+        dh = dh.max(norm(diff(m.angular, m0.angular)) / norm(m0.angular));
+    }
+    (dp, dh)
+}
+
+/// The system's total mass from the mass matrix: the body block's
+/// translational diagonal is `Σ m` over every mass that moves with the
+/// body's translation (body, store, every node), in both formulations.
+fn total_mass(system: &System, model: &dyn Model, s: &Sample) -> f64 {
+    let nv = s.v.len();
+    let mut m = Triplets::new(nv);
+    model.mass_matrix(&s.q, &mut m);
+    let db = nv - 6;
+    let _ = system;
+    m.entries
+        .iter()
+        .filter(|&&(r, c, _)| r == db && c == db)
+        .map(|&(_, _, x)| x)
+        .sum()
+}
+
+/// Positions of the points that exist in both samples, by name.
+fn worst_position_difference(a: &RunRecord, b: &RunRecord) -> f64 {
+    let mut worst = 0.0f64;
+    for (x, y) in a.samples.iter().zip(&b.samples) {
+        assert_eq!(x.t, y.t);
+        assert_eq!(x.positions.len(), y.positions.len());
+        let (dx, dy) = (x.deployment.unwrap(), y.deployment.unwrap());
+        let n = dx.nodes;
+        if n != dy.nodes {
+            // A sample on an event (l₁ = l or 0 at the sample time): which
+            // side of it a run samples is rounding. Anywhere else the
+            // counts must agree.
+            let frac = dx.deployed_length - dx.deployed_length.round();
+            assert!(frac.abs() < 1e-9, "node counts differ at t = {}", x.t);
+            continue;
+        }
+        let layout = a.deploy_layout.unwrap();
+        for p in 0..x.positions.len() / 3 {
+            if !layout.point_exists(p, n) {
+                continue;
+            }
+            for i in 0..3 {
+                worst = worst.max((x.positions[3 * p + i] - y.positions[3 * p + i]).abs());
+            }
+        }
+    }
+    worst
+}
+
+#[test]
+fn a_spinning_body_keeps_mass_and_momentum_through_100_births_in_both_formulations() {
+    let cases: [(&str, &dyn Model); 2] = [
+        ("specs/body-deployment.toml", &free_body_frame::Kernels),
+        (
+            "specs/body-deployment-inertial.toml",
+            &free_inertial::Kernels,
+        ),
+    ];
+    let mut records = Vec::new();
+    for (path, model) in cases {
+        let system = spec(path);
+        let rec = run_it(&system, model);
+        let d = rec.deployment.as_ref().unwrap();
+        assert_eq!(d.births, 100, "{path}");
+        let dep = &system.deployers[0];
+        // Everything the spec holds: body, end mass, the whole tether.
+        let expected = system.bodies[0].mass + 5.0 + 1e-3 * dep.total_length;
+        for s in &rec.samples {
+            let m = total_mass(&system, model, s);
+            assert!(
+                (m - expected).abs() <= 1e-14 * expected,
+                "{path}: total mass {m} against {expected} at t = {}",
+                s.t
+            );
+            // Σ rest lengths = s(t) = 10 + t (exactly the programme's).
+            let ds = s.deployment.unwrap();
+            let s_t = 10.0 + s.t;
+            assert!(
+                (ds.deployed_length - s_t).abs() <= 1e-12 * s_t,
+                "{path}: deployed {} against s(t) = {s_t}",
+                ds.deployed_length
+            );
+        }
+        // Every event is an impulse pair at one point: momentum is exact
+        // there, and between events the forces are internal. 1e-12
+        // relative is a few hundred roundings of the totals.
+        let (dp, dh) = momentum_drift(&rec);
+        eprintln!(
+            "{path}: |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
+            rec.audit.relative_to_peak_kinetic
+        );
+        assert!(dp <= 1e-12, "{path}: linear momentum drifts {dp:e}");
+        assert!(dh <= 1e-12, "{path}: angular momentum drifts {dh:e}");
+        // The ledger E − W_dep − Σ events closes to the integrator's error
+        // (DOP853 at rtol 1e-10 over 100 s: ~1e-10 of the energy).
+        assert!(
+            rec.audit.relative_to_peak_kinetic <= 1e-9,
+            "{path}: ledger {:e}",
+            rec.audit.relative_to_peak_kinetic
+        );
+        records.push(rec);
+    }
+    // The two formulations: positions of every node within 1e-6 m over
+    // ~110 m (their global errors at rtol 1e-10 are ~1e-8 m).
+    let worst = worst_position_difference(&records[0], &records[1]);
+    eprintln!("formulations differ by {worst:.2e} m");
+    assert!(
+        worst <= 1e-6,
+        "body frame and inertial differ by {worst:e} m"
+    );
+}
+
+#[test]
+fn deploying_in_orbit_the_formulations_agree_on_tensions_and_hold_angular_momentum() {
+    let bf_system = spec("specs/body-orbit-deployment.toml");
+    let in_system = spec("specs/body-orbit-deployment-inertial.toml");
+    let bf = run_it(&bf_system, &orbit_body_frame::Kernels);
+    let inr = run_it(&in_system, &orbit_inertial::Kernels);
+    for rec in [&bf, &inr] {
+        // Angular momentum about Earth's centre: 5e13 kg m²/s, held by
+        // every impulse pair and by the central forces between events.
+        let (_, dh) = momentum_drift(rec);
+        assert!(dh <= 1e-13, "{}: angular momentum drifts {dh:e}", rec.model);
+        assert_eq!(rec.deployment.as_ref().unwrap().births, 9);
+        assert!(
+            rec.audit.relative_to_peak_kinetic <= 1e-12,
+            "{}: ledger {:e}",
+            rec.model,
+            rec.audit.relative_to_peak_kinetic
+        );
+    }
+    // Tensions: ~9e-3 N from elements stretched by ~1e-2 m; the issue asks
+    // 1e-4 of them. Both formulations integrate nodes relative to the
+    // body, so their tensions agree far better.
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    for (x, y) in bf.samples.iter().zip(&inr.samples) {
+        let n = x.deployment.unwrap().nodes;
+        for (e, (a, b)) in x.elements.iter().zip(&y.elements).enumerate() {
+            if !bf.deploy_layout.unwrap().element_exists(e, n) {
+                continue;
+            }
+            worst = worst.max((a.tension - b.tension).abs());
+            peak = peak.max(a.tension.abs());
+        }
+        let (ta, tb) = (
+            x.deployment.unwrap().exit_tension,
+            y.deployment.unwrap().exit_tension,
+        );
+        worst = worst.max((ta - tb).abs());
+    }
+    eprintln!("tensions differ by {worst:.2e} N of {peak:.2e} N");
+    assert!(peak > 5e-3, "the tether is taut: {peak}");
+    assert!(
+        worst <= 1e-6 * peak,
+        "tensions differ by {worst:e} N of {peak:e}"
+    );
+    let dx = worst_position_difference(&bf, &inr);
+    eprintln!("positions differ by {dx:.2e} m");
+    assert!(dx <= 1e-5, "positions differ by {dx:e} m");
+}
+
+#[test]
+fn compiled_and_interpreted_kernels_agree_on_a_deploying_body() {
+    // At the start and at the end of the compiled run (110 nodes), on
+    // accelerations, energy, the exit state and momentum.
+    for (path, model) in [
+        (
+            "specs/body-deployment.toml",
+            &free_body_frame::Kernels as &dyn Model,
+        ),
+        (
+            "specs/body-deployment-inertial.toml",
+            &free_inertial::Kernels,
+        ),
+    ] {
+        let mut system = spec(path);
+        system.solver.t_end = 20.0;
+        let rec = run_it(&system, model);
+        let interp = common::interpreted(&system);
+        for s in [&rec.samples[0], rec.samples.last().unwrap()] {
+            let (q, v) = (&s.q, &s.v);
+            let (mut a, mut b) = (vec![0.0; v.len()], vec![0.0; v.len()]);
+            model.accelerations(q, v, &mut a);
+            interp.accelerations(q, v, &mut b);
+            let scale = a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            for (x, y) in a.iter().zip(&b) {
+                assert!((x - y).abs() <= 1e-12 * scale, "{path}: {x} against {y}");
+            }
+            let (ea, eb) = (model.energy(q, v), interp.energy(q, v));
+            assert!((ea.total() - eb.total()).abs() <= 1e-13 * ea.kinetic.abs().max(1.0));
+            let (xa, xb) = (model.exit_state(q).unwrap(), interp.exit_state(q).unwrap());
+            assert_eq!(xa.node, xb.node);
+            assert!((xa.tension - xb.tension).abs() <= 1e-12 * xa.tension.abs().max(1e-3));
+            let (ma, mb) = (
+                model.momentum(q, v).unwrap(),
+                interp.momentum(q, v).unwrap(),
+            );
+            assert!(norm(diff(ma.angular, mb.angular)) <= 1e-13 * norm(ma.angular));
+        }
+    }
+}
+
+#[test]
+fn a_body_deploys_and_retrieves_back_to_its_initial_length() {
+    // 10 m out and 9.5 m back at 1 m/s (to 10.5 m, off a threshold): as
+    // many captures as births, the node count returns, momentum is exact and
+    // the ledger (captures' losses included) closes.
+    let mut system = spec("specs/body-deployment.toml");
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/body-deployment.toml"),
+    )
+    .unwrap()
+    .replace(
+        "programme = [{ rate = 1.0, until = 100.0 }]",
+        "programme = [{ rate = 1.0, until = 10.0 }, { rate = -1.0, until = 19.5 }]",
+    )
+    .replace("t_end = 100.0", "t_end = 19.5");
+    system = {
+        let s = tros_spec::parse(&text, "retrieval.toml").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(s.deployers.len(), system.deployers.len());
+        s
+    };
+    let model = common::interpreted(&system);
+    let rec = run_it(&system, model.as_ref());
+    let d = rec.deployment.as_ref().unwrap();
+    let first = rec.samples[0].deployment.unwrap().nodes;
+    let last = rec.samples.last().unwrap().deployment.unwrap();
+    eprintln!(
+        "births {}, captures {}, nodes {first} → {}, ledger {:.2e}",
+        d.births, d.captures, last.nodes, rec.audit.relative_to_peak_kinetic
+    );
+    // s(t) touches 20 m at the piece end, where the rate turns: whether
+    // that is a birth then a capture is a threshold convention; the counts
+    // match either way.
+    assert_eq!(d.births, d.captures);
+    assert!(d.births >= 9, "{} births", d.births);
+    assert_eq!(last.nodes, first, "the node count returns");
+    assert!((last.deployed_length - 10.5).abs() <= 1e-12 * 10.5);
+    let (dp, dh) = momentum_drift(&rec);
+    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
+    assert!(
+        rec.audit.relative_to_peak_kinetic <= 1e-9,
+        "ledger {:e}",
+        rec.audit.relative_to_peak_kinetic
+    );
+}
