@@ -1486,8 +1486,9 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         ctx, &tethers, n_anchors, n_points, has_body, t_end, &free_node,
     );
     let static_start = matches!(initial, Some(Initial::Static { .. }));
+    let orbit_start = matches!(initial, Some(Initial::RelativeEquilibrium));
     for d in tethers.iter().filter_map(|t| t.deployer.as_ref()) {
-        d.check_start(ctx, static_start);
+        d.check_start(ctx, static_start, orbit_start);
     }
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(

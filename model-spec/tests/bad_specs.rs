@@ -1522,6 +1522,75 @@ t_end = 10.0
         ],
     },
     Case {
+        file: "deployer-body.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+formulation = "body-frame"
+[gravity]
+central = {}
+[[body]]
+name = "sat"
+mass = 100.0
+principal_moments = [10.0, 12.0, 14.0]
+attachments = { port = [1.0, 0.0, 0.0] }
+attitude = "euler-angles"
+position = [0.0, 0.0, 0.0]
+velocity = [0.0, 0.0, 0.0]
+angular_velocity = [0.0, 0.0, 0.0]
+[[node]]
+name = "tip"
+mass = 5.0
+relative_to = "sat"
+axes = "body"
+position = [3.0, 0.0, 0.0]
+velocity = [0.1, 0.0, 0.0]
+[[node]]
+name = "far"
+mass = 5.0
+relative_to = "sat"
+axes = "body"
+position = [-3.0, 0.0, 0.0]
+velocity = [0.0, 0.0, 0.0]
+[[tether]]
+name = "cable"
+from = "sat.port"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e3
+mass_per_length = 0.1
+[tether.deployer]
+law = "brake"
+brake_force = 2.0
+element_length = 0.5
+initial_length = 2.0
+[[tether]]
+name = "other"
+from = "tip"
+to = "far"
+rest_length = 10.0
+axial_stiffness = 1e3
+mass_per_length = 0.1
+[tether.deployer]
+at = "to"
+law = "kinematic"
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 0.1, until = 10.0 }]
+[initial]
+state = "relative-equilibrium"
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake or a mechanism at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" at a body",
+            "deployer-body.toml:37:1: tether.cable.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
+            "deployer-body.toml:49:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
+            "deployer-body.toml:49:1: tether.other.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
+            "deployer-body.toml:50:6: tether.other.deployer.at: in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
+        ],
+    },
+    Case {
         file: "deployer-brake-static.toml",
         text: r#"[model]
 name = "m"

@@ -429,7 +429,14 @@ fn table(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
 impl DeployerSpec {
     /// A brake cannot start from statics: holding the tether at rest is
     /// not in its law.
-    pub(super) fn check_start(&self, ctx: &mut Ctx, static_start: bool) {
+    pub(super) fn check_start(&self, ctx: &mut Ctx, static_start: bool, orbit_start: bool) {
+        if orbit_start {
+            ctx.error(
+                self.head.clone(),
+                &self.path,
+                "a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
+            );
+        }
         if self.brake.is_some() && static_start {
             ctx.error(
                 self.head.clone(),
