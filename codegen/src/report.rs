@@ -622,11 +622,21 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
             "rigid body `{}` ({:?}, {:?})",
             b.name, b.formulation, b.attitude
         ),
-        instances: format!(
-            "Coordinates $q_B$ = (R₀, attitude) at q[{}..], velocities $u$ at v[{}..]; \\
-             $F_{{a,k}}$ are the element forces on attachment k.",
-            b.coord_offset, b.dof_offset
-        ),
+        instances: match &ir.deploy {
+            None => format!(
+                "Coordinates $q_B$ = (R₀, attitude) at q[{}..], velocities $u$ at v[{}..]; \\
+                 $F_{{a,k}}$ are the element forces on attachment k.",
+                b.coord_offset, b.dof_offset
+            ),
+            // A deploying body's unknowns follow the deployed nodes.
+            Some(d) => format!(
+                "Coordinates $q_B$ = (R₀, attitude) at q[{0} + 3n..], velocities $u$ at \\
+                 v[{0} + 3n..] with n nodes deployed; $F_{{a,k}}$ are the element forces on \\
+                 attachment k; $m_s$ (store\\_m) is the stored tether's mass at the exit \\
+                 attachment, $\\mu (L - (n + \\tfrac12) l)$.",
+                d.first_dof
+            ),
+        },
         definitions: defs.into_iter().map(|(lhs, rhs)| Eq { lhs, rhs }).collect(),
         equations: eqs,
     });
