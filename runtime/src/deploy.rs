@@ -744,7 +744,7 @@ impl DeployDriver<'_> {
             acc[a + i] += ff[i] / m;
         }
         let db = self.deployer.first_dof + 3 * n;
-        let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.from_com(comp.exit_body));
+        let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.relative_to_com(comp.exit_body));
         comp.rigid_change(q, acc, db, dvg, dw);
         (k * rate * d_len, -k * d_len)
     }
@@ -787,7 +787,7 @@ impl DeployDriver<'_> {
         let m = self.deployer.node_mass;
         let big = comp.mass;
         let (to_node, to_deployer) = (big / (m + big), m / (m + big));
-        let r = comp.from_com(comp.exit_body);
+        let r = comp.relative_to_com(comp.exit_body);
         let j = solve(&comp.collision(m, r), scale(u, tau));
         // The node inserted after node n, before the body's unknowns.
         let cut = self.deployer.first_dof + 3 * n;
@@ -861,7 +861,7 @@ impl DeployDriver<'_> {
         let cut = self.deployer.first_dof + 3 * (n - 1);
         let (rn, vn) = (Self::v3(q, cut), Self::v3(v, cut));
         let e = comp.exit_frame();
-        let r_c = comp.from_com(comp.node_body(rn));
+        let r_c = comp.relative_to_com(comp.node_body(rn));
         let j = solve(&comp.collision(m, r_c), comp.relative_velocity(rn, vn));
         let mut out_q = Vec::with_capacity(nq - 3);
         out_q.extend_from_slice(&q[..cut]);
@@ -884,7 +884,7 @@ impl DeployDriver<'_> {
         let delta_n = scale(-big / total, ne);
         let om = comp.omega_inertial();
         let dp = scale(m, cross(om, scale(-1.0, ne)));
-        let r_e = comp.from_com(comp.exit_body);
+        let r_e = comp.relative_to_com(comp.exit_body);
         let dl = add(
             scale(m, cross(delta_n, cross(om, r_e))),
             cross(scale(big / total, r_c), dp),

@@ -133,7 +133,7 @@ impl Composite {
 
     /// A body-fixed point (from `O`, body axes) relative to the centre of
     /// mass, inertial axes.
-    pub fn from_com(&self, x_body: V3) -> V3 {
+    pub fn relative_to_com(&self, x_body: V3) -> V3 {
         mul_t(&self.lambda, sub(x_body, self.com_body))
     }
 
@@ -204,7 +204,7 @@ impl Composite {
     /// slots start at `db`.
     pub fn rigid_change(&self, q: &[f64], slots: &mut [f64], db: usize, dvg: V3, dw: V3) {
         // O's: ΔṘ₀ = ΔV_G + Δω × (R₀ − X_G).
-        let dr0 = add(dvg, cross(dw, self.from_com([0.0; 3])));
+        let dr0 = add(dvg, cross(dw, self.relative_to_com([0.0; 3])));
         let dwb = mul(&self.lambda, dw);
         let dt = match self.formulation {
             Formulation::BodyFrame => mul(&self.lambda, dr0),
