@@ -139,24 +139,18 @@ impl Model for InterpretedModel {
         }
     }
     fn exit_state(&self, q: &[f64]) -> Option<ExitState> {
-        match &self.interp {
-            Kernels::Points(k) => k.exit_state(q).map(|(x, node)| ExitState {
-                tension: x[0],
-                length: x[1],
-                strain: x[2],
-                rest_length: q[q.len() - 2],
-                energy_rate: x[3],
-                node,
-            }),
-            Kernels::Body(k) => k.exit_state(q).map(|(x, node)| ExitState {
-                tension: x[0],
-                length: x[1],
-                strain: x[2],
-                rest_length: q[q.len() - 2],
-                energy_rate: x[3],
-                node,
-            }),
-        }
+        let x = match &self.interp {
+            Kernels::Points(k) => k.exit_state(q),
+            Kernels::Body(k) => k.exit_state(q),
+        };
+        x.map(|(x, node)| ExitState {
+            tension: x[0],
+            length: x[1],
+            strain: x[2],
+            rest_length: q[q.len() - 2],
+            energy_rate: x[3],
+            node,
+        })
     }
     fn momentum(&self, q: &[f64], v: &[f64]) -> Option<Momentum> {
         match &self.interp {

@@ -470,16 +470,7 @@ impl<'s> DeployDriver<'s> {
         let dim = self.system.dimensions;
         let n = exit.node;
         let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
-        // The node's dof and mass: the newest material node, or the far end.
-        let (a, m) = if n > 0 {
-            (
-                self.deployer.first_dof + (n - 1) * dim,
-                self.deployer.node_mass,
-            )
-        } else {
-            let far = &self.system.points[self.deployer.far];
-            (far.dof_offset, far.mass)
-        };
+        let (a, m) = self.exit_node_dof(n);
         // D is regularised (never 0): τ = (x_n − x_E)/D.
         let d_len = exit.length;
         let rate: f64 = (0..dim)
@@ -695,11 +686,12 @@ impl DeployDriver<'_> {
         [x[at], x[at + 1], x[at + 2]]
     }
 
-    /// The exit element's node: the newest material node, or the far end.
+    /// The exit element's node, its dof and mass: the newest material
+    /// node, or the far end.
     fn exit_node_dof(&self, n: usize) -> (usize, f64) {
         if n > 0 {
             (
-                self.deployer.first_dof + (n - 1) * 3,
+                self.deployer.first_dof + (n - 1) * self.system.dimensions,
                 self.deployer.node_mass,
             )
         } else {
