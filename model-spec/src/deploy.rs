@@ -102,23 +102,107 @@ pub struct Mechanism {
     pub programme: Programme,
     /// `m₃` (kg): the mechanism's equivalent mass (a reel's `I/r²`).
     pub inertia: f64,
-    /// `F_n` (N).
-    pub nominal_force: f64,
+    /// `F_n`: a constant, or from the programme's nominal tension.
+    pub nominal: NominalForce,
     /// `K_L` (N/m).
     pub position_gain: f64,
     /// `K_V` (N·s/m).
     pub rate_gain: f64,
+    /// A brake that cannot push: the applied force is `max(F_c, 0)` while
+    /// the tether pays out, and at `u = 0` it holds the tether as long as
+    /// the exit's pull is at most that (`docs/deployment.md`).
+    pub brake_only: bool,
+}
+
+/// `F_n` of the feedback law.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NominalForce {
+    /// `F_n` (N), whatever the programme.
+    Constant(f64),
+    /// `F_n = N_p(s_p, ṡ_p, s̈_p) − m₃ s̈_p`: the exit tension the nominal
+    /// programme needs, less what the mechanism's own inertia takes to
+    /// follow it, so that `F_c = F_n` keeps a load on the programme.
+    Tension(NominalTension),
+}
+
+/// The exit tension `N_p` that moves an end mass `m` on a straight tether
+/// (`μ` per length) along the programme: the far end and the deployed
+/// tether all slide out at `ṡ_p` (`docs/deployment.md`, "The nominal
+/// tension").
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NominalTension {
+    /// `m` (kg).
+    pub end_mass: f64,
+    /// `μ` (kg/m): the tether's.
+    pub mass_per_length: f64,
+    pub field: NominalField,
+}
+
+/// What pulls the end mass away from the exit in [`NominalTension`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NominalField {
+    /// Nothing: `N_p = −(m + μ s) s̈`.
+    Free,
+    /// Uniform gravity `g` along the tether: `N_p = (m + μ s)(g − s̈)`.
+    Gravity(f64),
+    /// A circular orbit at rate `Ω`, the tether at the steady angle of
+    /// `c = ṡ/s` (`sin 2φ = 4c/(3Ω)`, 45° beyond `c = 3Ω/4`):
+    /// `N_p = 3Ω² cos²φ (m s + μ s²/2) − (m + μ s) s̈`.
+    Orbit(f64),
+}
+
+impl NominalTension {
+    /// `N_p` at deployed length `s`, rate `u` and acceleration `a`.
+    pub fn tension(&self, s: f64, u: f64, a: f64) -> f64 {
+        let (m, mu) = (self.end_mass, self.mass_per_length);
+        let inertia = (m + mu * s) * a;
+        match self.field {
+            NominalField::Free => -inertia,
+            NominalField::Gravity(g) => (m + mu * s) * g - inertia,
+            NominalField::Orbit(w) => {
+                let x = if s > 0.0 {
+                    (4.0 * u / (3.0 * w * s)).abs()
+                } else {
+                    1.0
+                };
+                let cos2 = (1.0 - x.min(1.0).powi(2)).sqrt();
+                let cos_sq = 0.5 * (1.0 + cos2);
+                3.0 * w * w * cos_sq * (m * s + 0.5 * mu * s * s) - inertia
+            }
+        }
+    }
 }
 
 impl Mechanism {
     /// `F_c` at `t` by programme piece `piece` (as [`Programme::rate_in`]),
-    /// deployed length `s` and payout rate `u`.
+    /// deployed length `s` and payout rate `u`: the feedback law's, before
+    /// a brake-only mechanism's clamp.
     pub fn control_force(&self, piece: Option<usize>, t: f64, s: f64, u: f64) -> f64 {
-        let (sp, up) = (
-            self.programme.length_in(piece, t),
-            self.programme.rate_in(piece, t),
-        );
-        self.nominal_force + self.position_gain * (s - sp) + self.rate_gain * (u - up)
+        let p = &self.programme;
+        let (sp, up) = (p.length_in(piece, t), p.rate_in(piece, t));
+        self.nominal_force(piece, t) + self.position_gain * (s - sp) + self.rate_gain * (u - up)
+    }
+
+    /// `F_n` at `t` by programme piece `piece`.
+    pub fn nominal_force(&self, piece: Option<usize>, t: f64) -> f64 {
+        match &self.nominal {
+            NominalForce::Constant(f) => *f,
+            NominalForce::Tension(n) => {
+                let p = &self.programme;
+                let a = p.acceleration_in(piece, t);
+                n.tension(p.length_in(piece, t), p.rate_in(piece, t), a) - self.inertia * a
+            }
+        }
+    }
+
+    /// The force the mechanism applies for the feedback's `F_c`: `F_c`, or
+    /// `max(F_c, 0)` for a brake.
+    pub fn applied(&self, fc: f64) -> f64 {
+        if self.brake_only {
+            fc.max(0.0)
+        } else {
+            fc
+        }
     }
 }
 
@@ -229,6 +313,14 @@ impl Programme {
         }
     }
 
+    /// `s̈(t)` by piece `piece`'s formula (as [`Programme::rate_in`]).
+    pub fn acceleration_in(&self, piece: Option<usize>, t: f64) -> f64 {
+        match piece {
+            Some(i) => piece_acceleration(&self.pieces[i], self.starts[i], t),
+            None => 0.0,
+        }
+    }
+
     /// `s(t)` by piece `piece`'s formula (as [`Programme::rate_in`]).
     pub fn length_in(&self, piece: Option<usize>, t: f64) -> f64 {
         match piece {
@@ -300,6 +392,34 @@ fn piece_rate(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
             slopes,
         } => hermite(times, lengths, slopes, t).1,
     }
+}
+
+fn piece_acceleration(p: &Piece, (ta, sa): (f64, f64), t: f64) -> f64 {
+    match p {
+        Piece::Rate { .. } => 0.0,
+        Piece::Exponential { coefficient, .. } => {
+            coefficient * coefficient * sa * (coefficient * (t - ta)).exp()
+        }
+        Piece::Table {
+            times,
+            lengths,
+            slopes,
+        } => hermite_second(times, lengths, slopes, t),
+    }
+}
+
+/// Second derivative of the cubic Hermite interpolant at `t` (0 outside the
+/// table's range; it jumps at the points, which are breakpoints).
+fn hermite_second(x: &[f64], y: &[f64], d: &[f64], t: f64) -> f64 {
+    let n = x.len();
+    if n == 1 || t < x[0] || t >= x[n - 1] {
+        return 0.0;
+    }
+    let i = x.partition_point(|&xi| xi <= t) - 1;
+    let h = x[i + 1] - x[i];
+    let s = (t - x[i]) / h;
+    ((12.0 * s - 6.0) * (y[i] - y[i + 1]) / h + (6.0 * s - 4.0) * d[i] + (6.0 * s - 2.0) * d[i + 1])
+        / h
 }
 
 /// Value and derivative of the cubic Hermite interpolant at `t` (clamped
@@ -440,6 +560,56 @@ mod tests {
                 p.rate(t)
             );
         }
+    }
+
+    #[test]
+    fn the_acceleration_is_the_derivative_of_the_rate() {
+        let p = Programme::new(
+            2.0,
+            vec![
+                Piece::Exponential {
+                    until: 3.0,
+                    coefficient: 0.4,
+                },
+                table(&[3.0, 4.0, 6.0, 7.0], &[2.0 * 1.2f64.exp(), 9.0, 12.0, 12.5]),
+            ],
+        );
+        for k in 0..700 {
+            let t = k as f64 * 0.01 + 0.005;
+            let piece = p.piece_at(t);
+            let h = 1e-6;
+            let fd = (p.rate_in(piece, t + h) - p.rate_in(piece, t - h)) / (2.0 * h);
+            // Inside one cubic (the points are at whole seconds) the central
+            // difference is exact but for rounding, ~1e-16·10/1e-6.
+            let a = p.acceleration_in(piece, t);
+            assert!((fd - a).abs() < 1e-7, "t = {t}: {fd} vs {a}");
+        }
+    }
+
+    #[test]
+    fn the_orbit_s_nominal_tension_is_the_steady_exponential_one() {
+        // Light tether, s = s₀ e^{ct}: the physics notes' steady tension
+        // T = m l (3Ω² cos²φ₀ − c²) with sin 2φ₀ = 4c/(3Ω).
+        let (w, m, s) = (1.1e-3, 26.0, 3000.0);
+        for c in [0.0, 0.1 * w, 0.3 * w, 0.75 * w] {
+            let n = NominalTension {
+                end_mass: m,
+                mass_per_length: 0.0,
+                field: NominalField::Orbit(w),
+            };
+            let phi = 0.5 * (4.0 * c / (3.0 * w)).asin();
+            let closed = m * s * (3.0 * w * w * phi.cos().powi(2) - c * c);
+            let got = n.tension(s, c * s, c * c * s);
+            assert!((got - closed).abs() < 1e-12 * closed.abs(), "c = {c}: {got} vs {closed}");
+        }
+        // Hanging in uniform gravity: the whole deployed mass's weight less
+        // its inertia.
+        let n = NominalTension {
+            end_mass: 100.0,
+            mass_per_length: 0.01,
+            field: NominalField::Gravity(9.81),
+        };
+        assert!((n.tension(50.0, 2.0, 0.5) - 100.5 * (9.81 - 0.5)).abs() < 1e-12);
     }
 
     #[test]

@@ -15,7 +15,10 @@ mod schema;
 pub mod system;
 mod tree;
 
-pub use deploy::{Deployer, DeployerLaw, ExitKind, Mechanism, Piece, Programme};
+pub use deploy::{
+    Deployer, DeployerLaw, ExitKind, Mechanism, NominalField, NominalForce, NominalTension, Piece,
+    Programme,
+};
 pub use error::{SpecError, SpecErrors};
 pub use system::*;
 

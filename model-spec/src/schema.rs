@@ -315,14 +315,40 @@ struct Deployer {
     /// Mechanism law (required): m₃ (kg), the mechanism's equivalent mass
     /// (a reel's I/r²), > 0.
     inertia: Option<f64>,
-    /// Mechanism law: F_n (N), the control force at zero error; default 0.
+    /// Mechanism law: F_n (N), the control force at zero error, a
+    /// constant; default 0. Not with nominal_tension.
     nominal_force: Option<f64>,
+    /// Mechanism law: F_n = N_p − m₃·s̈_p from the tension N_p(s_p, ṡ_p,
+    /// s̈_p) that moves an end mass on a straight tether along the
+    /// programme. Not with nominal_force.
+    nominal_tension: Option<NominalTensionSpec>,
+    /// Mechanism law: a brake that cannot push (applied force max(F_c, 0);
+    /// at u = 0 it holds the tether while the exit's pull is at most F_c);
+    /// default false.
+    brake_only: Option<bool>,
     /// Mechanism law: K_L (N/m) on s − s_p, >= 0, default 0.
     #[schemars(range(min = 0))]
     position_gain: Option<f64>,
     /// Mechanism law: K_V (N·s/m) on u − ṡ_p, >= 0, default 0.
     #[schemars(range(min = 0))]
     rate_gain: Option<f64>,
+}
+
+/// The tension the nominal programme needs at the exit: gravity g along the
+/// tether, a circular orbit's gravity gradient at rate Ω (the tether at the
+/// steady angle of ṡ_p/s_p), or neither (free space).
+#[derive(JsonSchema)]
+#[schemars(deny_unknown_fields)]
+struct NominalTensionSpec {
+    /// m (kg), > 0; default the far end's mass (with a deployer at a free
+    /// node, the pair's reduced mass).
+    end_mass: Option<f64>,
+    /// g (m/s²), >= 0: N_p = (m + μ s)(g − s̈). Not with orbit_rate.
+    #[schemars(range(min = 0))]
+    gravity: Option<f64>,
+    /// Ω (rad/s), > 0: N_p = 3Ω² cos²φ (m s + μ s²/2) − (m + μ s) s̈,
+    /// sin 2φ = 4ṡ/(3Ω s). Not with gravity.
+    orbit_rate: Option<f64>,
 }
 
 #[derive(JsonSchema)]

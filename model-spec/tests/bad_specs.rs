@@ -1372,7 +1372,6 @@ t_end = 10.0
             "deployer-many.toml:11:1: tether.cable.deployer: the far end of a deploying tether (the end without the deployer) must be a free node, such as a load or an end mass: it is an anchor or a constrained node",
             "deployer-many.toml:15:1: tether.cable.elements: unused: a deploying tether's elements follow from deployer.element_length and the deployed length",
             "deployer-many.toml:19:1: tether.cable.deployer.inertia: missing; expected a number > 0",
-            "deployer-many.toml:20:6: tether.cable.deployer.at: a mechanism at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a mechanism at an anchor",
             "deployer-many.toml:24:18: tether.cable.deployer.exit_softening: expected at most 2/3 of element_length = 0.5 m (the softened stiffness EA/p(l₁) must grow monotonically to EA/l), found 0.8",
             "deployer-many.toml:25:65: tether.cable.deployer.programme[1].until: expected a time after the piece's start, t = 5 s, found 4",
         ],
@@ -1415,6 +1414,39 @@ t_end = 10.0
             "deployer-mechanism.toml:23:1: tether.cable.deployer.brake_force: unused: only law = \"brake\" has a brake (a kinematic deployer pays out its programme, a mechanism has its own control force)",
             "deployer-mechanism.toml:26:13: tether.cable.deployer.programme: the programme asks for s = 12 m at t = 10 s, more tether than is stored: the tether's rest_length (deployed and stored) is 10 m, of which at most 9.75 m can be deployed (each node carries an element_length of tether centred on it, so the last half element stays in the store)",
         ],
+    },
+    Case {
+        file: "deployer-mechanism-nominal.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "pin"
+position = [0.0, 0.0]
+[[node]]
+name = "load"
+mass = 5.0
+position = [0.0, -2.0]
+[[tether]]
+name = "cable"
+from = "pin"
+to = "load"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "mechanism"
+inertia = 1.0
+nominal_force = 3.0
+nominal_tension = { end_mass = -5.0, gravity = 9.81, orbit_rate = 1e-3, drag = 1.0 }
+brake_only = "yes"
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 5.0
+"#,
+        errors: &[],
     },
     Case {
         file: "deployer-kinematic-gains.toml",

@@ -145,6 +145,9 @@ fn vec3(x: &[f64], scale: f64) -> [f64; 3] {
 pub struct DeployState {
     /// The programme piece in force (`None` once past the last).
     pub piece: Option<usize>,
+    /// A brake-only mechanism holding the tether at `u = 0`.
+    #[serde(default)]
+    pub held: bool,
     pub event_energy: f64,
     pub births: u64,
     pub captures: u64,
@@ -298,12 +301,15 @@ impl<'s> DeployDriver<'s> {
         (q, v, tail)
     }
 
-    /// `u̇` of a mechanism, `(N_exit − F_c)/m₃` with `N_exit = −∂U/∂l₁ +
+    /// `u̇` of a mechanism, `(N_exit − F)/m₃` with `N_exit = −∂U/∂l₁ +
     /// c (Ḋ − u)` (the elastic pull on the exit's rest length and the
-    /// dashpot's), and `F_c u`, the control force's power.
+    /// dashpot's) and `F` the force applied ([`Mechanism::applied`]), and
+    /// `F u`, its power. A brake holding the tether (`held`) has `u̇ = 0`.
+    #[allow(clippy::too_many_arguments)]
     pub fn mechanism_rates(
         &self,
         piece: Option<usize>,
+        held: bool,
         t: f64,
         l1: f64,
         u: f64,
@@ -311,10 +317,44 @@ impl<'s> DeployDriver<'s> {
         damping_tension: f64,
     ) -> Option<(f64, f64)> {
         let m = self.mechanism?;
+        if held {
+            return Some((0.0, 0.0));
+        }
+        let s = exit.node as f64 * self.deployer.element_length + l1;
+        let f = m.applied(m.control_force(piece, t, s, u));
+        let pull = -exit.energy_rate + damping_tension;
+        Some(((pull - f) / m.inertia, f * u))
+    }
+
+    /// A brake-only mechanism's two event functions: its feedback force
+    /// `F_c` (where the clamp `max(F_c, 0)` has its kink), and `u` while it
+    /// pays out (falling through 0: it holds) or `N_exit − max(F_c, 0)`
+    /// while it holds (rising through 0: it lets go).
+    pub fn brake_events(
+        &self,
+        piece: Option<usize>,
+        held: bool,
+        t: f64,
+        l1: f64,
+        u: f64,
+        exit: &crate::model::ExitState,
+        damping_tension: f64,
+    ) -> Option<[f64; 2]> {
+        let m = self.mechanism.filter(|m| m.brake_only)?;
         let s = exit.node as f64 * self.deployer.element_length + l1;
         let fc = m.control_force(piece, t, s, u);
         let pull = -exit.energy_rate + damping_tension;
-        Some(((pull - fc) / m.inertia, fc * u))
+        Some([fc, if held { pull - m.applied(fc) } else { u }])
+    }
+
+    /// Event functions of the law beyond births and captures: a brake-only
+    /// mechanism's two ([`DeployDriver::brake_events`]).
+    pub fn n_law_events(&self) -> usize {
+        if self.mechanism.is_some_and(|m| m.brake_only) {
+            2
+        } else {
+            0
+        }
     }
 
     /// The end of the piece in force, where the run must stop.

@@ -466,6 +466,10 @@ struct DeployDynamics<'a> {
     driver: DeployDriver<'a>,
     /// The programme piece in force (the driver moves it at piece ends).
     piece: Option<usize>,
+    /// A brake-only mechanism holding the tether (the driver switches it).
+    held: bool,
+    /// Accelerations the events' dashpot evaluation writes and discards.
+    scratch: Vec<f64>,
     /// Whether the kinks' events are located (the deployer's always are).
     kinks: bool,
 }
@@ -478,6 +482,28 @@ impl Dynamics<'_> {
             Some(d) if !d.kinks => 0,
             _ => self.model.n_events(),
         }
+    }
+}
+
+impl Dynamics<'_> {
+    /// A brake-only mechanism's event functions in the state `y` at `t`
+    /// ([`DeployDriver::brake_events`]).
+    fn brake_events(&mut self, t: f64, y: &[f64]) -> Option<[f64; 2]> {
+        let d = self.deploy.as_mut()?;
+        if d.driver.n_law_events() == 0 {
+            return None;
+        }
+        let (q, rest) = y.split_at(self.nq);
+        let v = &rest[..self.nv];
+        let u = d.driver.payout(d.piece, t, y);
+        let exit = self.model.exit_state(q).unwrap_or_default();
+        // The dashpot's tension pulls on the exit too; its accelerations
+        // are not wanted here.
+        d.scratch.resize(self.nv, 0.0);
+        let (_, damping) = d.driver.exit_damper(q, v, u, &exit, &mut d.scratch);
+        let l1 = q[self.nq - 2];
+        d.driver
+            .brake_events(d.piece, d.held, t, l1, u, &exit, damping)
     }
 }
 
@@ -511,7 +537,7 @@ impl OdeSystem for Dynamics<'_> {
             let l1 = q[self.nq - 2];
             match d
                 .driver
-                .mechanism_rates(d.piece, t, l1, u, &exit, damping_tension)
+                .mechanism_rates(d.piece, d.held, t, l1, u, &exit, damping_tension)
             {
                 // A mechanism: m₃ u̇ = N_exit − F_c. Its ½ m₃ u² is the
                 // system's, so W_dep is what leaves it: the control force's
@@ -527,13 +553,12 @@ impl OdeSystem for Dynamics<'_> {
     }
     fn n_events(&self) -> usize {
         self.n_kink_events()
-            + if self.deploy.is_some() {
-                DeployDriver::N_EVENTS
-            } else {
-                0
-            }
+            + self
+                .deploy
+                .as_ref()
+                .map_or(0, |d| DeployDriver::N_EVENTS + d.driver.n_law_events())
     }
-    fn events(&mut self, _t: f64, y: &[f64], g: &mut [f64]) {
+    fn events(&mut self, t: f64, y: &[f64], g: &mut [f64]) {
         let (q, rest) = y.split_at(self.nq);
         let v = &rest[..self.nv];
         let nk = self.n_kink_events();
@@ -542,6 +567,10 @@ impl OdeSystem for Dynamics<'_> {
         }
         if let Some(d) = &self.deploy {
             d.driver.events(q, v, &mut g[nk..]);
+        }
+        if let Some(b) = self.brake_events(t, y) {
+            let n = nk + DeployDriver::N_EVENTS;
+            g[n..n + 2].copy_from_slice(&b);
         }
     }
 }
@@ -684,16 +713,27 @@ pub fn run_to(
         });
     }
     let e0_total = e0.total() + deployer.map_or(0.0, |d| d.kinetic(&y0_full));
-    let dynamics = Dynamics {
+    let mut deploy_state = deploy_state;
+    let mut dynamics = Dynamics {
         model,
         nq: n,
         nv: system.n_dof,
         deploy: deployer.map(|driver| DeployDynamics {
             driver,
             piece: deploy_state.piece,
+            held: false,
+            scratch: Vec::new(),
             kinks: s.kinks == Kinks::Locate,
         }),
     };
+    // A brake-only mechanism starting at rest holds the tether unless the
+    // exit already pulls harder than its brake.
+    if y0_full.last() == Some(&0.0) {
+        if let Some([_, slip]) = dynamics.brake_events(0.0, &y0_full) {
+            deploy_state.held = slip <= 0.0;
+            dynamics.deploy.as_mut().expect("deployer").held = deploy_state.held;
+        }
+    }
     let stepper = Stepper::new(dynamics, 0.0, &y0_full, s.t_end, iopts)
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut quantities = ModelQuantities::new(model, system, &y0);
@@ -768,6 +808,8 @@ pub fn resume_to(
         deploy: deployer.map(|driver| DeployDynamics {
             driver,
             piece: deploy_state.piece,
+            held: deploy_state.held,
+            scratch: Vec::new(),
             kinks: system.solver.kinks == Kinks::Locate,
         }),
     };
@@ -1002,6 +1044,9 @@ impl Driver<'_> {
             if let Some(r) = r {
                 new_state = Some(r.map_err(|e| (e.to_string(), None))?);
             }
+            if d.n_law_events() > 0 && new_state.is_none() {
+                new_state = self.brake_switch(info, nk, &y);
+            }
         }
         if info.landed && d.piece_end(self.deploy_state.piece) == Some(t) {
             self.deploy_state.piece = d.next_piece(self.deploy_state.piece);
@@ -1028,6 +1073,45 @@ impl Driver<'_> {
             }
         }
         Ok(())
+    }
+
+    /// A brake-only mechanism after a step ending at `y`: it holds the
+    /// tether where `u` fell through 0 (the state's `u` set to 0), and lets
+    /// go where the exit's pull rose past its brake. Returns the state to
+    /// restart from on a switch (the rates change law there).
+    fn brake_switch(
+        &mut self,
+        info: &crate::integrate::StepInfo,
+        nk: usize,
+        y: &[f64],
+    ) -> Option<Vec<f64>> {
+        let held = self.deploy_state.held;
+        let [_, g] = self.stepper.system_mut().brake_events(info.t, y)?;
+        let located = info.event.filter(|&k| k >= nk).map(|k| k - nk) == Some(3);
+        // Located, the step ends just past the root; a step that ends with u
+        // below 0 beyond the absolute tolerance without it (u had no sign
+        // to change from) holds too.
+        let switch = if held {
+            located && g >= 0.0
+        } else {
+            (located && g <= 0.0) || g < -self.system.solver.atol
+        };
+        if !switch {
+            return None;
+        }
+        self.deploy_state.held = !held;
+        self.stepper
+            .system_mut()
+            .deploy
+            .as_mut()
+            .expect("deployer")
+            .held = !held;
+        let mut y = y.to_vec();
+        if !held {
+            // At rest: ½ m₃ u² was rounding, |u| below the tolerance.
+            *y.last_mut().expect("u") = 0.0;
+        }
+        Some(y)
     }
 
     /// After [`Driver::deploy_step`]: a state it replaced (a birth, a

@@ -174,3 +174,202 @@ fn the_feedback_tracks_a_constant_rate_with_the_closed_loop_s_error() {
         rec.audit.max_abs_drift
     );
 }
+
+/// Every sample's deployed length, rate and time.
+fn track(rec: &RunRecord) -> Vec<(f64, f64, f64)> {
+    rec.samples
+        .iter()
+        .map(|s| {
+            let x = s.deployment.unwrap();
+            (s.t, x.deployed_length, x.rate)
+        })
+        .collect()
+}
+
+#[test]
+fn a_brake_only_mechanism_lets_the_load_fall_freely_where_its_feedback_would_push() {
+    // F_c = K_V (u − v) from rest wants to push the tether out (F_c < 0)
+    // until u reaches v; a brake cannot, so the load falls with the
+    // mechanism's inertia unbraked, (M + m₃) u̇ = M g, and from u = v (F_c
+    // = 0, located) the brake's (M + m₃) u̇ = M g − K_V (u − v) takes u
+    // to v + M g/K_V.
+    let (kv, v, t_end) = (400.0, 1.5, 4.0);
+    let system = system(
+        &format!("nominal_force = 0.0\nrate_gain = {kv:?}\nbrake_only = true"),
+        &format!("[{{ rate = {v:?}, until = {t_end:?} }}]"),
+        t_end,
+    );
+    let rec = run_it(&system);
+    let (big, m3, mu, l, ea) = figures(&system);
+    let s0 = system.deployers[0].initial_length;
+    let mt = big + m3;
+    let a0 = big * G / mt;
+    let t1 = v / a0;
+    let (du, tau) = (big * G / kv, mt / kv);
+    let closed = |t: f64| {
+        if t <= t1 {
+            (s0 + 0.5 * a0 * t * t, a0 * t)
+        } else {
+            let x = (-(t - t1) / tau).exp();
+            let s1 = s0 + 0.5 * a0 * t1 * t1;
+            (
+                s1 + (v + du) * (t - t1) - du * tau * (1.0 - x),
+                v + du * (1.0 - x),
+            )
+        }
+    };
+    // What the rigid light line leaves out, as in the constant-force test:
+    // the hanging line's weight and inertia, to first order in μ(s + l),
+    // a fraction μ (s_max + l)/(M + m₃) of the load's acceleration and of
+    // the distance fallen, and the static start's ringing stretch.
+    let s_max = closed(t_end).0;
+    let frac = mu * (s_max + l) / mt;
+    let ring = big * G * s_max / ea;
+    let (mut worst_s, mut worst_u) = (0.0f64, 0.0f64);
+    for (t, s, u) in track(&rec) {
+        let (sc, uc) = closed(t);
+        let (es, eu) = ((s - sc).abs(), (u - uc).abs());
+        let (bs, bu) = (frac * (sc - s0) + ring, frac * uc + 2e-3);
+        assert!(es <= bs, "t = {t}: s = {s} vs {sc} (bound {bs:e})");
+        assert!(eu <= bu, "t = {t}: u = {u} vs {uc} (bound {bu:e})");
+        worst_s = worst_s.max(es / bs);
+        worst_u = worst_u.max(eu / bu);
+    }
+    // The clamp is active at first: the pushing law would have run away
+    // from the free fall (u ahead of v, the load driven faster than g).
+    let free = closed(t1).0;
+    println!(
+        "brake only: free fall to u = v at t1 = {t1:.4} s (s = {free:.4} m), then u -> {:.4} m/s; \
+         worst errors {worst_s:.2} (s), {worst_u:.2} (u) of their bounds; ledger {:.2e} of peak \
+         kinetic; {} steps",
+        v + du,
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic,
+        rec.stats.accepted_steps
+    );
+    // The ledger: W_dep is the work of the force applied, max(F_c, 0).
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}
+
+#[test]
+fn a_brake_only_mechanism_holds_the_load_where_it_comes_to_rest() {
+    // F_c = K_L (s − s₀) alone: the load falls into the spring-like brake,
+    // (M + m₃) ë + K_L e = M g from rest, e = e*(1 − cos ωt), e* = M g/K_L,
+    // until u = e* ω sin ωt falls to 0 at ωt = π; there the brake's 2 M g
+    // exceeds the pull M g and it holds the tether: s stays s₀ + 2 e*.
+    let (kl, t_end) = (200.0, 6.0);
+    let system = system(
+        &format!("nominal_force = 0.0\nposition_gain = {kl:?}\nbrake_only = true"),
+        &format!("[{{ rate = 0.0, until = {t_end:?} }}]"),
+        t_end,
+    );
+    let rec = run_it(&system);
+    let (big, m3, mu, l, ea) = figures(&system);
+    let s0 = system.deployers[0].initial_length;
+    let mt = big + m3;
+    let (e_star, w) = (big * G / kl, (kl / mt).sqrt());
+    let t_hold = std::f64::consts::PI / w;
+    let closed = |t: f64| s0 + e_star * (1.0 - (w * t.min(t_hold)).cos());
+    // The hanging line, to first order (a fraction μ (s + l)/(M + m₃) of the
+    // fall, which also moves the stop), and the static start's stretch.
+    let s_max = s0 + 2.0 * e_star;
+    let frac = mu * (s_max + l) / mt;
+    let bound = frac * 2.0 * e_star + big * G * s_max / ea + 1e-4;
+    let mut held_at = None;
+    for (t, s, u) in track(&rec) {
+        let err = (s - closed(t)).abs();
+        assert!(err <= bound, "t = {t}: s = {s} vs {} (bound {bound:e})", closed(t));
+        if u == 0.0 && t > 0.0 {
+            held_at.get_or_insert((t, s));
+        }
+    }
+    let (t_h, s_h) = held_at.expect("the brake holds");
+    // Held: u exactly 0 and s fixed to the last bit from the first sample
+    // after the stop.
+    for (t, s, u) in track(&rec).into_iter().filter(|x| x.0 >= t_h) {
+        assert_eq!(u, 0.0, "t = {t}");
+        assert_eq!(s, s_h, "t = {t}");
+    }
+    // The stop is within a sample interval (0.05 s) of ωt = π.
+    assert!(t_h >= t_hold - 1e-6 && t_h <= t_hold + 0.05 + 1e-3, "{t_h} vs {t_hold}");
+    println!(
+        "brake holds: at s = {s_h:.5} m (closed form {:.5}, bound {bound:.1e}) from t <= {t_h} s \
+         (ωt = π at {t_hold:.4} s); ledger {:.2e} of peak kinetic",
+        s_max,
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic
+    );
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}
+
+/// The worst tracking error `|s − s_p|` of a run of the winch spec whose
+/// programme is `programme` (as [`system`]), with control law `law`.
+fn worst_error(law: &str, programme: &str, t_end: f64) -> (f64, RunRecord) {
+    let system = system(law, programme, t_end);
+    let rec = run_it(&system);
+    let p = &system.deployers[0].law.mechanism().unwrap().programme;
+    let worst = track(&rec)
+        .iter()
+        .map(|&(t, s, _)| (s - p.length(t)).abs())
+        .fold(0.0, f64::max);
+    (worst, rec)
+}
+
+#[test]
+fn the_nominal_tension_keeps_the_winch_on_an_accelerating_programme() {
+    // A programme that accelerates and decelerates the load (a rest, then a
+    // smooth table): with F_n = N_p − m₃ s̈_p, N_p = (M + μ s_p)(g − s̈_p)
+    // the tension that moves load and hanging line along it, the loop has
+    // nothing left to correct but the model's departures from a rigid line
+    // (stretch, lumping); a constant F_n = (M + μ s₀) g leaves the
+    // closed loop's (M + m₃) s̈_p/K_L.
+    let programme = "[{ table = [[0.0, 5.0], [1.0, 5.0], [3.0, 8.0], [5.0, 16.0], [7.0, 22.0], [8.0, 23.0]] }]";
+    let gains = "position_gain = 200.0\nrate_gain = 400.0";
+    let t_end = 10.0;
+    let (nominal, rec) = worst_error(
+        &format!("nominal_tension = {{ gravity = {G:?} }}\n{gains}"),
+        programme,
+        t_end,
+    );
+    let system = system("", programme, t_end);
+    let (big, m3, mu, l, ea) = figures(&system);
+    let g0 = (big + mu * 5.0) * G;
+    let (constant, _) = worst_error(&format!("nominal_force = {g0:?}\n{gains}"), programme, t_end);
+    // The nominal tension's residue: where s̈_p jumps (the table's points,
+    // by up to 2 max|s̈_p|) F_n jumps with it while the line's tension
+    // cannot, and the mechanism rings on the line's stiffness EA/s
+    // against m₃ (50 rad/s, lightly damped by the exit dashpot): s
+    // overshoots by up to twice ΔF_n s/EA, ΔF_n = (M + m₃) Δs̈_p; and the
+    // lumped line (the newest node up to μ l off the hanging μ s) leaves
+    // μ l (g + s̈_p)/K_L.
+    let p = &system.deployers[0].law.mechanism().unwrap().programme;
+    let a_max = (0..=800)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            p.acceleration_in(p.piece_at(t), t).abs()
+        })
+        .fold(0.0, f64::max);
+    let loop_error = (big + m3) * a_max / 200.0;
+    let s_max = 23.0;
+    let tol = 2.0 * (big + m3) * 2.0 * a_max * s_max / ea + mu * l * (G + a_max) / 200.0;
+    println!(
+        "nominal tension: worst |s − s_p| {nominal:.3e} m (tol {tol:.2e}); constant F_n: \
+         {constant:.3e} m (closed loop's (M + m₃) max|s̈_p|/K_L = {loop_error:.3e}); \
+         ledger {:.2e}",
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic
+    );
+    assert!(nominal <= tol, "{nominal:e} > {tol:e}");
+    assert!(constant > 0.5 * loop_error, "{constant} vs {loop_error}");
+    assert!(nominal < 1e-2 * constant);
+    assert!(
+        rec.audit.max_abs_drift < 1e-8 * rec.audit.peak_kinetic,
+        "{:e}",
+        rec.audit.max_abs_drift
+    );
+}

@@ -4,7 +4,7 @@
 //! checked by [`DeployerSpec::check_against`].
 
 use super::{Bound, Ctx, Tbl};
-use crate::deploy::{monotone_slopes, piece_length, Piece, Programme};
+use crate::deploy::{monotone_slopes, piece_length, NominalField, Piece, Programme};
 use crate::tree::{Item, Value};
 use std::ops::Range;
 
@@ -23,8 +23,18 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "nominal_force",
     "position_gain",
     "rate_gain",
+    "nominal_tension",
+    "brake_only",
 ];
-const MECHANISM_KEYS: &[&str] = &["inertia", "nominal_force", "position_gain", "rate_gain"];
+const MECHANISM_KEYS: &[&str] = &[
+    "inertia",
+    "nominal_force",
+    "nominal_tension",
+    "position_gain",
+    "rate_gain",
+    "brake_only",
+];
+const TENSION_KEYS: &[&str] = &["end_mass", "gravity", "orbit_rate"];
 const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
 
 /// Which end of the tether holds the deployer.
@@ -45,8 +55,8 @@ pub(super) struct DeployerSpec {
     /// `law = "brake"`: `T₀` (N) and `k` (kg/m, default μ, which needs the
     /// tether: checked by [`deployer_checks`]).
     pub brake: Option<(Option<f64>, Option<f64>)>,
-    /// `law = "mechanism"`: `m₃`, `F_n`, `K_L`, `K_V` (`None` where wrong).
-    pub mechanism: Option<[Option<f64>; 4]>,
+    /// `law = "mechanism"`.
+    pub mechanism: Option<MechanismSpec>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
@@ -212,19 +222,86 @@ fn brake_law(ctx: &mut Ctx, t: &Tbl) -> (Option<f64>, Option<f64>) {
     (force, coefficient)
 }
 
+/// A mechanism law's figures as read (`None` where wrong).
+pub(super) struct MechanismSpec {
+    /// `m₃` (kg).
+    pub inertia: Option<f64>,
+    /// `F_n`: a constant (default 0), or the programme's nominal tension.
+    pub nominal: Option<NominalSpec>,
+    /// `K_L`, `K_V`.
+    pub position_gain: Option<f64>,
+    pub rate_gain: Option<f64>,
+    pub brake_only: Option<bool>,
+}
+
+pub(super) enum NominalSpec {
+    Constant(f64),
+    /// `end_mass` (`None`: the far end's, reduced with a node deployer's
+    /// own mass) and the field.
+    Tension(Option<f64>, NominalField),
+}
+
 /// `inertia` (`m₃ > 0`, required), `nominal_force` (`F_n`, N, default 0)
-/// and the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
-/// (`K_V ≥ 0`, N·s/m), both default 0, of a mechanism law.
-fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> [Option<f64>; 4] {
-    [
-        ctx.number(t, "inertia", true, Bound::Positive),
-        ctx.number(t, "nominal_force", false, Bound::Any)
+/// or `nominal_tension` (a table: `F_n` from the programme's nominal
+/// tension), the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
+/// (`K_V ≥ 0`, N·s/m), both default 0, and `brake_only` (default false)
+/// of a mechanism law.
+fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> MechanismSpec {
+    let inertia = ctx.number(t, "inertia", true, Bound::Positive);
+    let constant = ctx.number(t, "nominal_force", false, Bound::Any);
+    let nominal = match t.get("nominal_tension") {
+        Some(item) => {
+            if let Some(span) = t.key_span("nominal_force") {
+                ctx.error(
+                    span,
+                    &t.field("nominal_force"),
+                    "unused beside nominal_tension: F_n is either a constant (nominal_force) or the programme's nominal tension (nominal_tension), not both",
+                );
+            }
+            nominal_tension(ctx, item, t.field("nominal_tension"))
+        }
+        None => constant.or(t.get("nominal_force").is_none().then_some(0.0)).map(NominalSpec::Constant),
+    };
+    MechanismSpec {
+        inertia,
+        nominal,
+        position_gain: ctx
+            .number(t, "position_gain", false, Bound::NonNegative)
             .or(Some(0.0)),
-        ctx.number(t, "position_gain", false, Bound::NonNegative)
+        rate_gain: ctx
+            .number(t, "rate_gain", false, Bound::NonNegative)
             .or(Some(0.0)),
-        ctx.number(t, "rate_gain", false, Bound::NonNegative)
-            .or(Some(0.0)),
-    ]
+        brake_only: ctx.boolean(t, "brake_only").map(|b| b.unwrap_or(false)),
+    }
+}
+
+/// `nominal_tension = { end_mass, gravity | orbit_rate }`: the tension the
+/// nominal programme needs at the exit, in uniform gravity `g` along the
+/// tether, in a circular orbit at rate `Ω`, or (neither) in free space.
+fn nominal_tension(ctx: &mut Ctx, item: &Item, path: String) -> Option<NominalSpec> {
+    let t = ctx.table(item, path, TENSION_KEYS)?;
+    let end_mass = ctx.number(&t, "end_mass", false, Bound::Positive);
+    let bad_mass = t.get("end_mass").is_some() && end_mass.is_none();
+    let g = ctx.number(&t, "gravity", false, Bound::NonNegative);
+    let w = ctx.number(&t, "orbit_rate", false, Bound::Positive);
+    let field = match (t.get("gravity"), t.get("orbit_rate")) {
+        (Some(_), Some(_)) => {
+            let span = t.key_span("orbit_rate").unwrap_or(t.span.clone());
+            ctx.error(
+                span,
+                &t.field("orbit_rate"),
+                "unused beside gravity: expected one field, `gravity` (m/s², uniform along the tether) or `orbit_rate` (rad/s, a circular orbit's gravity gradient), or neither (free space)",
+            );
+            None
+        }
+        (Some(_), None) => g.map(NominalField::Gravity),
+        (None, Some(_)) => w.map(NominalField::Orbit),
+        (None, None) => Some(NominalField::Free),
+    };
+    if bad_mass {
+        return None;
+    }
+    Some(NominalSpec::Tension(end_mass, field?))
 }
 
 /// The pieces of a programme, each starting where the one before ends.
@@ -566,13 +643,6 @@ pub(super) fn deployer_checks(
                     "a brake at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a brake at an anchor",
                 );
             }
-            if (n_anchors..n_points).contains(&p) && d.mechanism.is_some() {
-                ctx.error(
-                    d.at_span.clone(),
-                    &field("at"),
-                    "a mechanism at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a mechanism at an anchor",
-                );
-            }
             if (n_anchors..n_points).contains(&p) && !free_node(p) {
                 ctx.error(
                     d.at_span.clone(),
@@ -629,7 +699,7 @@ pub(super) fn expand(
     points: &mut Vec<crate::system::Point>,
     elements: &mut Vec<crate::system::Element>,
 ) -> Option<(crate::deploy::Deployer, crate::system::Tether)> {
-    use crate::deploy::{Deployer, DeployerLaw, ExitKind};
+    use crate::deploy::{Deployer, DeployerLaw, ExitKind, NominalForce, NominalTension};
     use crate::system::{Element, Point, PointKind, PointOrigin, Tether};
     let name = t.name.as_ref()?.name.clone();
     let (from, to) = (t.from?, t.to?);
@@ -691,6 +761,8 @@ pub(super) fn expand(
             origin: PointOrigin::TetherInterior { tether: ti, k },
         });
     }
+    // The far end's own mass, before its lumped half element.
+    let far_mass = points[far].mass;
     points[far].mass += node_mass / 2.0;
     let point_k = |k: usize| if k == 0 { far } else { first_point + k - 1 };
     let first_element = elements.len();
@@ -722,14 +794,36 @@ pub(super) fn expand(
         },
         None => {
             let programme = Programme::new(s0, d.programme.clone()?);
-            match d.mechanism {
-                Some([m, f, kl, kv]) => DeployerLaw::Mechanism(crate::deploy::Mechanism {
-                    programme,
-                    inertia: m?,
-                    nominal_force: f?,
-                    position_gain: kl?,
-                    rate_gain: kv?,
-                }),
+            match &d.mechanism {
+                Some(m) => {
+                    let nominal = match m.nominal.as_ref()? {
+                        NominalSpec::Constant(f) => NominalForce::Constant(*f),
+                        NominalSpec::Tension(end_mass, field) => {
+                            // The far end's own mass, and against a deployer
+                            // that moves the reduced mass of the pair.
+                            let m = end_mass.unwrap_or(match points[exit].kind {
+                                PointKind::Free => {
+                                    let big = points[exit].mass;
+                                    far_mass * big / (far_mass + big)
+                                }
+                                _ => far_mass,
+                            });
+                            NominalForce::Tension(NominalTension {
+                                end_mass: m,
+                                mass_per_length: mu,
+                                field: *field,
+                            })
+                        }
+                    };
+                    DeployerLaw::Mechanism(crate::deploy::Mechanism {
+                        programme,
+                        inertia: m.inertia?,
+                        nominal,
+                        position_gain: m.position_gain?,
+                        rate_gain: m.rate_gain?,
+                        brake_only: m.brake_only?,
+                    })
+                }
                 None => DeployerLaw::Kinematic(programme),
             }
         }
