@@ -729,9 +729,14 @@ pub fn run_to(
     // A brake-only mechanism starting at rest holds the tether unless the
     // exit already pulls harder than its brake.
     if y0_full.last() == Some(&0.0) {
-        if let Some([_, slip]) = dynamics.brake_events(0.0, &y0_full) {
-            deploy_state.held = slip <= 0.0;
-            dynamics.deploy.as_mut().expect("deployer").held = deploy_state.held;
+        // Held, the second event function is the slip N_exit − max(F_c, 0).
+        if let Some(d) = dynamics.deploy.as_mut() {
+            d.held = true;
+        }
+        let slip = dynamics.brake_events(0.0, &y0_full).map(|[_, slip]| slip);
+        deploy_state.held = slip.is_some_and(|slip| slip <= 0.0);
+        if let Some(d) = dynamics.deploy.as_mut() {
+            d.held = deploy_state.held;
         }
     }
     let stepper = Stepper::new(dynamics, 0.0, &y0_full, s.t_end, iopts)

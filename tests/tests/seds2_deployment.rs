@@ -13,6 +13,18 @@ use tros_runtime::simulate::{run, RunOptions};
 use tros_runtime::{Outcome, RunRecord, Sample};
 use tros_spec::System;
 
+/// The ejection and the first swing (about 48° at 1.1 km, the coast at
+/// 1.5 m/s from 50 m), which no brake can avoid: the payout starts at
+/// `c = ṡ/s` = 0.03 s⁻¹, 26 Ω.
+const S_INITIAL: f64 = 2000.0;
+/// What the spec claims (its design by the libration equation: 14.8° after
+/// `s` = 2 km, 0.1° after the stop), in degrees.
+const PEAK_AFTER: f64 = 15.0;
+const RESIDUAL: f64 = 0.5;
+/// From here on (the first swing back, `s` ≈ 1.8 km) the brake acts on the
+/// loop's law, `F_c > 0`.
+const T_LOOP: f64 = 2400.0;
+
 fn point(system: &System, name: &str) -> usize {
     system.points.iter().position(|p| p.name == name).unwrap()
 }
