@@ -1446,7 +1446,13 @@ programme = [{ rate = 1.0, until = 5.0 }]
 [solver]
 t_end = 5.0
 "#,
-        errors: &[],
+        errors: &[
+            "deployer-mechanism-nominal.toml:21:1: tether.cable.deployer.nominal_force: unused beside nominal_tension: F_n is either a constant (nominal_force) or the programme's nominal tension (nominal_tension), not both",
+            "deployer-mechanism-nominal.toml:22:32: tether.cable.deployer.nominal_tension.end_mass: expected a number > 0, found -5.0",
+            "deployer-mechanism-nominal.toml:22:54: tether.cable.deployer.nominal_tension.orbit_rate: unused beside gravity: expected one field, `gravity` (m/s², uniform along the tether) or `orbit_rate` (rad/s, a circular orbit's gravity gradient), or neither (free space)",
+            "deployer-mechanism-nominal.toml:22:73: tether.cable.deployer.nominal_tension.drag: unknown key; expected one of: end_mass, gravity, orbit_rate",
+            "deployer-mechanism-nominal.toml:23:14: tether.cable.deployer.brake_only: expected true or false, found \"yes\"",
+        ],
     },
     Case {
         file: "deployer-kinematic-gains.toml",
