@@ -85,7 +85,10 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
     let d = &system.deployers[0];
     let m = d.law.mechanism().unwrap();
     let p = &m.programme;
-    let t_stop = *p.breakpoints().last().unwrap();
+    // The table ends with a flat interval: the stop (ṡ_p = 0, continuous)
+    // is at its last point but one.
+    let breaks = p.breakpoints();
+    let t_stop = breaks[breaks.len() - 2];
     let s_f = p.length(t_stop);
     let mut peak_after = (0.0f64, 0.0);
     let mut peak_first = 0.0f64;
