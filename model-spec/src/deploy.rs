@@ -571,7 +571,10 @@ mod tests {
                     until: 3.0,
                     coefficient: 0.4,
                 },
-                table(&[3.0, 4.0, 6.0, 7.0], &[2.0 * 1.2f64.exp(), 9.0, 12.0, 12.5]),
+                table(
+                    &[3.0, 4.0, 6.0, 7.0],
+                    &[2.0 * 1.2f64.exp(), 9.0, 12.0, 12.5],
+                ),
             ],
         );
         for k in 0..700 {
@@ -600,7 +603,10 @@ mod tests {
             let phi = 0.5 * (4.0 * c / (3.0 * w)).asin();
             let closed = m * s * (3.0 * w * w * phi.cos().powi(2) - c * c);
             let got = n.tension(s, c * s, c * c * s);
-            assert!((got - closed).abs() < 1e-12 * closed.abs(), "c = {c}: {got} vs {closed}");
+            assert!(
+                (got - closed).abs() < 1e-12 * closed.abs(),
+                "c = {c}: {got} vs {closed}"
+            );
         }
         // Hanging in uniform gravity: the whole deployed mass's weight less
         // its inertia.

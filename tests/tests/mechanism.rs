@@ -307,7 +307,11 @@ fn a_brake_only_mechanism_holds_the_load_where_it_comes_to_rest() {
     let mut held_at = None;
     for (t, s, u) in track(&rec) {
         let err = (s - closed(t)).abs();
-        assert!(err <= bound, "t = {t}: s = {s} vs {} (bound {bound:e})", closed(t));
+        assert!(
+            err <= bound,
+            "t = {t}: s = {s} vs {} (bound {bound:e})",
+            closed(t)
+        );
         if u == 0.0 && t > 0.0 {
             held_at.get_or_insert((t, s));
         }
@@ -320,7 +324,10 @@ fn a_brake_only_mechanism_holds_the_load_where_it_comes_to_rest() {
         assert_eq!(s, s_h, "t = {t}");
     }
     // The stop is within a sample interval (0.05 s) of ωt = π.
-    assert!(t_h >= t_hold - 1e-6 && t_h <= t_hold + 0.05 + 1e-3, "{t_h} vs {t_hold}");
+    assert!(
+        t_h >= t_hold - 1e-6 && t_h <= t_hold + 0.05 + 1e-3,
+        "{t_h} vs {t_hold}"
+    );
     println!(
         "brake holds: at s = {s_h:.5} m (closed form {:.5}, bound {bound:.1e}) from t <= {t_h} s \
          (ωt = π at {t_hold:.4} s); ledger {:.2e} of peak kinetic",
@@ -366,7 +373,11 @@ fn the_nominal_tension_keeps_the_winch_on_an_accelerating_programme() {
     let system = system_with("", programme, t_end, 2.0);
     let (big, m3, mu, l, ea) = figures(&system);
     let g0 = (big + mu * 5.0) * G;
-    let (constant, _) = worst_error(&format!("nominal_force = {g0:?}\n{gains}"), programme, t_end);
+    let (constant, _) = worst_error(
+        &format!("nominal_force = {g0:?}\n{gains}"),
+        programme,
+        t_end,
+    );
     // The nominal tension's residue: where s̈_p jumps (the table's points,
     // by up to 2 max|s̈_p|) F_n jumps with it while the line's tension
     // cannot, and the mechanism rings on the line's stiffness EA/s

@@ -13,9 +13,9 @@ use tros_runtime::simulate::{run, RunOptions};
 use tros_runtime::{Outcome, RunRecord, Sample};
 use tros_spec::System;
 
-/// The ejection and the first swing (about 48° at 1.1 km, the coast at
-/// 1.5 m/s from 50 m), which no brake can avoid: the payout starts at
-/// `c = ṡ/s` = 0.03 s⁻¹, 26 Ω.
+/// The ejection and the first swing (about 48° at 1.1 km, after the coast
+/// at 1.5 m/s from 50 m): the payout starts at `c = ṡ/s` = 0.03 s⁻¹, 26 Ω,
+/// and braking it at once would leave all of `ln 396` to pay out slowly.
 const S_INITIAL: f64 = 2000.0;
 /// What the spec claims (its design by the libration equation: 14.8° after
 /// `s` = 2 km, 0.1° after the stop), in degrees.
@@ -150,5 +150,9 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
     // The ledger against the deployer's work (the orbital kinetic energy,
     // 9e10 J, would hide it): the integrator's error at positions of 7e6 m
     // (rtol 1e-10: 7e-4 m on coordinates).
-    assert!(rec.audit.max_abs_drift < 1e-6 * work, "{}", rec.audit.max_abs_drift);
+    assert!(
+        rec.audit.max_abs_drift < 1e-6 * work,
+        "{}",
+        rec.audit.max_abs_drift
+    );
 }

@@ -260,7 +260,9 @@ fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> MechanismSpec {
             }
             nominal_tension(ctx, item, t.field("nominal_tension"))
         }
-        None => constant.or(t.get("nominal_force").is_none().then_some(0.0)).map(NominalSpec::Constant),
+        None => constant
+            .or(t.get("nominal_force").is_none().then_some(0.0))
+            .map(NominalSpec::Constant),
     };
     MechanismSpec {
         inertia,
