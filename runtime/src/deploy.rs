@@ -169,6 +169,21 @@ pub struct DeployDriver<'s> {
     mechanism: Option<&'s Mechanism>,
 }
 
+/// What a mechanism's law reads at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct MechanismInput<'e> {
+    /// The programme piece in force, and whether a brake holds the tether.
+    pub piece: Option<usize>,
+    pub held: bool,
+    pub t: f64,
+    /// The exit element's rest length `l₁` and the payout rate `u`.
+    pub l1: f64,
+    pub u: f64,
+    pub exit: &'e crate::model::ExitState,
+    /// The exit dashpot's tension `c (Ḋ − u)`.
+    pub damping_tension: f64,
+}
+
 /// The exit of a brake as a force boundary on the newest node `n` (the far
 /// end while `n = 0`): the massless stretch of tether between it and `E`
 /// carries the brake's tension `N = T₀ + k u²` along `τ`
@@ -305,46 +320,31 @@ impl<'s> DeployDriver<'s> {
     /// c (Ḋ − u)` (the elastic pull on the exit's rest length and the
     /// dashpot's) and `F` the force applied ([`Mechanism::applied`]), and
     /// `F u`, its power. A brake holding the tether (`held`) has `u̇ = 0`.
-    #[allow(clippy::too_many_arguments)]
-    pub fn mechanism_rates(
-        &self,
-        piece: Option<usize>,
-        held: bool,
-        t: f64,
-        l1: f64,
-        u: f64,
-        exit: &crate::model::ExitState,
-        damping_tension: f64,
-    ) -> Option<(f64, f64)> {
+    pub fn mechanism_rates(&self, x: &MechanismInput) -> Option<(f64, f64)> {
         let m = self.mechanism?;
-        if held {
+        if x.held {
             return Some((0.0, 0.0));
         }
-        let s = exit.node as f64 * self.deployer.element_length + l1;
-        let f = m.applied(m.control_force(piece, t, s, u));
-        let pull = -exit.energy_rate + damping_tension;
-        Some(((pull - f) / m.inertia, f * u))
+        let f = m.applied(self.feedback(m, x));
+        let pull = -x.exit.energy_rate + x.damping_tension;
+        Some(((pull - f) / m.inertia, f * x.u))
+    }
+
+    /// The feedback force `F_c` of `m` in `x`.
+    fn feedback(&self, m: &Mechanism, x: &MechanismInput) -> f64 {
+        let s = x.exit.node as f64 * self.deployer.element_length + x.l1;
+        m.control_force(x.piece, x.t, s, x.u)
     }
 
     /// A brake-only mechanism's two event functions: its feedback force
     /// `F_c` (where the clamp `max(F_c, 0)` has its kink), and `u` while it
     /// pays out (falling through 0: it holds) or `N_exit − max(F_c, 0)`
     /// while it holds (rising through 0: it lets go).
-    pub fn brake_events(
-        &self,
-        piece: Option<usize>,
-        held: bool,
-        t: f64,
-        l1: f64,
-        u: f64,
-        exit: &crate::model::ExitState,
-        damping_tension: f64,
-    ) -> Option<[f64; 2]> {
+    pub fn brake_events(&self, x: &MechanismInput) -> Option<[f64; 2]> {
         let m = self.mechanism.filter(|m| m.brake_only)?;
-        let s = exit.node as f64 * self.deployer.element_length + l1;
-        let fc = m.control_force(piece, t, s, u);
-        let pull = -exit.energy_rate + damping_tension;
-        Some([fc, if held { pull - m.applied(fc) } else { u }])
+        let fc = self.feedback(m, x);
+        let pull = -x.exit.energy_rate + x.damping_tension;
+        Some([fc, if x.held { pull - m.applied(fc) } else { x.u }])
     }
 
     /// Event functions of the law beyond births and captures: a brake-only

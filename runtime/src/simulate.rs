@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 use tros_spec::{Initial, Kinks, System};
 
-use crate::deploy::{DeployDriver, DeployLayout, DeployReport, DeployState};
+use crate::deploy::{DeployDriver, DeployLayout, DeployReport, DeployState, MechanismInput};
 use crate::integrate::{Divergence, OdeSystem, Options, StepResult, Stepper, StepperState};
 use crate::model::{ElementState, Model};
 use crate::peaks::{ModelQuantities, PeakTracker, TrackerState};
@@ -501,9 +501,15 @@ impl Dynamics<'_> {
         // are not wanted here.
         d.scratch.resize(self.nv, 0.0);
         let (_, damping) = d.driver.exit_damper(q, v, u, &exit, &mut d.scratch);
-        let l1 = q[self.nq - 2];
-        d.driver
-            .brake_events(d.piece, d.held, t, l1, u, &exit, damping)
+        d.driver.brake_events(&MechanismInput {
+            piece: d.piece,
+            held: d.held,
+            t,
+            l1: q[self.nq - 2],
+            u,
+            exit: &exit,
+            damping_tension: damping,
+        })
     }
 }
 
@@ -535,10 +541,15 @@ impl OdeSystem for Dynamics<'_> {
             let (damper, damping_tension) = d.driver.exit_damper(q, v, u, &exit, dv);
             dq[self.nq - 2] = u;
             let l1 = q[self.nq - 2];
-            match d
-                .driver
-                .mechanism_rates(d.piece, d.held, t, l1, u, &exit, damping_tension)
-            {
+            match d.driver.mechanism_rates(&MechanismInput {
+                piece: d.piece,
+                held: d.held,
+                t,
+                l1,
+                u,
+                exit: &exit,
+                damping_tension,
+            }) {
                 // A mechanism: m₃ u̇ = N_exit − F_c. Its ½ m₃ u² is the
                 // system's, so W_dep is what leaves it: the control force's
                 // work and the dashpot's loss −c (Ḋ − u)² (its power on the
