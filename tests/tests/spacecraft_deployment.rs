@@ -395,3 +395,55 @@ fn a_libration_about_the_steady_angle_decays_as_the_initial_over_the_current_len
     // 2.7°: O(amplitude²) = 2e-3): 1 %.
     assert!(worst < 1e-2, "{worst:e}: {c_of:?}");
 }
+
+#[test]
+fn a_brake_only_mechanism_at_a_spacecraft_conserves_momentum_through_its_births_and_holds() {
+    // The two-body payout with the mechanism law at the mother (a point
+    // mass): its feedback F_c and its m₃ are internal to the mother, the
+    // exit element pulls both ends, the births are the kinematic law's
+    // impulse pairs, so the points' momentum is exact but for the
+    // integrator. A brake-only loop around 1 m/s (the tip's centrifugal
+    // pull drives it; free space: N_p = −(m + μs)s̈_p = 0 on a rate piece)
+    // that stops at 60 s and holds for the rest.
+    let text = spec_text("specs/two-body-momentum.toml")
+        .replace(
+            "law = \"kinematic\"",
+            "law = \"mechanism\"\ninertia = 1.0\nnominal_tension = {}\nposition_gain = 0.05\nrate_gain = 0.5\nbrake_only = true",
+        )
+        .replace(
+            "programme = [{ rate = 1.0, until = 100.0 }]",
+            "programme = [{ rate = 1.0, until = 60.0 }]",
+        );
+    let system = tros_spec::parse(&text, "specs/two-body-momentum.toml").unwrap();
+    let model = tros::interpreted::InterpretedModel::new(&system);
+    let rec = run_it(&system, &model);
+    let report = rec.deployment.as_ref().unwrap();
+    let (p0, h0, scale) = momenta(&model, &rec.samples[0]);
+    let (mut worst_p, mut worst_h) = (0.0f64, 0.0f64);
+    for s in &rec.samples {
+        let (p, h, _) = momenta(&model, s);
+        worst_p = worst_p.max((p[0] - p0[0]).hypot(p[1] - p0[1]) / scale);
+        worst_h = worst_h.max((h - h0).abs() / h0.abs());
+    }
+    let last = rec.samples.last().unwrap().deployment.unwrap();
+    println!(
+        "mechanism at the mother: {} births, s_end = {:.4} m, u_end = {}, |ΔP| {worst_p:.2e}, \
+         |ΔH|/H {worst_h:.2e}; ledger {:.2e} of peak kinetic",
+        report.births,
+        last.deployed_length,
+        last.rate,
+        rec.audit.max_abs_drift / rec.audit.peak_kinetic
+    );
+    // The loop pays out at least the programme's 60 m (its error, K_L e
+    // against the tip's pull on this soft tether, comes on top), then the
+    // brake holds.
+    assert!(report.births >= 55, "{}", report.births);
+    assert_eq!(last.rate, 0.0, "held at the end");
+    assert!(worst_p < 1e-12, "{worst_p:e}");
+    assert!(worst_h < 1e-12, "{worst_h:e}");
+    assert!(
+        rec.audit.max_abs_drift < 1e-9 * rec.audit.peak_kinetic,
+        "ledger drift {:e} J",
+        rec.audit.max_abs_drift
+    );
+}
