@@ -106,7 +106,11 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
         let (phi, theta) = libration(&system, s);
         out_of_plane = out_of_plane.max(theta.abs());
         if s.t > 0.0 {
-            min_tension = min_tension.min(x.exit_tension);
+            // Every element born (the others are zeros in the samples),
+            // the exit element included.
+            for e in s.elements.iter().filter(|e| e.length > 0.0) {
+                min_tension = min_tension.min(e.tension);
+            }
         }
         if x.deployed_length < S_INITIAL {
             peak_first = peak_first.max(phi.abs());
@@ -131,7 +135,7 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
         "SEDS-2-like: in-plane peak {peak_first:.2}° before s = {S_INITIAL} m, {:.2}° after (t = \
          {:.0} s), residual {residual:.2}° after the stop at {t_stop} s; out of plane {out_of_plane:.1e}°; \
          s_end = {:.2} m (programme {s_f} m, e = {e_end:.2} m, loop bound {bound:.2} m from \
-         max |N − N_p| = {mismatch:.3} N); min exit tension {min_tension:.4} N; ledger {:.2e} J \
+         max |N − N_p| = {mismatch:.3} N); least tension {min_tension:.4} N; ledger {:.2e} J \
          ({:.2e} of |W_dep| = {work:.3e} J); {} steps, {} births, {wall:.1} s",
         peak_after.0,
         peak_after.1,
@@ -143,7 +147,8 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
     );
     assert!(peak_after.0 <= PEAK_AFTER, "{peak_after:?}");
     assert!(residual <= RESIDUAL, "{residual}");
-    assert!(min_tension > 0.0, "the tether went slack at the exit");
+    // After the unstretched start every sample is taut everywhere.
+    assert!(min_tension > 0.0, "the tether went slack: {min_tension}");
     assert!(e_end.abs() <= bound, "{e_end} vs {bound}");
     // An in-plane start in a central field stays in its plane.
     assert!(out_of_plane < 1e-6);
