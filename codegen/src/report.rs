@@ -625,7 +625,7 @@ fn body_sections(ir: &ModelIr, system: &System) -> Vec<KindSection> {
         instances: match &ir.deploy {
             None => format!(
                 "Coordinates $q_B$ = (R₀, attitude) at q[{}..], velocities $u$ at v[{}..]; \\
-                 $F_{{a,k}}$ are the element forces on attachment k.",
+             $F_{{a,k}}$ are the element forces on attachment k.",
                 b.coord_offset, b.dof_offset
             ),
             // A deploying body's unknowns follow the deployed nodes.

@@ -500,7 +500,9 @@ impl Dynamics<'_> {
         // The dashpot's tension pulls on the exit too; its accelerations
         // are not wanted here.
         d.scratch.resize(self.nv, 0.0);
-        let (_, damping) = d.driver.exit_damper(self.model, q, v, u, &exit, &mut d.scratch);
+        let (_, damping) = d
+            .driver
+            .exit_damper(self.model, q, v, u, &exit, &mut d.scratch);
         d.driver.brake_events(&MechanismInput {
             piece: d.piece,
             held: d.held,
