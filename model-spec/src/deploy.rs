@@ -72,11 +72,21 @@ impl Deployer {
 }
 
 /// How the tether leaves the deployer.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ExitKind {
     /// A stationary spool: the material is at rest inside and leaves at the
     /// payout rate (a velocity jump at `E`).
     Spool,
+    /// A rotating reel (a mechanism law): the stored tether turns with it
+    /// at the payout rate, so the mechanism's inertia is `I_r/r_r²` plus
+    /// the store's mass, and nothing jumps at `E` (`docs/deployment.md`,
+    /// "The rotating reel").
+    Reel {
+        /// `I_r` (kg m²).
+        inertia: f64,
+        /// `r_r` (m).
+        radius: f64,
+    },
 }
 
 /// What moves the exit.

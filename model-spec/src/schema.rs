@@ -285,7 +285,8 @@ struct Deployer {
     /// inertia·u̇ = N_exit − F_c, F_c = nominal_force + position_gain·(s −
     /// s_p) + rate_gain·(u − ṡ_p) around `programme` (s_p).
     law: DeployerLawWord,
-    /// "spool" (a stationary spool, the default).
+    /// "spool" (a stationary spool, the default) or "reel" (a rotating
+    /// reel, mechanism law: the tether wound on it turns with it).
     exit: Option<ExitWord>,
     /// Nominal element length l (m), > 0, at most rest_length.
     element_length: f64,
@@ -312,8 +313,8 @@ struct Deployer {
     brake_force: Option<f64>,
     /// Brake law: k (kg/m), at least mass_per_length (its default).
     brake_coefficient: Option<f64>,
-    /// Mechanism law (required): m₃ (kg), the mechanism's equivalent mass
-    /// (a reel's I/r²), > 0.
+    /// Mechanism law with a spool (required): m₃ (kg), the mechanism's
+    /// equivalent mass, > 0.
     inertia: Option<f64>,
     /// Mechanism law: F_n (N), the control force at zero error, a
     /// constant; default 0. Not with nominal_tension.
@@ -326,6 +327,13 @@ struct Deployer {
     /// at u = 0 it holds the tether while the exit's pull is at most F_c);
     /// default false.
     brake_only: Option<bool>,
+    /// exit = "reel" (required): I_r (kg m²), the reel's moment of inertia
+    /// about its axle, >= 0.
+    #[schemars(range(min = 0))]
+    reel_inertia: Option<f64>,
+    /// exit = "reel" (required): r_r (m), the radius the tether leaves it
+    /// at, > 0.
+    reel_radius: Option<f64>,
     /// Mechanism law: K_L (N/m) on s − s_p, >= 0, default 0.
     #[schemars(range(min = 0))]
     position_gain: Option<f64>,
@@ -370,6 +378,7 @@ enum DeployerLawWord {
 #[serde(rename_all = "kebab-case")]
 enum ExitWord {
     Spool,
+    Reel,
 }
 
 /// Exactly one of `rate` (with `until`), `exponential` (with `until`) or

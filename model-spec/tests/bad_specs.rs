@@ -1629,6 +1629,57 @@ t_end = 10.0
         ],
     },
     Case {
+        file: "deployer-reel.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "drum"
+position = [0.0, 0.0]
+[[node]]
+name = "tip"
+mass = 5.0
+position = [2.0, 0.0]
+[[tether]]
+name = "cable"
+from = "drum"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+exit = "reel"
+reel_radius = -0.5
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[[tether]]
+name = "other"
+from = "drum"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "mechanism"
+inertia = 2.0
+reel_inertia = 1.0
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 5.0
+"#,
+        errors: &[
+            "deployer-reel.toml:18:1: tether.cable.deployer.reel_inertia: missing; expected a number >= 0",
+            "deployer-reel.toml:20:8: tether.cable.deployer.exit: a rotating reel turns with the tether: expected law = \"mechanism\" with exit = \"reel\" (its inertia reel_inertia/reel_radius² and the tether on it follow the pull)",
+            "deployer-reel.toml:21:15: tether.cable.deployer.reel_radius: expected a number > 0, found -0.5",
+            "deployer-reel.toml:32:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
+            "deployer-reel.toml:35:1: tether.other.deployer.reel_inertia: unused: only exit = \"reel\" has a reel",
+        ],
+    },
+    Case {
         file: "deployer-brake-static.toml",
         text: r#"[model]
 name = "m"

@@ -305,10 +305,23 @@ impl<'s> DeployDriver<'s> {
     }
 
     /// The mechanism's kinetic energy `½ m₃ u²` in the state `y` (0 for
-    /// the other laws): the system's, beside the kernels' energy.
+    /// the other laws): the system's, beside the kernels' energy. A reel's
+    /// `m₃` includes the tether wound on it.
     pub fn kinetic(&self, y: &[f64]) -> f64 {
+        let n = self.nodes(self.split(y.len()).0);
         self.mechanism
-            .map_or(0.0, |m| 0.5 * m.inertia * y[y.len() - 1].powi(2))
+            .map_or(0.0, |_| 0.5 * self.inertia(n) * y[y.len() - 1].powi(2))
+    }
+
+    /// A mechanism's `m₃` with `n` nodes deployed: its own, and for a
+    /// rotating reel `I_r/r_r²` plus the store, which turns with it at
+    /// the payout rate (`docs/deployment.md`, "The rotating reel").
+    pub fn inertia(&self, n: usize) -> f64 {
+        let own = self.mechanism.map_or(0.0, |m| m.inertia);
+        match self.deployer.exit_kind {
+            tros_spec::ExitKind::Reel { .. } => own + self.deployer.store_mass(n),
+            tros_spec::ExitKind::Spool => own,
+        }
     }
 
     /// `(q, v, tail)` of the state `y`.
@@ -330,7 +343,7 @@ impl<'s> DeployDriver<'s> {
         }
         let f = m.applied(self.feedback(m, x));
         let pull = -x.exit.energy_rate + x.damping_tension;
-        Some(((pull - f) / m.inertia, f * x.u))
+        Some(((pull - f) / self.inertia(x.exit.node), f * x.u))
     }
 
     /// The feedback force `F_c` of `m` in `x`.
@@ -634,9 +647,11 @@ impl<'s> DeployDriver<'s> {
         }
         out.extend((0..dim).map(|i| ve[i] + to_node * u * tau[i]));
         let (q2, v2) = out.split_at(nq + dim);
-        let after = model.energy(q2, v2).total();
-        // A mechanism's u goes on: the event moves no rest length.
+        let mut after = model.energy(q2, v2).total();
+        // A mechanism's u goes on: the event moves no rest length. A reel's
+        // inertia loses the node's mass (its ½ m u² is the node's now).
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.births += 1;
         // The deployer pushes the node out: it receives −J at E.
@@ -701,8 +716,9 @@ impl<'s> DeployDriver<'s> {
             _ => (vec3(vn, m), moment(m, r, vn)),
         };
         let (q2, v2) = out.split_at(nq - dim);
-        let after = model.energy(q2, v2).total();
+        let mut after = model.energy(q2, v2).total();
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.captures += 1;
         st.events.push(DeployEvent {

@@ -25,6 +25,8 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "rate_gain",
     "nominal_tension",
     "brake_only",
+    "reel_inertia",
+    "reel_radius",
 ];
 const MECHANISM_KEYS: &[&str] = &[
     "inertia",
@@ -57,6 +59,8 @@ pub(super) struct DeployerSpec {
     pub brake: Option<(Option<f64>, Option<f64>)>,
     /// `law = "mechanism"`.
     pub mechanism: Option<MechanismSpec>,
+    /// `exit = "reel"`: `I_r` (kg m²) and `r_r` (m).
+    pub reel: Option<(Option<f64>, Option<f64>)>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
@@ -105,7 +109,11 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             }
         }
     }
-    let mechanism = mechanism.then(|| mechanism_law(ctx, &t));
+    let is_reel = matches!(
+        ctx.choice(&t, "exit", &["spool", "reel"]),
+        Some(Some("reel"))
+    );
+    let mechanism = mechanism.then(|| mechanism_law(ctx, &t, is_reel));
     if mechanism.is_none() {
         for key in MECHANISM_KEYS {
             if let Some(span) = t.key_span(key) {
@@ -117,14 +125,33 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             }
         }
     }
-    if let Some(Some("reel")) = ctx.choice(&t, "exit", &["spool", "reel"]) {
-        let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
-        ctx.error(
-            span,
-            &t.field("exit"),
-            "a rotating reel is planned (docs/deployment.md) but not built yet: expected \"spool\"",
-        );
-    }
+    // A rotating reel: its inertia and radius, for a mechanism law (the
+    // reel's spin follows from the tether's pull).
+    let reel = if is_reel {
+        if mechanism.is_none() {
+            let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
+            ctx.error(
+                span,
+                &t.field("exit"),
+                "a rotating reel turns with the tether: expected law = \"mechanism\" with exit = \"reel\" (its inertia reel_inertia/reel_radius² and the tether on it follow the pull)",
+            );
+        }
+        Some((
+            ctx.number(&t, "reel_inertia", true, Bound::NonNegative),
+            ctx.number(&t, "reel_radius", true, Bound::Positive),
+        ))
+    } else {
+        for key in ["reel_inertia", "reel_radius"] {
+            if let Some(span) = t.key_span(key) {
+                ctx.error(
+                    span,
+                    &t.field(key),
+                    "unused: only exit = \"reel\" has a reel",
+                );
+            }
+        }
+        None
+    };
     let element_length = ctx.number(&t, "element_length", true, Bound::Positive);
     let initial_length = ctx.number(&t, "initial_length", true, Bound::NonNegative);
     let initial_span = t
@@ -196,6 +223,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         programme,
         brake,
         mechanism,
+        reel,
         head,
         at_span,
         initial_span,
@@ -246,8 +274,20 @@ pub(super) enum NominalSpec {
 /// tension), the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
 /// (`K_V ≥ 0`, N·s/m), both default 0, and `brake_only` (default false)
 /// of a mechanism law.
-fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> MechanismSpec {
-    let inertia = ctx.number(t, "inertia", true, Bound::Positive);
+fn mechanism_law(ctx: &mut Ctx, t: &Tbl, reel: bool) -> MechanismSpec {
+    // A reel's inertia is its own, I_r/r_r² (set in `expand`).
+    let inertia = if reel {
+        if let Some(span) = t.key_span("inertia") {
+            ctx.error(
+                span,
+                &t.field("inertia"),
+                "unused with exit = \"reel\": the mechanism's inertia is reel_inertia/reel_radius² and the tether wound on it",
+            );
+        }
+        Some(0.0)
+    } else {
+        ctx.number(t, "inertia", true, Bound::Positive)
+    };
     let constant = ctx.number(t, "nominal_force", false, Bound::Any);
     let nominal = match t.get("nominal_tension") {
         Some(item) => {
@@ -837,7 +877,10 @@ pub(super) fn expand(
                     };
                     DeployerLaw::Mechanism(crate::deploy::Mechanism {
                         programme,
-                        inertia: m.inertia?,
+                        inertia: match d.reel {
+                            Some((ir, r)) => ir? / (r? * r?),
+                            None => m.inertia?,
+                        },
                         nominal,
                         position_gain: m.position_gain?,
                         rate_gain: m.rate_gain?,
@@ -860,7 +903,13 @@ pub(super) fn expand(
         exit_damping: d.exit_damping.unwrap_or((ea * mu).sqrt()),
         initial_length: s0,
         total_length: total,
-        exit_kind: ExitKind::Spool,
+        exit_kind: match d.reel {
+            Some((inertia, radius)) => ExitKind::Reel {
+                inertia: inertia?,
+                radius: radius?,
+            },
+            None => ExitKind::Spool,
+        },
         law: deployer_law,
         capacity,
         initial_nodes: n0,
