@@ -1621,7 +1621,7 @@ state = "relative-equilibrium"
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake or a mechanism at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" at a body",
+            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
             "deployer-body.toml:37:1: tether.cable.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
             "deployer-body.toml:49:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
             "deployer-body.toml:49:1: tether.other.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",

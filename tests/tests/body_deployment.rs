@@ -306,3 +306,37 @@ fn a_body_deploys_and_retrieves_back_to_its_initial_length() {
         rec.audit.relative_to_peak_kinetic
     );
 }
+
+#[test]
+fn a_mechanism_at_a_body_keeps_momentum_and_closes_its_ledger() {
+    // The mechanism's payout u is a state; its exit element pulls on the
+    // body at E and its births are the same impulse pairs: momentum is
+    // exact, and the ledger (½ m₃ u² and the brake's work included)
+    // closes. A brake-only feedback around 1 m/s.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/body-deployment.toml"),
+    )
+    .unwrap()
+    .replace(
+        "law = \"kinematic\"",
+        "law = \"mechanism\"\ninertia = 0.5\nnominal_force = 0.01\nposition_gain = 0.02\nrate_gain = 0.05\nbrake_only = true",
+    )
+    .replace("t_end = 100.0", "t_end = 30.0")
+    .replace("until = 100.0", "until = 30.0");
+    let system = tros_spec::parse(&text, "body-mechanism.toml").unwrap_or_else(|e| panic!("{e}"));
+    let model = common::interpreted(&system);
+    let rec = run_it(&system, model.as_ref());
+    let d = rec.deployment.as_ref().unwrap();
+    let (dp, dh) = momentum_drift(&rec);
+    eprintln!(
+        "{} births, |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
+        d.births, rec.audit.relative_to_peak_kinetic
+    );
+    assert!(d.births >= 25, "{} births", d.births);
+    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
+    assert!(
+        rec.audit.relative_to_peak_kinetic <= 1e-10,
+        "ledger {:e}",
+        rec.audit.relative_to_peak_kinetic
+    );
+}

@@ -685,11 +685,19 @@ pub(super) fn deployer_checks(
                 "in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
             );
         }
-        if at_body && (d.brake.is_some() || d.mechanism.is_some()) {
+        if at_body && d.brake.is_some() {
             ctx.error(
                 d.at_span.clone(),
                 &field("at"),
-                "a brake or a mechanism at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" at a body",
+                "a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
+            );
+        }
+        // A reel's spin would torque the body: not modelled yet.
+        if at_body && d.reel.is_some() {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "a rotating reel at a body is planned (docs/deployment.md: its spin's torque on the body) but not built yet: expected exit = \"spool\" at a body",
             );
         }
         // At an anchor, or at a free node: a spacecraft as a point mass
