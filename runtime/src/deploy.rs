@@ -64,6 +64,12 @@ pub struct DeploySample {
     pub exit_tension: f64,
     /// `l₁` (m).
     pub exit_rest_length: f64,
+    /// The force the deployer's mechanism applies to the tether at the
+    /// exit (N): a mechanism's `F_c` as applied (while a brake holds, the
+    /// pull it holds), a brake's own `T₀ + (k − μ) u²`, for a kinematic
+    /// law the pull that holds the programme, `N_exit` and the dashpot's.
+    #[serde(default)]
+    pub mechanism_force: f64,
     /// `W_dep = ∫ ∂U₁/∂l₁ l̇₁ dt` (J): energy the deployer put in.
     pub work: f64,
     /// Σ of the energy changes at births and captures (J).
@@ -548,24 +554,48 @@ impl<'s> DeployDriver<'s> {
         let nq = q.len();
         let n = self.nodes(nq);
         if let Some(b) = self.boundary(q, v) {
+            let mu = self.deployer.node_mass / self.deployer.element_length;
             return DeploySample {
                 nodes: n,
                 deployed_length: n as f64 * self.deployer.element_length + b.rest_length,
                 rate: b.rate,
                 exit_tension: b.tension,
                 exit_rest_length: b.rest_length,
+                mechanism_force: b.tension - mu * b.rate * b.rate,
                 work: q[nq - 1],
                 event_energy: st.event_energy,
             };
         }
         let exit = model.exit_state(q).unwrap_or_default();
         let l1 = q[nq - 2];
+        let u = self.payout(st.piece, t, y);
+        // The dashpot's tension (its accelerations are not wanted here).
+        let mut scratch = vec![0.0; v.len()];
+        let (_, damping) = self.exit_damper(model, q, v, u, &exit, &mut scratch);
+        let pull = -exit.energy_rate + damping;
+        let mechanism_force = match self.mechanism {
+            Some(_) if st.held => pull,
+            Some(m) => {
+                let x = MechanismInput {
+                    piece: st.piece,
+                    held: false,
+                    t,
+                    l1,
+                    u,
+                    exit: &exit,
+                    damping_tension: damping,
+                };
+                m.applied(self.feedback(m, &x))
+            }
+            None => pull,
+        };
         DeploySample {
             nodes: n,
             deployed_length: n as f64 * self.deployer.element_length + l1,
-            rate: self.payout(st.piece, t, y),
+            rate: u,
             exit_tension: exit.tension,
             exit_rest_length: l1,
+            mechanism_force,
             work: q[nq - 1],
             event_energy: st.event_energy,
         }

@@ -333,6 +333,19 @@ fn a_mechanism_at_a_body_keeps_momentum_and_closes_its_ledger() {
         d.births, rec.audit.relative_to_peak_kinetic
     );
     assert!(d.births >= 25, "{} births", d.births);
+    // deployment.csv's mechanism force is the law's, max(F_n + K_L (s −
+    // s_p) + K_V (u − ṡ_p), 0) around s_p = 10 + t (it never holds here).
+    for x in &rec.samples {
+        let ds = x.deployment.unwrap();
+        let fc = 0.01 + 0.02 * (ds.deployed_length - (10.0 + x.t)) + 0.05 * (ds.rate - 1.0);
+        assert!(ds.rate > 0.0, "held at t = {}", x.t);
+        assert!(
+            (ds.mechanism_force - fc.max(0.0)).abs() <= 1e-12,
+            "mechanism force {} against {fc} at t = {}",
+            ds.mechanism_force,
+            x.t
+        );
+    }
     assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
     assert!(
         rec.audit.relative_to_peak_kinetic <= 1e-10,

@@ -115,8 +115,8 @@ fn estimate_with(system: &System, samples: u64, nodes: &NodeSelection) -> SizeEs
     let body = !system.bodies.is_empty();
     let mut per = node_bytes + element_bytes + 13 * NUMBER;
     if !system.deployers.is_empty() {
-        // deployment.csv: t, seven figures, the node count
-        per += 9 * NUMBER;
+        // deployment.csv: t, eight figures, the node count
+        per += 10 * NUMBER;
     }
     if body {
         // energy momentum columns, body.csv, orbital.csv, libration.csv

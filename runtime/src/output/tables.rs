@@ -125,6 +125,7 @@ impl Kind {
                 "deployed_length",
                 "payout_rate",
                 "exit_tension",
+                "mechanism_force",
                 "exit_rest_length",
                 "nodes",
                 "deployer_work",
@@ -361,6 +362,7 @@ impl Table {
                     x.deployed_length,
                     x.rate,
                     x.exit_tension,
+                    x.mechanism_force,
                     x.exit_rest_length,
                 ] {
                     num(buf, v);
