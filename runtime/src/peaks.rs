@@ -96,9 +96,29 @@
 //!    with brackets two (three) solves, `f` and evaluations plus `O(1)` per
 //!    bracket. (Before, every bracket had its own search on the dense output
 //!    and its own solve, `O(n)` each: `O(n²)` a step when `O(n)` elements
-//!    peak in it.) A sign change of an interval quantity without an event
-//!    is located as the root of the same interpolant of its values, with
-//!    the same nodes.
+//!    peak in it.)
+//! 5. A sign change of an interval quantity without an event (a slack
+//!    switch stepped across) is located as the root of the same
+//!    interpolant when the step has a bracket to refine (its nodes are
+//!    taken anyway); in a step without one, as the root of the cubic
+//!    Hermite of the step's end values and rates, which costs no
+//!    evaluation. Its error is `h⁴ max|s⁗|/384` over `|ṡ|`, and a step
+//!    across a kink has `s̈` jump inside, so it is cruder than the nodes'
+//!    (measured on the YES2-like run: about 10⁻³ of the step typically,
+//!    slack totals within 2.5·10⁻³ of the nodes' location, the same
+//!    counts), but a run that steps across its kinks resolves them no
+//!    better: with them located as events, that run's slack totals differ
+//!    from its step-across ones by 8 % (median over the elements). Taking
+//!    the nodes for every switch cost three solves on 26 % of that run's
+//!    steps: 3.2 M evaluations beside the integration's 5.9 M. The nodes'
+//!    values were candidates too; without them a step's peaks change only
+//!    where a node would have beaten the running extremum with no bracket
+//!    able to (by less than its margin, 3, or in a step that does not
+//!    resolve the quantity, "Limits"). A step with a bracket takes its
+//!    nodes first, so its brackets and switches are located as before
+//!    (the nodes only raise a running maximum, so no index that could not
+//!    beat its own before them can after). Measured: the YES2-like run's
+//!    peaks, every element's, are the same bits.
 //!
 //! # Choice of `ε`
 //! `ε = 10⁻⁴ h_ref`, with `h_ref` the last step that was not shortened onto
@@ -129,6 +149,13 @@
 //! nodes not deployed) is NaN, never a candidate, so each element's
 //! running extremum is over its lifetime and kept across the events; an
 //! element absorbed while slack closes its slack interval at the event.
+//! Those slots are not looked at: [`Quantities::active`] gives the runs of
+//! indices that exist (recomputed when the state's length changes), the
+//! evaluation fills only them (the rest is one NaN fill) and the tracker's
+//! candidates, brackets and switches visit only them, so a step costs
+//! `O(n)` for the nodes deployed, not for the capacity. A mechanism's
+//! state `[q, v, u]` has `u` after the velocities; `l̇₁ = u` is `f[nq − 2]`
+//! as for the other laws.
 //! The runtime shows the tracker the step that ends on an event before the
 //! deployer replaces the state, then the new state ([`PeakTracker::on_set_state`]:
 //! its values are candidates, the rates start afresh), and likewise at the
@@ -202,6 +229,15 @@ pub trait Quantities {
     }
     /// Writes `s(y)` (length [`Quantities::len`]) into `out`.
     fn eval(&mut self, y: &[f64], out: &mut [f64]);
+    /// The indices that exist in a state of `y_len` entries, as runs `a..b`
+    /// into `runs`; all by default. The others are NaN in every evaluation
+    /// of such a state (a deploying tether's elements not born), and the
+    /// tracker does not look at them.
+    fn active(&mut self, y_len: usize, runs: &mut Vec<(usize, usize)>) {
+        let _ = y_len;
+        runs.clear();
+        runs.push((0, self.len()));
+    }
     /// The values at a nearby point of the solution (the start of the step
     /// about to be examined), or `None` at the start of a run: quantities
     /// that are continuous only up to a branch (unwrapped angles) take the
@@ -337,6 +373,16 @@ struct Scratch {
     /// coefficients.
     z: Vec<f64>,
     c: Vec<f64>,
+    /// The state length the active sets below are for.
+    active_len: Option<usize>,
+    /// [`Quantities::active`]; its intersection with the minima's runs; the
+    /// interval slots whose quantity is active.
+    active: Vec<(usize, usize)>,
+    active_min: Vec<(usize, usize)>,
+    active_intervals: Vec<usize>,
+    /// The step's brackets that could beat their running extrema before
+    /// any interior node was seen: `(index, max)`.
+    brackets: Vec<(usize, bool)>,
 }
 
 /// One index's values, slopes and nodes over a step (the first `len`).
@@ -819,11 +865,13 @@ impl PeakTracker {
 
     fn restart<Q: Quantities + ?Sized>(&mut self, t: f64, y: &[f64], quantities: &mut Q) {
         self.w.ensure(y.len(), self.m);
+        self.update_active(y.len(), quantities);
         let mut s = std::mem::take(&mut self.s);
         s.resize(self.m, 0.0);
         quantities.eval(y, &mut s);
         self.stats.evaluations += 1;
         self.candidates(t, &s);
+        // Every slot, active or not: one no longer there closes here.
         for (k, &i) in self.interval_index.iter().enumerate() {
             let iv = &mut self.intervals[k];
             let below = s[i] < 0.0;
@@ -845,15 +893,44 @@ impl PeakTracker {
         self.started = true;
     }
 
-    /// Offers `s` at `t` to every running extremum.
-    fn candidates(&mut self, t: f64, s: &[f64]) {
-        // NaN never compares greater or less: it is never a candidate.
-        for ((e, et), &v) in self.hi.iter_mut().zip(&mut self.hi_t).zip(s) {
-            if v > *e {
-                (*e, *et) = (v, t);
+    /// The active sets for states of `y_len` entries
+    /// ([`Quantities::active`]), when they are not those already.
+    fn update_active<Q: Quantities + ?Sized>(&mut self, y_len: usize, quantities: &mut Q) {
+        let w = &mut self.w;
+        if w.active_len == Some(y_len) {
+            return;
+        }
+        quantities.active(y_len, &mut w.active);
+        w.active_min.clear();
+        for &(a, b) in &w.active {
+            for &(c, d) in &self.min_runs {
+                let (lo, hi) = (a.max(c), b.min(d));
+                if lo < hi {
+                    w.active_min.push((lo, hi));
+                }
             }
         }
-        for &(a, b) in &self.min_runs {
+        w.active_min.sort_unstable();
+        let active = &w.active;
+        let is_active = |i: usize| active.iter().any(|&(a, b)| (a..b).contains(&i));
+        w.active_intervals.clear();
+        w.active_intervals
+            .extend((0..self.interval_index.len()).filter(|&k| is_active(self.interval_index[k])));
+        w.active_len = Some(y_len);
+    }
+
+    /// Offers `s` at `t` to every running extremum of the active indices.
+    fn candidates(&mut self, t: f64, s: &[f64]) {
+        // NaN never compares greater or less: it is never a candidate.
+        for &(a, b) in &self.w.active {
+            let hi = self.hi[a..b].iter_mut().zip(&mut self.hi_t[a..b]);
+            for ((e, et), &v) in hi.zip(&s[a..b]) {
+                if v > *e {
+                    (*e, *et) = (v, t);
+                }
+            }
+        }
+        for &(a, b) in &self.w.active_min {
             let lo = self.lo[a..b].iter_mut().zip(&mut self.lo_t[a..b]);
             for ((e, et), &v) in lo.zip(&s[a..b]) {
                 if v < *e {
@@ -887,6 +964,7 @@ impl PeakTracker {
         let span = t1 - t0;
         let n = stepper.y().len();
         self.w.ensure(n, self.m);
+        self.update_active(n, quantities);
         self.w.nodes = NodeState::NotYet;
         self.stats.steps += 1;
         if span <= 0.0 || span.is_nan() {
@@ -985,9 +1063,10 @@ impl PeakTracker {
         let s1 = std::mem::take(&mut self.w.s1);
         self.candidates(t1, &s1);
         self.w.s1 = s1;
+        let gain = GAIN_REL * stepper.options().rtol;
+        self.find_brackets(span, gain);
         self.switches(stepper, info, quantities, eps);
-        let rtol = stepper.options().rtol;
-        self.refine(stepper, t0, t1, rtol, eps, quantities);
+        self.refine(stepper, t0, span, gain, eps, quantities);
 
         // Carry the end into the next step.
         std::mem::swap(&mut self.s, &mut self.w.s1);
@@ -1008,9 +1087,7 @@ impl PeakTracker {
         &mut self,
         stepper: &mut Stepper<S>,
         quantities: &mut Q,
-        t0: f64,
-        h: f64,
-        eps: f64,
+        (t0, h, eps): (f64, f64, f64),
     ) -> bool {
         match self.w.nodes {
             NodeState::Taken => return true,
@@ -1052,11 +1129,11 @@ impl PeakTracker {
     }
 
     /// Index `i`'s values and rates at the step's nodes `0, nodes…, 1`
-    /// (fractions of the step `h`), rates as slopes in that variable, in
-    /// the first `k` entries.
-    fn node_data(&self, i: usize, h: f64) -> NodeData {
+    /// (fractions of the step `h`; at its ends alone unless `interior`),
+    /// rates as slopes in that variable, in the first `k` entries.
+    fn node_data(&self, i: usize, h: f64, interior: bool) -> NodeData {
         let m = self.m;
-        let inner = self.w.node_times;
+        let inner = if interior { self.w.node_times } else { &[] };
         let k = inner.len() + 1;
         let mut nd = NodeData {
             x: [0.0; MAX_NODES + 2],
@@ -1075,7 +1152,9 @@ impl PeakTracker {
     }
 
     /// Sign changes of the interval quantities over the step `t → t1`
-    /// (values `self.s` → `w.s1`).
+    /// (values `self.s` → `w.s1`), located on the nodes when the step has
+    /// them or a bracket of it will need them, else on the step's ends
+    /// (module docs, 5).
     fn switches<S: OdeSystem, Q: Quantities + ?Sized>(
         &mut self,
         stepper: &mut Stepper<S>,
@@ -1087,7 +1166,8 @@ impl PeakTracker {
             .event
             .and_then(|k| self.event_index.get(k).copied().flatten());
         let (t0, h) = (info.t_start, info.t - info.t_start);
-        for k in 0..self.interval_index.len() {
+        for j in 0..self.w.active_intervals.len() {
+            let k = self.w.active_intervals[j];
             let i = self.interval_index[k];
             let s1 = self.w.s1[i];
             let was = self.intervals[k].open;
@@ -1108,8 +1188,15 @@ impl PeakTracker {
                 info.t
             } else {
                 self.stats.switches_located += 1;
-                if self.ensure_nodes(stepper, quantities, t0, h, eps) {
-                    t0 + h * self.zero_on_nodes(i, h, now)
+                let interior = match self.w.nodes {
+                    NodeState::NotYet => !self.w.brackets.is_empty(),
+                    NodeState::Taken => true,
+                    NodeState::Unavailable => false,
+                };
+                if !interior {
+                    t0 + h * self.zero_on_nodes(i, h, now, false)
+                } else if self.ensure_nodes(stepper, quantities, (t0, h, eps)) {
+                    t0 + h * self.zero_on_nodes(i, h, now, true)
                 } else {
                     info.t
                 }
@@ -1125,10 +1212,11 @@ impl PeakTracker {
 
     /// Where (as a fraction of the step) index `i` turns negative
     /// (`negative`) or non-negative on the Hermite interpolant of its node
-    /// values and rates: the first node interval with that sign change, the
-    /// step's end if none has it.
-    fn zero_on_nodes(&mut self, i: usize, h: f64, negative: bool) -> f64 {
-        let nd = self.node_data(i, h);
+    /// values and rates (with the `interior` nodes, or the ends alone): the
+    /// first node interval with that sign change, the step's end if none has
+    /// it.
+    fn zero_on_nodes(&mut self, i: usize, h: f64, negative: bool, interior: bool) -> f64 {
+        let nd = self.node_data(i, h, interior);
         let (x, v, d) = (&nd.x[..nd.len], &nd.v[..nd.len], &nd.d[..nd.len]);
         let Some(k) =
             (0..x.len() - 1).find(|&k| (v[k] < 0.0) != negative && (v[k + 1] < 0.0) == negative)
@@ -1153,48 +1241,67 @@ impl PeakTracker {
         )
     }
 
-    /// Extrema inside the step `t0 → t1` (module docs, 3 and 4).
+    /// Whether index `i` has an extremum inside the step (of length `h`)
+    /// that could beat its running one (module docs, 3): `Some(max)`.
+    fn bracket(&self, i: usize, h: f64, gain: f64) -> Option<bool> {
+        let (d0, d1) = (self.d[i], self.w.dl[i]);
+        if d0 * d1 >= 0.0 {
+            return None;
+        }
+        let max = if d0 > 0.0 && d1 < 0.0 {
+            true
+        } else if self.track_min[i] && d0 < 0.0 && d1 > 0.0 {
+            false
+        } else {
+            return None;
+        };
+        let (s0, s1) = (self.s[i], self.w.s1[i]);
+        let current = if max { self.hi[i] } else { self.lo[i] };
+        let margin = self.resolution[i] + gain * current.abs();
+        could_beat(current, margin, max, s0, d0, s1, d1, h).then_some(max)
+    }
+
+    /// The step's brackets that could beat their running extrema now, into
+    /// `w.brackets`. The interior nodes' values, once taken, only raise a
+    /// running maximum (lower a minimum), so no other index can qualify
+    /// later in the step.
+    fn find_brackets(&mut self, h: f64, gain: f64) {
+        let mut brackets = std::mem::take(&mut self.w.brackets);
+        brackets.clear();
+        for &(a, b) in &self.w.active {
+            for i in a..b {
+                // Most steps hold no sign change of any rate: the cheap test
+                // first.
+                if self.d[i] * self.w.dl[i] < 0.0 {
+                    if let Some(max) = self.bracket(i, h, gain) {
+                        brackets.push((i, max));
+                    }
+                }
+            }
+        }
+        self.w.brackets = brackets;
+    }
+
+    /// Extrema inside the step `t0 → t0 + h` (module docs, 3 and 4).
     fn refine<S: OdeSystem, Q: Quantities + ?Sized>(
         &mut self,
         stepper: &mut Stepper<S>,
         t0: f64,
-        t1: f64,
-        rtol: f64,
+        h: f64,
+        gain: f64,
         eps: f64,
         quantities: &mut Q,
     ) {
-        let h = t1 - t0;
-        let gain = GAIN_REL * rtol;
-        // Most steps hold no sign change of any rate: one cheap pass.
-        let mut any = false;
-        for (a, b) in self.d.iter().zip(&self.w.dl) {
-            any |= a * b < 0.0;
-        }
-        if !any {
-            return;
-        }
-        // The brackets worth refining; the nodes are taken once for all.
+        // The brackets worth refining, asked again: the nodes (taken once
+        // for all) may have raised the running extremum.
         let mut taken = false;
-        for i in 0..self.m {
-            let (d0, d1) = (self.d[i], self.w.dl[i]);
-            if d0 * d1 >= 0.0 {
-                continue;
-            }
-            let max = if d0 > 0.0 && d1 < 0.0 {
-                true
-            } else if self.track_min[i] && d0 < 0.0 && d1 > 0.0 {
-                false
-            } else {
+        for k in 0..self.w.brackets.len() {
+            let i = self.w.brackets[k].0;
+            let Some(max) = self.bracket(i, h, gain) else {
                 continue;
             };
-            let (s0, s1) = (self.s[i], self.w.s1[i]);
-            let current = if max { self.hi[i] } else { self.lo[i] };
-            let margin = self.resolution[i] + gain * current.abs();
-            if !could_beat(current, margin, max, s0, d0, s1, d1, h) {
-                continue;
-            }
             if !taken {
-                if !self.ensure_nodes(stepper, quantities, t0, h, eps) {
+                if !self.ensure_nodes(stepper, quantities, (t0, h, eps)) {
                     return;
                 }
                 taken = true;
@@ -1210,7 +1317,7 @@ impl PeakTracker {
     /// searched on the Hermite interpolant of the node values and rates
     /// (module docs, 4). No evaluation of the quantities.
     fn refine_index(&mut self, i: usize, max: bool, t0: f64, h: f64, gain: f64) {
-        let nd = self.node_data(i, h);
+        let nd = self.node_data(i, h, true);
         let (x, v, d) = (&nd.x[..nd.len], &nd.v[..nd.len], &nd.d[..nd.len]);
         if !v.iter().chain(d).all(|u| u.is_finite()) {
             return;
@@ -1353,10 +1460,9 @@ pub struct ModelQuantities<'a> {
     ea: Vec<f64>,
     point_names: Vec<String>,
     /// `(element, index)` of the tracked strains, `(point, index)` of the
-    /// tracked speeds and these as runs `(first point, first index, count)`.
+    /// tracked speeds.
     strains: Vec<(usize, usize)>,
     speeds: Vec<(usize, usize)>,
-    speed_runs: Vec<(usize, usize, usize)>,
     /// Per libration tether: name, from, to, the sign of `d_r` in
     /// `atan2(d_t, ∓d_r)` (−1 toward the Earth).
     tethers: Vec<(String, usize, usize, f64)>,
@@ -1388,6 +1494,41 @@ pub struct ModelQuantities<'a> {
     /// A deploying tether: which elements and points exist, and the exit
     /// and newest elements' laws (module docs, "Deploying runs").
     deploy: Option<DeployQuantities>,
+    /// What exists with the deployed nodes `live_n` (all of it without a
+    /// deployer): element runs `a..b`, strains, speeds and these as runs
+    /// `(first point, first index, count)`, the quantity index runs
+    /// ([`Quantities::active`]). Each evaluation works on these alone.
+    live_n: usize,
+    live_elements: Vec<(usize, usize)>,
+    live_strains: Vec<(usize, usize)>,
+    live_speeds: Vec<(usize, usize)>,
+    live_speed_runs: Vec<(usize, usize, usize)>,
+    active: Vec<(usize, usize)>,
+}
+
+/// The runs `a..b` of consecutive indices in the increasing `indices`.
+fn runs_of(indices: impl IntoIterator<Item = usize>) -> Vec<(usize, usize)> {
+    let mut runs: Vec<(usize, usize)> = Vec::new();
+    for i in indices {
+        match runs.last_mut() {
+            Some(r) if r.1 == i => r.1 = i + 1,
+            _ => runs.push((i, i + 1)),
+        }
+    }
+    runs
+}
+
+/// Runs `(first point, first index, count)` of the `(point, index)` pairs
+/// whose points and indices both follow each other.
+fn speed_runs_of(speeds: &[(usize, usize)]) -> Vec<(usize, usize, usize)> {
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    for &(p, i) in speeds {
+        match runs.last_mut() {
+            Some(r) if r.0 + r.2 == p && r.1 + r.2 == i => r.2 += 1,
+            _ => runs.push((p, i, 1)),
+        }
+    }
+    runs
 }
 
 /// [`Quantities::resolution`] of the libration angles (degrees).
@@ -1448,13 +1589,6 @@ impl<'a> ModelQuantities<'a> {
                 next += 1;
             }
         }
-        let mut speed_runs: Vec<(usize, usize, usize)> = Vec::new();
-        for &(p, i) in &speeds {
-            match speed_runs.last_mut() {
-                Some(r) if r.0 + r.2 == p && r.1 + r.2 == i => r.2 += 1,
-                _ => speed_runs.push((p, i, 1)),
-            }
-        }
         let mut positions = vec![0.0; np * dims];
         let mut tethers = Vec::new();
         if dims == 3 && y0.len() >= nq + model.n_dof() {
@@ -1496,7 +1630,7 @@ impl<'a> ModelQuantities<'a> {
             libration: next,
             n_tethers: tethers.len(),
         };
-        ModelQuantities {
+        let mut q = ModelQuantities {
             model,
             nq,
             nv: model.n_dof(),
@@ -1508,7 +1642,6 @@ impl<'a> ModelQuantities<'a> {
             point_names,
             strains,
             speeds,
-            speed_runs,
             reference: vec![0.0; tethers.len()],
             has_reference: false,
             tethers,
@@ -1539,7 +1672,15 @@ impl<'a> ModelQuantities<'a> {
             speeds2: Vec::new(),
             libration2: Vec::new(),
             deploy: DeployQuantities::of(system, model.n_coords(), dims),
-        }
+            live_n: usize::MAX,
+            live_elements: Vec::new(),
+            live_strains: Vec::new(),
+            live_speeds: Vec::new(),
+            live_speed_runs: Vec::new(),
+            active: Vec::new(),
+        };
+        q.update_live();
+        q
     }
 
     /// Where each quantity is.
@@ -1853,7 +1994,12 @@ impl ModelQuantities<'_> {
         let v2 = &v2[..self.nv];
         if self.moving_frame {
             self.model.velocities(q2, v2, &mut self.accelerations);
-            squared_speeds(&self.speed_runs, self.dims, &self.accelerations, speeds);
+            squared_speeds(
+                &self.live_speed_runs,
+                self.dims,
+                &self.accelerations,
+                speeds,
+            );
         }
         if !self.tethers.is_empty() {
             let mut positions2 = std::mem::take(&mut self.positions2);
@@ -1876,19 +2022,25 @@ impl Quantities for ModelQuantities<'_> {
     fn len(&self) -> usize {
         self.layout.len()
     }
+    fn active(&mut self, y_len: usize, runs: &mut Vec<(usize, usize)>) {
+        self.follow_length(y_len);
+        runs.clone_from(&self.active);
+    }
     fn eval(&mut self, y: &[f64], out: &mut [f64]) {
         self.follow_length(y.len());
         let (q, v) = y.split_at(self.nq);
         let v = &v[..self.nv];
         self.model.element_states(q, &mut self.elements);
-        for (o, s) in out.iter_mut().zip(&self.elements) {
-            *o = s.tension;
+        for &(a, b) in &self.live_elements {
+            for (o, s) in out[a..b].iter_mut().zip(&self.elements[a..b]) {
+                *o = s.tension;
+            }
         }
-        for &(e, i) in &self.strains {
+        for &(e, i) in &self.live_strains {
             out[i] = self.elements[e].strain;
         }
         self.model.velocities(q, v, &mut self.velocities);
-        squared_speeds(&self.speed_runs, self.dims, &self.velocities, out);
+        squared_speeds(&self.live_speed_runs, self.dims, &self.velocities, out);
         self.deployed_values(q, out);
         if self.tethers.is_empty() {
             return;
@@ -1932,25 +2084,28 @@ impl Quantities for ModelQuantities<'_> {
         }
         let ends = self.ends.as_deref().unwrap_or_default();
         let (pos, vel) = (&self.positions[..], &self.velocities[..]);
-        let el = (
-            &self.elements[..],
-            &self.ea_per_length[..],
-            &self.tension_only[..],
-        );
-        match self.dims {
-            2 => element_rates::<2>(ends, pos, vel, el, &mut self.length_rates, rates),
-            3 => element_rates::<3>(ends, pos, vel, el, &mut self.length_rates, rates),
-            _ => return false,
+        for &(a, b) in &self.live_elements {
+            let el = (
+                &self.elements[a..b],
+                &self.ea_per_length[a..b],
+                &self.tension_only[a..b],
+            );
+            let (ends, lr, r) = (&ends[a..b], &mut self.length_rates[a..b], &mut rates[a..b]);
+            match self.dims {
+                2 => element_rates::<2>(ends, pos, vel, el, lr, r),
+                3 => element_rates::<3>(ends, pos, vel, el, lr, r),
+                _ => return false,
+            }
         }
-        for &(e, i) in &self.strains {
+        for &(e, i) in &self.live_strains {
             rates[i] = self.length_rates[e] * self.inv_rest[e];
         }
         if !self.moving_frame {
             self.model.velocities(q, vdot, &mut self.accelerations);
             let (vel, acc) = (&self.velocities[..], &self.accelerations[..]);
             match self.dims {
-                2 => speed_rates::<2>(&self.speed_runs, vel, acc, rates),
-                _ => speed_rates::<3>(&self.speed_runs, vel, acc, rates),
+                2 => speed_rates::<2>(&self.live_speed_runs, vel, acc, rates),
+                _ => speed_rates::<3>(&self.live_speed_runs, vel, acc, rates),
             }
         }
         if self.deploy.is_some() {
@@ -1969,7 +2124,7 @@ impl Quantities for ModelQuantities<'_> {
             for side in [1.0, -1.0] {
                 self.shifted(y, f, side * eps, &here, &mut speeds, &mut angles);
                 if self.moving_frame {
-                    for &(_, i) in &self.speeds {
+                    for &(_, i) in &self.live_speeds {
                         rates[i] = if side > 0.0 {
                             speeds[i]
                         } else {
@@ -1995,7 +2150,7 @@ impl Quantities for ModelQuantities<'_> {
     /// rate inside the step is that of the state it had at the step's start
     /// (slack: 0; taut: `(EA/l)·dL/dt`, `dL/dt` being continuous).
     fn rates_inside(&mut self, start: &[f64], rates: &mut [f64]) {
-        for &(e, i) in &self.strains {
+        for &(e, i) in &self.live_strains {
             if !self.tension_only[e] {
                 continue;
             }
@@ -2226,8 +2381,10 @@ struct DeployQuantities {
     /// Point indices of the far end `F` and of the exit `E`.
     far: usize,
     exit: usize,
-    /// `q.len() − v.len()` of every state (`l₁` and `W_dep`).
+    /// `q.len() − v.len()` of every state (`l₁` and `W_dep`), and the
+    /// entries after `v` (a mechanism's `u`).
     extra: usize,
+    tail: usize,
     first_dof: usize,
     dims: usize,
     /// `l`, `l_s`, `EA`, and the softening cubic's `p(x) = l_s + a x² + b x³`.
@@ -2267,6 +2424,7 @@ impl DeployQuantities {
             far: d.far,
             exit: d.exit,
             extra: system.n_coords.saturating_sub(system.n_dof),
+            tail: usize::from(d.law.mechanism().is_some()),
             first_dof: d.first_dof,
             dims: dims.max(1),
             l,
@@ -2277,7 +2435,6 @@ impl DeployQuantities {
             bilateral: t.law == Law::Bilateral,
             brake: match d.law {
                 DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
-                // (A mechanism's runs have no peaks yet: `run` skips them.)
                 DeployerLaw::Kinematic(_) | DeployerLaw::Mechanism(_) => None,
             },
             n: nq.saturating_sub(d.first_dof + 2) / dims.max(1),
@@ -2323,13 +2480,14 @@ impl DeployQuantities {
 
 /// A deploying tether (module docs, "Deploying runs").
 impl ModelQuantities<'_> {
-    /// Follows the state's length: `q` and `v` of a state of `len` entries,
-    /// the nodes deployed, the exit element's node. Nothing without a
-    /// deployer.
+    /// Follows the state's length: `q` and `v` of a state `[q, v, tail]`
+    /// of `len` entries, the nodes deployed, the exit element's node, what
+    /// exists. Nothing without a deployer.
     fn follow_length(&mut self, len: usize) {
         let Some(d) = &mut self.deploy else {
             return;
         };
+        let len = len.saturating_sub(d.tail);
         let nq = (len + d.extra) / 2;
         self.nq = nq;
         self.nv = len - nq;
@@ -2338,6 +2496,44 @@ impl ModelQuantities<'_> {
         if let Some(ends) = &mut self.ends {
             ends[d.layout.exit_element].0 = a;
         }
+        self.update_live();
+    }
+
+    /// The elements, strains and speeds that exist with the nodes deployed
+    /// now, and the active quantities, when they are not those already.
+    fn update_live(&mut self) {
+        let n = self.deploy.map_or(0, |d| d.n);
+        if self.live_n == n {
+            return;
+        }
+        self.live_n = n;
+        let deploy = self.deploy;
+        let element = |e: usize| deploy.is_none_or(|d| d.layout.element_exists(e, d.n));
+        let point = |p: usize| deploy.is_none_or(|d| d.layout.point_exists(p, d.n));
+        let l = &self.layout;
+        self.live_elements = runs_of((0..l.n_elements).filter(|&e| element(e)));
+        self.live_strains = self
+            .strains
+            .iter()
+            .copied()
+            .filter(|&(e, _)| element(e))
+            .collect();
+        self.live_speeds = self
+            .speeds
+            .iter()
+            .copied()
+            .filter(|&(p, _)| point(p))
+            .collect();
+        self.live_speed_runs = speed_runs_of(&self.live_speeds);
+        let mut active = vec![false; l.len()];
+        for &(a, b) in &self.live_elements {
+            active[a..b].iter_mut().for_each(|x| *x = true);
+        }
+        for &(_, i) in self.live_strains.iter().chain(&self.live_speeds) {
+            active[i] = true;
+        }
+        active[l.libration..].iter_mut().for_each(|x| *x = true);
+        self.active = runs_of((0..l.len()).filter(|&i| active[i]));
     }
 
     /// NaN (never a candidate) for the elements and points not deployed;
@@ -2363,23 +2559,18 @@ impl ModelQuantities<'_> {
                 }
             }
         }
-        self.not_deployed(&d, out);
+        self.not_deployed(out);
     }
 
-    /// NaN into the slots of what is not deployed.
-    fn not_deployed(&self, d: &DeployQuantities, out: &mut [f64]) {
-        let lay = d.layout;
-        for e in lay.first_element + d.n..lay.first_element + lay.capacity {
-            out[self.layout.tension(e)] = f64::NAN;
-            if let Some(i) = self.layout.strain(e) {
-                out[i] = f64::NAN;
-            }
+    /// NaN into the slots of what is not deployed (the runs between the
+    /// active ones).
+    fn not_deployed(&self, out: &mut [f64]) {
+        let mut from = 0;
+        for &(a, b) in &self.active {
+            out[from..a].fill(f64::NAN);
+            from = b;
         }
-        for p in lay.first_point + d.n..lay.first_point + lay.capacity {
-            if let Some(i) = self.layout.speed(p) {
-                out[i] = f64::NAN;
-            }
-        }
+        out[from..].fill(f64::NAN);
     }
 
     /// The closed-form rates of the exit and newest elements, which depend
@@ -2447,7 +2638,7 @@ impl ModelQuantities<'_> {
                 }
             }
         }
-        self.not_deployed(&d, rates);
+        self.not_deployed(rates);
         self.deploy = Some(d);
     }
 

@@ -319,7 +319,8 @@ fn located_peaks_agree_with_a_fine_exact_output_grid() {
 /// Negative intervals marked by events: `x = cos t` is negative on
 /// `(π/2 + 2πk, 3π/2 + 2πk)`. With events located, the tracker takes their
 /// times (no search of its own); with them stepped across, it locates each
-/// switch on the dense output.
+/// switch on the cubic Hermite of its step's ends (no step here has a
+/// bracket that needs the interior nodes: the maxima repeat the first).
 #[test]
 fn negative_intervals_from_events_and_from_the_dense_output() {
     let t_end = 16.0; // inside the third interval (14.14 … 17.28)
@@ -352,16 +353,28 @@ fn negative_intervals_from_events_and_from_the_dense_output() {
             tr.track_negative_intervals(&[0], vec![Some(0)]);
             tr.start(0.0, &[1.0, 0.0], &mut q);
             let mut events = 0;
+            // The longest step holding a root (π/2 + kπ) of x.
+            let mut h_root = 0.0f64;
             drive(&mut st, &mut tr, &mut q, |_, info| {
-                events += info.event.is_some() as usize
+                events += info.event.is_some() as usize;
+                let k = |t: f64| ((t - 0.5 * PI) / PI).floor();
+                if k(info.t) != k(info.t_start) {
+                    h_root = h_root.max(info.t - info.t_start);
+                }
             });
             let iv = tr.intervals(0).unwrap();
             assert!(tr.intervals(1).is_none());
             // Events are located to ~1e-10·h past the root of the
             // integrator's solution, whose phase error is ≲ 1e-9 here; on
-            // the dense output the root is the interpolant's: RKF45's cubic
-            // Hermite is off by ~h⁴|x⁗|/384 ≈ 1e-8 at its steps (h ≈ 0.08).
-            let tol = if locate { 1e-8 } else { 1e-7 };
+            // the step's ends the root is the cubic Hermite's, off by at
+            // most h⁴ max|x⁗|/384 over |ẋ| = 1, and |x⁗| = |cos t| ≤ h in
+            // a step holding a root: h⁵/384 (2e-10 at RKF45's h ≈ 0.04,
+            // 3e-5 at DOP853's 0.4; measured 1.0e-6 there).
+            let tol = if locate {
+                1e-8
+            } else {
+                1e-8 + h_root.powi(5) / 384.0
+            };
             eprintln!(
                 "locate {locate} {method:?}: {events} events, {:?}; {iv:?}",
                 tr.stats()
