@@ -698,12 +698,10 @@ pub fn run_to(
         .map_err(|e| RunError::Setup(e.to_string()))?;
     let mut quantities = ModelQuantities::new(model, system, &y0);
     let located = stepper.system().n_kink_events();
-    // A mechanism's state has its `u` after `v`, which the peak tracker's
-    // quantities do not read yet: its runs do without peaks.
-    let mechanism = deployer.is_some_and(|d| d.mechanism().is_some());
-    let peaks = (!opts.no_peaks && !mechanism).then(|| {
+    // (A mechanism's u after [q, v] is in the state the tracker sees.)
+    let peaks = (!opts.no_peaks).then(|| {
         let mut tracker = quantities.tracker_with_events(located);
-        tracker.start(0.0, &y0, &mut quantities);
+        tracker.start(0.0, &y0_full, &mut quantities);
         tracker
     });
     let mut driver = Driver {

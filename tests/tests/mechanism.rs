@@ -174,3 +174,117 @@ fn the_feedback_tracks_a_constant_rate_with_the_closed_loop_s_error() {
         rec.audit.max_abs_drift
     );
 }
+
+/// The largest tension of any element over a run's samples: value, time,
+/// element; and that element's tensions at the samples before and after.
+#[derive(Default)]
+struct Largest {
+    max: (f64, f64, usize),
+    around: (f64, f64),
+    last: Vec<f64>,
+    next_pending: bool,
+}
+
+impl tros_runtime::simulate::RunSink for Largest {
+    fn sample(&mut self, s: &tros_runtime::Sample) -> Result<(), String> {
+        if self.next_pending {
+            self.around.1 = s.elements[self.max.2].tension;
+            self.next_pending = false;
+        }
+        self.last.resize(s.elements.len(), f64::NAN);
+        for (e, x) in s.elements.iter().enumerate() {
+            if x.tension > self.max.0 {
+                self.max = (x.tension, s.t, e);
+                self.around.0 = self.last[e];
+                self.next_pending = true;
+            }
+            self.last[e] = x.tension;
+        }
+        Ok(())
+    }
+}
+
+/// True peaks of a mechanism run (its `u` a state after `[q, v]`, the exit
+/// and newest elements' tension rates with `l̇₁ = u`): the winch pays out at
+/// 2 m/s, then its programme stops and the feedback brakes the load; the
+/// largest tension, in the newest element while the load decelerates, is
+/// located inside a step, above every sample and in agreement with a run
+/// sampled 500 times as finely.
+#[test]
+fn a_mechanism_run_locates_its_peak_tension_inside_the_steps() {
+    use tros_runtime::simulate::{integrator_options, run_to};
+    let (fn_, kl, kv, t_stop, t_end) = (900.0, 200.0, 400.0, 3.0, 5.0);
+    let system = system(
+        &format!("nominal_force = {fn_:?}\nposition_gain = {kl:?}\nrate_gain = {kv:?}"),
+        &format!("[{{ rate = 2.0, until = {t_stop:?} }}, {{ rate = 0.0, until = {t_end:?} }}]"),
+        t_end,
+    );
+    let iopts = integrator_options(&system);
+    let model = tros::interpreted::InterpretedModel::new(&system);
+    let mut coarse = Largest::default();
+    let rec = run_to(&system, &model, &RunOptions::default(), &iopts, &mut coarse).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    let births = rec.deployment.as_ref().unwrap().births;
+    assert!(births >= 5, "{births} births");
+    let pt = rec
+        .peaks
+        .as_ref()
+        .expect("mechanism runs locate their peaks")
+        .max_tension
+        .clone()
+        .unwrap();
+    // While braking, away from the run's ends and from the stop, in an
+    // element whose rate has l̇₁ = u in it (the exit or the newest).
+    assert!(pt.t > t_stop && pt.t < t_end - 0.1, "{pt:?}");
+    let d = &system.deployers[0];
+    let events = &rec.deployment.as_ref().unwrap().events;
+    let n = d.initial_nodes + events.iter().filter(|e| e.birth && e.t <= pt.t).count();
+    assert!(
+        pt.element_index == d.exit_element || pt.element_index == d.first_element + n - 1,
+        "{pt:?} with {n} nodes"
+    );
+    assert!(
+        pt.value >= coarse.max.0,
+        "{pt:?} below a sample {:?}",
+        coarse.max
+    );
+
+    // The fine grid, 1e-4 s: its steps land on every output time, so its
+    // samples are the integrator's own states.
+    let mut fine_system = system.clone();
+    fine_system.output.interval = 1e-4;
+    let mut fine = Largest::default();
+    let no_peaks = RunOptions {
+        no_peaks: true,
+        ..RunOptions::default()
+    };
+    run_to(&fine_system, &model, &no_peaks, &iopts, &mut fine).unwrap();
+    let rel = (pt.value - fine.max.0) / pt.value;
+    // The grid's own curvature at its largest sample, T̈ ≈ (T₋ − 2T + T₊)/Δ².
+    let dt = fine_system.output.interval;
+    let curvature = (fine.around.0 - 2.0 * fine.max.0 + fine.around.1) / (dt * dt);
+    println!(
+        "winch braked at {t_stop} s: located {:.9} N at {:.6} s in {}; fine grid {:.9} N at {:.6} s; \
+         0.05 s grid {:.9} N at {:.6} s; located − fine {rel:.3e} of it; T̈ {curvature:.3e} N/s²; \
+         {births} births",
+        pt.value, pt.t, pt.element, fine.max.0, fine.max.1, coarse.max.0, coarse.max.1,
+    );
+    // Below the fine grid's largest sample only by the two runs'
+    // integration errors (rtol 1e-9 per step, different steps: 1e-8 is ten
+    // of it); above it by at most the grid's miss ½|T̈|(Δ/2)², with T̈ the
+    // grid's own (the light nodes ring at √(EA/(l m)) ~ 10⁴ rad/s on the
+    // load's swing), a quarter more for its change over ±Δ.
+    let miss = 1.25 * 0.5 * curvature.abs() * (0.5 * dt).powi(2);
+    assert!(curvature < 0.0, "not a maximum of the grid: {curvature:e}");
+    assert!(
+        rel > -1e-8 && pt.value - fine.max.0 <= miss + 1e-8 * pt.value,
+        "{rel:e}, the grid's miss up to {miss:e} N"
+    );
+    assert!(
+        (pt.t - fine.max.1).abs() <= 0.5e-4 + 1e-9,
+        "{} vs {}",
+        pt.t,
+        fine.max.1
+    );
+    assert_eq!(pt.element_index, fine.max.2);
+}
