@@ -747,13 +747,7 @@ impl PeakTracker {
             tm[i] = true;
         }
         let min_index: Vec<usize> = (0..len).filter(|&i| tm[i]).collect();
-        let mut min_runs: Vec<(usize, usize)> = Vec::new();
-        for &i in &min_index {
-            match min_runs.last_mut() {
-                Some(r) if r.1 == i => r.1 = i + 1,
-                _ => min_runs.push((i, i + 1)),
-            }
-        }
+        let min_runs = runs_of(min_index.iter().copied());
         PeakTracker {
             m: len,
             min_index,
