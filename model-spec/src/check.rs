@@ -1486,8 +1486,9 @@ pub(crate) fn build(ctx: &mut Ctx, root: &Item, name_of_file: &str, text: &str) 
         ctx, &tethers, n_anchors, n_points, has_body, t_end, &free_node,
     );
     let static_start = matches!(initial, Some(Initial::Static { .. }));
+    let orbit_start = matches!(initial, Some(Initial::RelativeEquilibrium));
     for d in tethers.iter().filter_map(|t| t.deployer.as_ref()) {
-        d.check_start(ctx, static_start);
+        d.check_start(ctx, static_start, orbit_start);
     }
     for (i, n) in nodes.iter().enumerate() {
         let free = matches!(
@@ -2151,6 +2152,10 @@ fn expand(p: Parts) -> Option<System> {
         });
         n_coords = n_dof + 6 + attitude.n_coords() - 3;
         n_dof += 6;
+        // A deploying body: the deployed nodes come before it.
+        for d in &mut deployers {
+            d.body_after = (3 + attitude.n_coords(), 6);
+        }
     }
     // The exit element's rest length l₁ and the deployer's work W_dep
     // follow every other coordinate (docs/deployment.md, state layout).

@@ -14,6 +14,9 @@ use tros_spec::{Deployer, DeployerLaw, Mechanism, PointKind, Programme, System};
 
 use crate::model::Model;
 
+mod body;
+use body::{add, cross, dot, scale, solve, sub, Composite, V3};
+
 /// Where a deploying tether's nodes and elements sit (for the outputs).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct DeployLayout {
@@ -145,6 +148,9 @@ fn vec3(x: &[f64], scale: f64) -> [f64; 3] {
 pub struct DeployState {
     /// The programme piece in force (`None` once past the last).
     pub piece: Option<usize>,
+    /// A brake-only mechanism holding the tether at `u = 0`.
+    #[serde(default)]
+    pub held: bool,
     pub event_energy: f64,
     pub births: u64,
     pub captures: u64,
@@ -164,6 +170,21 @@ pub struct DeployDriver<'s> {
     /// The mechanism law: its `u` is the last entry of the state, after
     /// `v` (`y = [q, v, u]`), so the kernels see the kinematic layout.
     mechanism: Option<&'s Mechanism>,
+}
+
+/// What a mechanism's law reads at one instant.
+#[derive(Debug, Clone, Copy)]
+pub struct MechanismInput<'e> {
+    /// The programme piece in force, and whether a brake holds the tether.
+    pub piece: Option<usize>,
+    pub held: bool,
+    pub t: f64,
+    /// The exit element's rest length `l₁` and the payout rate `u`.
+    pub l1: f64,
+    pub u: f64,
+    pub exit: &'e crate::model::ExitState,
+    /// The exit dashpot's tension `c (Ḋ − u)`.
+    pub damping_tension: f64,
 }
 
 /// The exit of a brake as a force boundary on the newest node `n` (the far
@@ -284,10 +305,23 @@ impl<'s> DeployDriver<'s> {
     }
 
     /// The mechanism's kinetic energy `½ m₃ u²` in the state `y` (0 for
-    /// the other laws): the system's, beside the kernels' energy.
+    /// the other laws): the system's, beside the kernels' energy. A reel's
+    /// `m₃` includes the tether wound on it.
     pub fn kinetic(&self, y: &[f64]) -> f64 {
+        let n = self.nodes(self.split(y.len()).0);
         self.mechanism
-            .map_or(0.0, |m| 0.5 * m.inertia * y[y.len() - 1].powi(2))
+            .map_or(0.0, |_| 0.5 * self.inertia(n) * y[y.len() - 1].powi(2))
+    }
+
+    /// A mechanism's `m₃` with `n` nodes deployed: its own, and for a
+    /// rotating reel `I_r/r_r²` plus the store, which turns with it at
+    /// the payout rate (`docs/deployment.md`, "The rotating reel").
+    pub fn inertia(&self, n: usize) -> f64 {
+        let own = self.mechanism.map_or(0.0, |m| m.inertia);
+        match self.deployer.exit_kind {
+            tros_spec::ExitKind::Reel { .. } => own + self.deployer.store_mass(n),
+            tros_spec::ExitKind::Spool => own,
+        }
     }
 
     /// `(q, v, tail)` of the state `y`.
@@ -298,23 +332,45 @@ impl<'s> DeployDriver<'s> {
         (q, v, tail)
     }
 
-    /// `u̇` of a mechanism, `(N_exit − F_c)/m₃` with `N_exit = −∂U/∂l₁ +
+    /// `u̇` of a mechanism, `(N_exit − F)/m₃` with `N_exit = −∂U/∂l₁ +
     /// c (Ḋ − u)` (the elastic pull on the exit's rest length and the
-    /// dashpot's), and `F_c u`, the control force's power.
-    pub fn mechanism_rates(
-        &self,
-        piece: Option<usize>,
-        t: f64,
-        l1: f64,
-        u: f64,
-        exit: &crate::model::ExitState,
-        damping_tension: f64,
-    ) -> Option<(f64, f64)> {
+    /// dashpot's) and `F` the force applied ([`Mechanism::applied`]), and
+    /// `F u`, its power. A brake holding the tether (`held`) has `u̇ = 0`.
+    pub fn mechanism_rates(&self, x: &MechanismInput) -> Option<(f64, f64)> {
         let m = self.mechanism?;
-        let s = exit.node as f64 * self.deployer.element_length + l1;
-        let fc = m.control_force(piece, t, s, u);
-        let pull = -exit.energy_rate + damping_tension;
-        Some(((pull - fc) / m.inertia, fc * u))
+        if x.held {
+            return Some((0.0, 0.0));
+        }
+        let f = m.applied(self.feedback(m, x));
+        let pull = -x.exit.energy_rate + x.damping_tension;
+        Some(((pull - f) / self.inertia(x.exit.node), f * x.u))
+    }
+
+    /// The feedback force `F_c` of `m` in `x`.
+    fn feedback(&self, m: &Mechanism, x: &MechanismInput) -> f64 {
+        let s = x.exit.node as f64 * self.deployer.element_length + x.l1;
+        m.control_force(x.piece, x.t, s, x.u)
+    }
+
+    /// A brake-only mechanism's two event functions: its feedback force
+    /// `F_c` (where the clamp `max(F_c, 0)` has its kink), and `u` while it
+    /// pays out (falling through 0: it holds) or `N_exit − max(F_c, 0)`
+    /// while it holds (rising through 0: it lets go).
+    pub fn brake_events(&self, x: &MechanismInput) -> Option<[f64; 2]> {
+        let m = self.mechanism.filter(|m| m.brake_only)?;
+        let fc = self.feedback(m, x);
+        let pull = -x.exit.energy_rate + x.damping_tension;
+        Some([fc, if x.held { pull - m.applied(fc) } else { x.u }])
+    }
+
+    /// Event functions of the law beyond births and captures: a brake-only
+    /// mechanism's two ([`DeployDriver::brake_events`]).
+    pub fn n_law_events(&self) -> usize {
+        if self.mechanism.is_some_and(|m| m.brake_only) {
+            2
+        } else {
+            0
+        }
     }
 
     /// The end of the piece in force, where the run must stop.
@@ -372,7 +428,7 @@ impl<'s> DeployDriver<'s> {
 
     /// Deployed nodes in a state with `nq` coordinates.
     pub fn nodes(&self, nq: usize) -> usize {
-        (nq - self.deployer.first_dof - 2) / self.system.dimensions
+        self.deployer.nodes_in(nq, self.system.dimensions)
     }
 
     /// Event functions the deployer adds ([`DeployDriver::events`]).
@@ -391,6 +447,14 @@ impl<'s> DeployDriver<'s> {
         let l1 = q[q.len() - 2];
         g[0] = l1 - self.deployer.element_length;
         g[1] = l1;
+    }
+
+    /// Whether the deployer is a body (`E` one of its attachments).
+    pub fn at_body(&self) -> bool {
+        matches!(
+            self.system.points[self.deployer.exit].kind,
+            PointKind::Attached { .. }
+        )
     }
 
     /// The exit point `E`: an anchor's position, or the deployer node's.
@@ -440,6 +504,7 @@ impl<'s> DeployDriver<'s> {
     /// it). A slack tension-only exit element has none.
     pub fn exit_damper(
         &self,
+        model: &dyn Model,
         q: &[f64],
         v: &[f64],
         l1_rate: f64,
@@ -452,19 +517,13 @@ impl<'s> DeployDriver<'s> {
         if c == 0.0 || !taut {
             return (0.0, 0.0);
         }
+        if self.at_body() {
+            return self.body_damper(model, q, v, l1_rate, exit, acc);
+        }
         let dim = self.system.dimensions;
         let n = exit.node;
         let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
-        // The node's dof and mass: the newest material node, or the far end.
-        let (a, m) = if n > 0 {
-            (
-                self.deployer.first_dof + (n - 1) * dim,
-                self.deployer.node_mass,
-            )
-        } else {
-            let far = &self.system.points[self.deployer.far];
-            (far.dof_offset, far.mass)
-        };
+        let (a, m) = self.exit_node_dof(n);
         // D is regularised (never 0): τ = (x_n − x_E)/D.
         let d_len = exit.length;
         let rate: f64 = (0..dim)
@@ -523,6 +582,9 @@ impl<'s> DeployDriver<'s> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
+        if self.at_body() {
+            return self.body_birth(model, st, t, y);
+        }
         let dim = self.system.dimensions;
         let (q, v, tail) = self.parts(y);
         let nq = q.len();
@@ -585,9 +647,11 @@ impl<'s> DeployDriver<'s> {
         }
         out.extend((0..dim).map(|i| ve[i] + to_node * u * tau[i]));
         let (q2, v2) = out.split_at(nq + dim);
-        let after = model.energy(q2, v2).total();
-        // A mechanism's u goes on: the event moves no rest length.
+        let mut after = model.energy(q2, v2).total();
+        // A mechanism's u goes on: the event moves no rest length. A reel's
+        // inertia loses the node's mass (its ½ m u² is the node's now).
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.births += 1;
         // The deployer pushes the node out: it receives −J at E.
@@ -614,6 +678,9 @@ impl<'s> DeployDriver<'s> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
+        if self.at_body() {
+            return self.body_capture(model, st, t, y);
+        }
         let dim = self.system.dimensions;
         let (q, v, tail) = self.parts(y);
         let (nq, nv) = (q.len(), v.len());
@@ -649,8 +716,9 @@ impl<'s> DeployDriver<'s> {
             _ => (vec3(vn, m), moment(m, r, vn)),
         };
         let (q2, v2) = out.split_at(nq - dim);
-        let after = model.energy(q2, v2).total();
+        let mut after = model.energy(q2, v2).total();
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.captures += 1;
         st.events.push(DeployEvent {
@@ -661,6 +729,236 @@ impl<'s> DeployDriver<'s> {
             energy: after - before,
             momentum,
             angular_momentum,
+        });
+        Ok(out)
+    }
+}
+
+/// A deploying body (`docs/deployment.md`, "A deployer at a body"): its
+/// events and exit dashpot act on the rigid composite of the body and its
+/// store ([`Composite`]).
+impl DeployDriver<'_> {
+    fn v3(x: &[f64], at: usize) -> V3 {
+        [x[at], x[at + 1], x[at + 2]]
+    }
+
+    /// The exit element's node, its dof and mass: the newest material
+    /// node, or the far end.
+    fn exit_node_dof(&self, n: usize) -> (usize, f64) {
+        if n > 0 {
+            (
+                self.deployer.first_dof + (n - 1) * self.system.dimensions,
+                self.deployer.node_mass,
+            )
+        } else {
+            let far = &self.system.points[self.deployer.far];
+            (far.dof_offset, far.mass)
+        }
+    }
+
+    /// The exit dashpot of a deploying body: `k (x_n − x_E)` on the node,
+    /// its reaction at `E` on the composite, which moves every node's
+    /// relative acceleration with it.
+    fn body_damper(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+        l1_rate: f64,
+        exit: &crate::model::ExitState,
+        acc: &mut [f64],
+    ) -> (f64, f64) {
+        let c = self.deployer.exit_damping;
+        let n = exit.node;
+        let Some(s) = model.body_state(q, v) else {
+            return (0.0, 0.0);
+        };
+        let comp = Composite::of(self.system, n, &s);
+        let (a, m) = self.exit_node_dof(n);
+        let (ra, va) = (Self::v3(q, a), Self::v3(v, a));
+        let e = comp.exit_frame();
+        let rel = comp.to_inertial(sub(ra, e));
+        // V_n − V_E, inertial.
+        let w = add(
+            comp.relative_velocity(ra, va),
+            cross(comp.omega_inertial(), rel),
+        );
+        let d_len = exit.length;
+        let rate = dot(rel, w) / d_len;
+        let k = -c * (rate - l1_rate) / d_len;
+        let f = scale(k, rel);
+        let ff = comp.to_frame(f);
+        for i in 0..3 {
+            acc[a + i] += ff[i] / m;
+        }
+        let db = self.deployer.first_dof + 3 * n;
+        let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.relative_to_com(comp.exit_body));
+        comp.rigid_change(q, acc, db, dvg, dw);
+        (k * rate * d_len, -k * d_len)
+    }
+
+    /// A birth at a body: node `n + 1` leaves `E` at `u τ` relative to it,
+    /// by the impulse pair `J = K⁻¹ u τ` (`K` the composite's collision
+    /// matrix at `E`, the store already without the node); it is placed
+    /// `N l_s/EA` out along `τ` and the body moved back so that the pair's
+    /// centre of mass stays, and the angular momentum that move carries,
+    /// `m δ × (ω × r_E)`, is given back to the body as a couple.
+    fn body_birth(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
+        let n = self.nodes(nq);
+        if n + 1 > self.deployer.capacity {
+            return Err(DeployStop::Exhausted { node: n + 1 });
+        }
+        let s = model.body_state(q, v).expect("a deploying body");
+        let mut comp = Composite::of(self.system, n + 1, &s);
+        let (a, _) = self.exit_node_dof(n);
+        let e = comp.exit_frame();
+        let chord = comp.to_inertial(sub(Self::v3(q, a), e));
+        let len = dot(chord, chord).sqrt();
+        let tau = if len > 0.0 {
+            scale(1.0 / len, chord)
+        } else {
+            [0.0; 3]
+        };
+        let u = self.payout(st.piece, t, y);
+        let before = model.energy(q, v).total();
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
+        let ea = self.system.tethers[self.deployer.tether].ea;
+        let d_b = tension.max(0.0) * self.deployer.exit_softening / ea;
+        let m = self.deployer.node_mass;
+        let big = comp.mass;
+        let (to_node, to_deployer) = (big / (m + big), m / (m + big));
+        let r = comp.relative_to_com(comp.exit_body);
+        let j = solve(&comp.collision(m, r), scale(u, tau));
+        // The node inserted after node n, before the body's unknowns.
+        let cut = self.deployer.first_dof + 3 * n;
+        let delta_n = scale(to_node * d_b, tau);
+        let node = add(e, comp.to_frame(delta_n));
+        // Its velocity relative to the body point it is at, V_E + J/m less
+        // that point's: J/m − ω × δ.
+        let w = sub(scale(1.0 / m, j), cross(comp.omega_inertial(), delta_n));
+        let rates = comp.rates_for(node, w);
+        let mut out_q = Vec::with_capacity(nq + 3);
+        out_q.extend_from_slice(&q[..cut]);
+        out_q.extend_from_slice(&node);
+        out_q.extend_from_slice(&q[cut..]);
+        let l1 = out_q.len() - 2;
+        out_q[l1] -= self.deployer.element_length;
+        let mut out_v = Vec::with_capacity(v.len() + 3);
+        out_v.extend_from_slice(&v[..cut]);
+        out_v.extend_from_slice(&rates);
+        out_v.extend_from_slice(&v[cut..]);
+        let db = cut + 3;
+        let (dvg, dw) = comp.impulse(scale(-1.0, j), r);
+        comp.rigid_change(&out_q, &mut out_v, db, dvg, dw);
+        comp.turn(dw);
+        comp.shift(&mut out_q, &mut out_v, db, scale(-to_deployer * d_b, tau));
+        let dl = scale(m, cross(delta_n, cross(comp.omega_inertial(), r)));
+        let dw = comp.couple(scale(-1.0, dl));
+        comp.rigid_change(&out_q, &mut out_v, db, [0.0; 3], dw);
+        let after = model.energy(&out_q, &out_v).total();
+        let mut out = out_q;
+        out.extend_from_slice(&out_v);
+        out.extend_from_slice(tail);
+        st.event_energy += after - before;
+        st.births += 1;
+        let push = scale(-1.0, j);
+        let x_e = add(s.position, comp.to_inertial(e));
+        st.events.push(DeployEvent {
+            t,
+            node: n + 1,
+            birth: true,
+            tension,
+            energy: after - before,
+            momentum: push,
+            angular_momentum: cross(x_e, push),
+        });
+        Ok(out)
+    }
+
+    /// A capture at a body: node `n` hits the body where it is, perfectly
+    /// inelastically (the impulse `K⁻¹ Δv` at its place, `Δv` its velocity
+    /// relative to the body point there), and its mass joins the store at
+    /// `E`, the body moved so that their centre of mass stays; the linear
+    /// and angular momentum that move carries are given back to the body.
+    fn body_capture(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+    ) -> Result<Vec<f64>, DeployStop> {
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
+        let n = self.nodes(nq);
+        if n == 0 {
+            return Err(DeployStop::FullyRetrieved);
+        }
+        let s = model.body_state(q, v).expect("a deploying body");
+        let mut comp = Composite::of(self.system, n, &s);
+        let before = model.energy(q, v).total();
+        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
+        let m = self.deployer.node_mass;
+        let cut = self.deployer.first_dof + 3 * (n - 1);
+        let (rn, vn) = (Self::v3(q, cut), Self::v3(v, cut));
+        let e = comp.exit_frame();
+        let r_c = comp.relative_to_com(comp.node_body(rn));
+        let j = solve(&comp.collision(m, r_c), comp.relative_velocity(rn, vn));
+        let mut out_q = Vec::with_capacity(nq - 3);
+        out_q.extend_from_slice(&q[..cut]);
+        out_q.extend_from_slice(&q[cut + 3..]);
+        let l1 = out_q.len() - 2;
+        out_q[l1] += self.deployer.element_length;
+        let mut out_v = Vec::with_capacity(v.len() - 3);
+        out_v.extend_from_slice(&v[..cut]);
+        out_v.extend_from_slice(&v[cut + 3..]);
+        let db = cut;
+        let (dvg, dw) = comp.impulse(j, r_c);
+        comp.rigid_change(&out_q, &mut out_v, db, dvg, dw);
+        comp.turn(dw);
+        // The node, now moving with the body at X_n, joins the store at E.
+        let mut merged = Composite::of(self.system, n - 1, &s);
+        merged.omega = comp.omega;
+        let (big, total) = (comp.mass, merged.mass);
+        let ne = comp.to_inertial(sub(rn, e)); // X_n − X_E
+        merged.shift(&mut out_q, &mut out_v, db, scale(m / total, ne));
+        let delta_n = scale(-big / total, ne);
+        let om = comp.omega_inertial();
+        let dp = scale(m, cross(om, scale(-1.0, ne)));
+        let r_e = comp.relative_to_com(comp.exit_body);
+        let dl = add(
+            scale(m, cross(delta_n, cross(om, r_e))),
+            cross(scale(big / total, r_c), dp),
+        );
+        merged.rigid_change(
+            &out_q,
+            &mut out_v,
+            db,
+            scale(-1.0 / total, dp),
+            merged.couple(scale(-1.0, dl)),
+        );
+        let after = model.energy(&out_q, &out_v).total();
+        let mut out = out_q;
+        out.extend_from_slice(&out_v);
+        out.extend_from_slice(tail);
+        st.event_energy += after - before;
+        st.captures += 1;
+        let x_n = add(s.position, comp.to_inertial(rn));
+        st.events.push(DeployEvent {
+            t,
+            node: n,
+            birth: false,
+            tension,
+            energy: after - before,
+            momentum: j,
+            angular_momentum: cross(x_n, j),
         });
         Ok(out)
     }

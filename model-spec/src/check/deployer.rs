@@ -4,7 +4,7 @@
 //! checked by [`DeployerSpec::check_against`].
 
 use super::{Bound, Ctx, Tbl};
-use crate::deploy::{monotone_slopes, piece_length, Piece, Programme};
+use crate::deploy::{monotone_slopes, piece_length, NominalField, Piece, Programme};
 use crate::tree::{Item, Value};
 use std::ops::Range;
 
@@ -23,8 +23,20 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "nominal_force",
     "position_gain",
     "rate_gain",
+    "nominal_tension",
+    "brake_only",
+    "reel_inertia",
+    "reel_radius",
 ];
-const MECHANISM_KEYS: &[&str] = &["inertia", "nominal_force", "position_gain", "rate_gain"];
+const MECHANISM_KEYS: &[&str] = &[
+    "inertia",
+    "nominal_force",
+    "nominal_tension",
+    "position_gain",
+    "rate_gain",
+    "brake_only",
+];
+const TENSION_KEYS: &[&str] = &["end_mass", "gravity", "orbit_rate"];
 const PIECE_KEYS: &[&str] = &["rate", "exponential", "until", "table"];
 
 /// Which end of the tether holds the deployer.
@@ -45,8 +57,10 @@ pub(super) struct DeployerSpec {
     /// `law = "brake"`: `T₀` (N) and `k` (kg/m, default μ, which needs the
     /// tether: checked by [`deployer_checks`]).
     pub brake: Option<(Option<f64>, Option<f64>)>,
-    /// `law = "mechanism"`: `m₃`, `F_n`, `K_L`, `K_V` (`None` where wrong).
-    pub mechanism: Option<[Option<f64>; 4]>,
+    /// `law = "mechanism"`.
+    pub mechanism: Option<MechanismSpec>,
+    /// `exit = "reel"`: `I_r` (kg m²) and `r_r` (m).
+    pub reel: Option<(Option<f64>, Option<f64>)>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
@@ -95,7 +109,11 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             }
         }
     }
-    let mechanism = mechanism.then(|| mechanism_law(ctx, &t));
+    let is_reel = matches!(
+        ctx.choice(&t, "exit", &["spool", "reel"]),
+        Some(Some("reel"))
+    );
+    let mechanism = mechanism.then(|| mechanism_law(ctx, &t, is_reel));
     if mechanism.is_none() {
         for key in MECHANISM_KEYS {
             if let Some(span) = t.key_span(key) {
@@ -107,14 +125,33 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             }
         }
     }
-    if let Some(Some("reel")) = ctx.choice(&t, "exit", &["spool", "reel"]) {
-        let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
-        ctx.error(
-            span,
-            &t.field("exit"),
-            "a rotating reel is planned (docs/deployment.md) but not built yet: expected \"spool\"",
-        );
-    }
+    // A rotating reel: its inertia and radius, for a mechanism law (the
+    // reel's spin follows from the tether's pull).
+    let reel = if is_reel {
+        if mechanism.is_none() {
+            let span = t.get("exit").map_or(head.clone(), |i| i.span.clone());
+            ctx.error(
+                span,
+                &t.field("exit"),
+                "a rotating reel turns with the tether: expected law = \"mechanism\" with exit = \"reel\" (its inertia reel_inertia/reel_radius² and the tether on it follow the pull)",
+            );
+        }
+        Some((
+            ctx.number(&t, "reel_inertia", true, Bound::NonNegative),
+            ctx.number(&t, "reel_radius", true, Bound::Positive),
+        ))
+    } else {
+        for key in ["reel_inertia", "reel_radius"] {
+            if let Some(span) = t.key_span(key) {
+                ctx.error(
+                    span,
+                    &t.field(key),
+                    "unused: only exit = \"reel\" has a reel",
+                );
+            }
+        }
+        None
+    };
     let element_length = ctx.number(&t, "element_length", true, Bound::Positive);
     let initial_length = ctx.number(&t, "initial_length", true, Bound::NonNegative);
     let initial_span = t
@@ -186,6 +223,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         programme,
         brake,
         mechanism,
+        reel,
         head,
         at_span,
         initial_span,
@@ -212,19 +250,100 @@ fn brake_law(ctx: &mut Ctx, t: &Tbl) -> (Option<f64>, Option<f64>) {
     (force, coefficient)
 }
 
+/// A mechanism law's figures as read (`None` where wrong).
+pub(super) struct MechanismSpec {
+    /// `m₃` (kg).
+    pub inertia: Option<f64>,
+    /// `F_n`: a constant (default 0), or the programme's nominal tension.
+    pub nominal: Option<NominalSpec>,
+    /// `K_L`, `K_V`.
+    pub position_gain: Option<f64>,
+    pub rate_gain: Option<f64>,
+    pub brake_only: Option<bool>,
+}
+
+pub(super) enum NominalSpec {
+    Constant(f64),
+    /// `end_mass` (`None`: the far end's, reduced with a node deployer's
+    /// own mass) and the field.
+    Tension(Option<f64>, NominalField),
+}
+
 /// `inertia` (`m₃ > 0`, required), `nominal_force` (`F_n`, N, default 0)
-/// and the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
-/// (`K_V ≥ 0`, N·s/m), both default 0, of a mechanism law.
-fn mechanism_law(ctx: &mut Ctx, t: &Tbl) -> [Option<f64>; 4] {
-    [
-        ctx.number(t, "inertia", true, Bound::Positive),
-        ctx.number(t, "nominal_force", false, Bound::Any)
+/// or `nominal_tension` (a table: `F_n` from the programme's nominal
+/// tension), the gains `position_gain` (`K_L ≥ 0`, N/m) and `rate_gain`
+/// (`K_V ≥ 0`, N·s/m), both default 0, and `brake_only` (default false)
+/// of a mechanism law.
+fn mechanism_law(ctx: &mut Ctx, t: &Tbl, reel: bool) -> MechanismSpec {
+    // A reel's inertia is its own, I_r/r_r² (set in `expand`).
+    let inertia = if reel {
+        if let Some(span) = t.key_span("inertia") {
+            ctx.error(
+                span,
+                &t.field("inertia"),
+                "unused with exit = \"reel\": the mechanism's inertia is reel_inertia/reel_radius² and the tether wound on it",
+            );
+        }
+        Some(0.0)
+    } else {
+        ctx.number(t, "inertia", true, Bound::Positive)
+    };
+    let constant = ctx.number(t, "nominal_force", false, Bound::Any);
+    let nominal = match t.get("nominal_tension") {
+        Some(item) => {
+            if let Some(span) = t.key_span("nominal_force") {
+                ctx.error(
+                    span,
+                    &t.field("nominal_force"),
+                    "unused beside nominal_tension: F_n is either a constant (nominal_force) or the programme's nominal tension (nominal_tension), not both",
+                );
+            }
+            nominal_tension(ctx, item, t.field("nominal_tension"))
+        }
+        None => constant
+            .or(t.get("nominal_force").is_none().then_some(0.0))
+            .map(NominalSpec::Constant),
+    };
+    MechanismSpec {
+        inertia,
+        nominal,
+        position_gain: ctx
+            .number(t, "position_gain", false, Bound::NonNegative)
             .or(Some(0.0)),
-        ctx.number(t, "position_gain", false, Bound::NonNegative)
+        rate_gain: ctx
+            .number(t, "rate_gain", false, Bound::NonNegative)
             .or(Some(0.0)),
-        ctx.number(t, "rate_gain", false, Bound::NonNegative)
-            .or(Some(0.0)),
-    ]
+        brake_only: ctx.boolean(t, "brake_only").map(|b| b.unwrap_or(false)),
+    }
+}
+
+/// `nominal_tension = { end_mass, gravity | orbit_rate }`: the tension the
+/// nominal programme needs at the exit, in uniform gravity `g` along the
+/// tether, in a circular orbit at rate `Ω`, or (neither) in free space.
+fn nominal_tension(ctx: &mut Ctx, item: &Item, path: String) -> Option<NominalSpec> {
+    let t = ctx.table(item, path, TENSION_KEYS)?;
+    let end_mass = ctx.number(&t, "end_mass", false, Bound::Positive);
+    let bad_mass = t.get("end_mass").is_some() && end_mass.is_none();
+    let g = ctx.number(&t, "gravity", false, Bound::NonNegative);
+    let w = ctx.number(&t, "orbit_rate", false, Bound::Positive);
+    let field = match (t.get("gravity"), t.get("orbit_rate")) {
+        (Some(_), Some(_)) => {
+            let span = t.key_span("orbit_rate").unwrap_or(t.span.clone());
+            ctx.error(
+                span,
+                &t.field("orbit_rate"),
+                "unused beside gravity: expected one field, `gravity` (m/s², uniform along the tether) or `orbit_rate` (rad/s, a circular orbit's gravity gradient), or neither (free space)",
+            );
+            None
+        }
+        (Some(_), None) => g.map(NominalField::Gravity),
+        (None, Some(_)) => w.map(NominalField::Orbit),
+        (None, None) => Some(NominalField::Free),
+    };
+    if bad_mass {
+        return None;
+    }
+    Some(NominalSpec::Tension(end_mass, field?))
 }
 
 /// The pieces of a programme, each starting where the one before ends.
@@ -429,7 +548,14 @@ fn table(ctx: &mut Ctx, t: &Tbl, start: Option<(f64, f64)>) -> Option<Piece> {
 impl DeployerSpec {
     /// A brake cannot start from statics: holding the tether at rest is
     /// not in its law.
-    pub(super) fn check_start(&self, ctx: &mut Ctx, static_start: bool) {
+    pub(super) fn check_start(&self, ctx: &mut Ctx, static_start: bool, orbit_start: bool) {
+        if orbit_start {
+            ctx.error(
+                self.head.clone(),
+                &self.path,
+                "a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
+            );
+        }
         if self.brake.is_some() && static_start {
             ctx.error(
                 self.head.clone(),
@@ -544,17 +670,36 @@ pub(super) fn deployer_checks(
             );
         }
         seen = true;
-        if has_body {
-            ctx.error(
-                d.head.clone(),
-                &d.path,
-                "deployers on a model with a body are planned (docs/deployment.md) but not built yet: expected a deployer at an anchor",
-            );
-        }
         let exit = match d.at {
             End::From => t.from,
             End::To => t.to,
         };
+        // With a body, the deployer is the body (its attachment is `E`,
+        // the store part of its mass properties); attachments are the
+        // points after the anchors and nodes.
+        let at_body = exit.is_some_and(|p| p >= n_points);
+        if has_body && exit.is_some() && !at_body {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
+            );
+        }
+        if at_body && d.brake.is_some() {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
+            );
+        }
+        // A reel's spin would torque the body: not modelled yet.
+        if at_body && d.reel.is_some() {
+            ctx.error(
+                d.at_span.clone(),
+                &field("at"),
+                "a rotating reel at a body is planned (docs/deployment.md: its spin's torque on the body) but not built yet: expected exit = \"spool\" at a body",
+            );
+        }
         // At an anchor, or at a free node: a spacecraft as a point mass
         // carrying the store (a node on a line or plane would need the
         // store's mass in a constrained block: not built).
@@ -564,13 +709,6 @@ pub(super) fn deployer_checks(
                     d.at_span.clone(),
                     &field("at"),
                     "a brake at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a brake at an anchor",
-                );
-            }
-            if (n_anchors..n_points).contains(&p) && d.mechanism.is_some() {
-                ctx.error(
-                    d.at_span.clone(),
-                    &field("at"),
-                    "a mechanism at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a mechanism at an anchor",
                 );
             }
             if (n_anchors..n_points).contains(&p) && !free_node(p) {
@@ -629,7 +767,7 @@ pub(super) fn expand(
     points: &mut Vec<crate::system::Point>,
     elements: &mut Vec<crate::system::Element>,
 ) -> Option<(crate::deploy::Deployer, crate::system::Tether)> {
-    use crate::deploy::{Deployer, DeployerLaw, ExitKind};
+    use crate::deploy::{Deployer, DeployerLaw, ExitKind, NominalForce, NominalTension};
     use crate::system::{Element, Point, PointKind, PointOrigin, Tether};
     let name = t.name.as_ref()?.name.clone();
     let (from, to) = (t.from?, t.to?);
@@ -691,6 +829,8 @@ pub(super) fn expand(
             origin: PointOrigin::TetherInterior { tether: ti, k },
         });
     }
+    // The far end's own mass, before its lumped half element.
+    let far_mass = points[far].mass;
     points[far].mass += node_mass / 2.0;
     let point_k = |k: usize| if k == 0 { far } else { first_point + k - 1 };
     let first_element = elements.len();
@@ -722,14 +862,39 @@ pub(super) fn expand(
         },
         None => {
             let programme = Programme::new(s0, d.programme.clone()?);
-            match d.mechanism {
-                Some([m, f, kl, kv]) => DeployerLaw::Mechanism(crate::deploy::Mechanism {
-                    programme,
-                    inertia: m?,
-                    nominal_force: f?,
-                    position_gain: kl?,
-                    rate_gain: kv?,
-                }),
+            match &d.mechanism {
+                Some(m) => {
+                    let nominal = match m.nominal.as_ref()? {
+                        NominalSpec::Constant(f) => NominalForce::Constant(*f),
+                        NominalSpec::Tension(end_mass, field) => {
+                            // The far end's own mass, and against a deployer
+                            // that moves the reduced mass of the pair.
+                            let m = end_mass.unwrap_or(match points[exit].kind {
+                                PointKind::Free => {
+                                    let big = points[exit].mass;
+                                    far_mass * big / (far_mass + big)
+                                }
+                                _ => far_mass,
+                            });
+                            NominalForce::Tension(NominalTension {
+                                end_mass: m,
+                                mass_per_length: mu,
+                                field: *field,
+                            })
+                        }
+                    };
+                    DeployerLaw::Mechanism(crate::deploy::Mechanism {
+                        programme,
+                        inertia: match d.reel {
+                            Some((ir, r)) => ir? / (r? * r?),
+                            None => m.inertia?,
+                        },
+                        nominal,
+                        position_gain: m.position_gain?,
+                        rate_gain: m.rate_gain?,
+                        brake_only: m.brake_only?,
+                    })
+                }
                 None => DeployerLaw::Kinematic(programme),
             }
         }
@@ -746,7 +911,13 @@ pub(super) fn expand(
         exit_damping: d.exit_damping.unwrap_or((ea * mu).sqrt()),
         initial_length: s0,
         total_length: total,
-        exit_kind: ExitKind::Spool,
+        exit_kind: match d.reel {
+            Some((inertia, radius)) => ExitKind::Reel {
+                inertia: inertia?,
+                radius: radius?,
+            },
+            None => ExitKind::Spool,
+        },
         law: deployer_law,
         capacity,
         initial_nodes: n0,
@@ -755,6 +926,7 @@ pub(super) fn expand(
         first_element,
         exit_element,
         node_mass,
+        body_after: (0, 0),
     };
     let tether = Tether {
         name,
