@@ -2379,7 +2379,9 @@ struct DeployQuantities {
     /// entries after `v` (a mechanism's `u`).
     extra: usize,
     tail: usize,
-    first_dof: usize,
+    /// `first_dof + 2 +` a deploying body's coordinates: the entries of
+    /// `q` that are not deployed nodes.
+    fixed: usize,
     dims: usize,
     /// `l`, `l_s`, `EA`, and the softening cubic's `p(x) = l_s + a x² + b x³`.
     l: f64,
@@ -2419,7 +2421,7 @@ impl DeployQuantities {
             exit: d.exit,
             extra: system.n_coords.saturating_sub(system.n_dof),
             tail: usize::from(d.law.mechanism().is_some()),
-            first_dof: d.first_dof,
+            fixed: d.first_dof + 2 + d.body_after.0,
             dims: dims.max(1),
             l,
             ls,
@@ -2431,7 +2433,7 @@ impl DeployQuantities {
                 DeployerLaw::Brake { force, coefficient } => Some((force, coefficient)),
                 DeployerLaw::Kinematic(_) | DeployerLaw::Mechanism(_) => None,
             },
-            n: nq.saturating_sub(d.first_dof + 2) / dims.max(1),
+            n: nq.saturating_sub(d.first_dof + 2 + d.body_after.0) / dims.max(1),
             exit_taut: 0.0,
             newest_taut: 0.0,
         })
@@ -2485,7 +2487,7 @@ impl ModelQuantities<'_> {
         let nq = (len + d.extra) / 2;
         self.nq = nq;
         self.nv = len - nq;
-        d.n = nq.saturating_sub(d.first_dof + 2) / d.dims;
+        d.n = nq.saturating_sub(d.fixed) / d.dims;
         let a = d.point(d.n);
         if let Some(ends) = &mut self.ends {
             ends[d.layout.exit_element].0 = a;

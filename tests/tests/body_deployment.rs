@@ -353,3 +353,93 @@ fn a_mechanism_at_a_body_keeps_momentum_and_closes_its_ledger() {
         rec.audit.relative_to_peak_kinetic
     );
 }
+
+#[test]
+fn the_true_peak_tension_of_a_deploying_body_is_located_inside_the_steps() {
+    // With the body's unknowns after the deployed nodes, the tracker must
+    // count the nodes as the driver does. The located peak is at least
+    // every sample of a run sampled every 2 ms and within that grid's own
+    // miss of its best sample.
+    let mut system = spec("specs/body-deployment.toml");
+    system.solver.t_end = 3.0;
+    let rec = run(&system, &free_body_frame::Kernels, &RunOptions::default()).unwrap();
+    let peak = rec
+        .peaks
+        .as_ref()
+        .expect("peaks")
+        .max_tension
+        .clone()
+        .expect("a peak");
+    let mut fine_system = system.clone();
+    fine_system.output.interval = 0.002;
+    let fine = run_it(&fine_system, &free_body_frame::Kernels);
+    let (mut best, mut at) = (0.0f64, 0.0);
+    for s in &fine.samples {
+        let n = s.deployment.unwrap().nodes;
+        for (e, el) in s.elements.iter().enumerate() {
+            if fine.deploy_layout.unwrap().element_exists(e, n) && el.tension > best {
+                (best, at) = (el.tension, s.t);
+            }
+        }
+    }
+    eprintln!(
+        "located {} N at {} s; 2 ms grid {best} N at {at} s",
+        peak.value, peak.t
+    );
+    assert!(
+        peak.value >= best,
+        "located {} below the grid's {best}",
+        peak.value
+    );
+    // The grid misses a smooth peak by ½|T̈|(Δ/2)²; |T̈| ≲ T ω² with the
+    // node's ringing ω ~ √(EA/(l m)) ≈ 450 rad/s would allow 2e-2 of T:
+    // far looser than what the located peak shows (1e-6), so bound it by
+    // 1e-3 of T.
+    assert!(
+        peak.value - best <= 1e-3 * best,
+        "located {} far above the grid's {best}",
+        peak.value
+    );
+    assert!(
+        (peak.t - at).abs() <= 0.002,
+        "at {} s against {at} s",
+        peak.t
+    );
+    // Every element's own peak, the exit element's (on the newest node
+    // the tracker must find) and the newest's included.
+    let layout = fine.deploy_layout.unwrap();
+    for (e, p) in rec.peaks.as_ref().unwrap().elements.iter().enumerate() {
+        let grid = fine
+            .samples
+            .iter()
+            .filter(|s| layout.element_exists(e, s.deployment.unwrap().nodes))
+            .map(|s| s.elements[e].tension)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !grid.is_finite() {
+            continue;
+        }
+        // A peak at a birth: the old exit element, now this one, carries
+        // across it the tension it had (births without a transient), which
+        // the grid has in the exit element's slot; to O(m/M) ≈ 5e-6, the
+        // body's move back that keeps the pair's centre of mass.
+        let events = &rec.deployment.as_ref().unwrap().events;
+        if let Some(ev) = events.iter().find(|ev| (ev.t - p.t_max).abs() < 1e-9) {
+            assert!(
+                (p.max_tension - ev.tension).abs() <= 1e-5 * ev.tension,
+                "{}: {} at the birth at {} s against the exit's {}",
+                p.element,
+                p.max_tension,
+                ev.t,
+                ev.tension
+            );
+            continue;
+        }
+        assert!(
+            p.max_tension >= grid - 1e-12 && p.max_tension - grid <= 1e-3 * grid.abs().max(1e-3),
+            "{}: located {} at {} s against the grid's {grid}",
+            p.element,
+            p.max_tension,
+            p.t_max
+        );
+    }
+}
