@@ -1621,11 +1621,62 @@ state = "relative-equilibrium"
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake or a mechanism at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" at a body",
+            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
             "deployer-body.toml:37:1: tether.cable.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
             "deployer-body.toml:49:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
             "deployer-body.toml:49:1: tether.other.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
             "deployer-body.toml:50:6: tether.other.deployer.at: in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
+        ],
+    },
+    Case {
+        file: "deployer-reel.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 2
+[[anchor]]
+name = "drum"
+position = [0.0, 0.0]
+[[node]]
+name = "tip"
+mass = 5.0
+position = [2.0, 0.0]
+[[tether]]
+name = "cable"
+from = "drum"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "kinematic"
+exit = "reel"
+reel_radius = -0.5
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[[tether]]
+name = "other"
+from = "drum"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e5
+mass_per_length = 0.1
+[tether.deployer]
+law = "mechanism"
+inertia = 2.0
+reel_inertia = 1.0
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 1.0, until = 5.0 }]
+[solver]
+t_end = 5.0
+"#,
+        errors: &[
+            "deployer-reel.toml:18:1: tether.cable.deployer.reel_inertia: missing; expected a number >= 0",
+            "deployer-reel.toml:20:8: tether.cable.deployer.exit: a rotating reel turns with the tether: expected law = \"mechanism\" with exit = \"reel\" (its inertia reel_inertia/reel_radius² and the tether on it follow the pull)",
+            "deployer-reel.toml:21:15: tether.cable.deployer.reel_radius: expected a number > 0, found -0.5",
+            "deployer-reel.toml:32:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
+            "deployer-reel.toml:35:1: tether.other.deployer.reel_inertia: unused: only exit = \"reel\" has a reel",
         ],
     },
     Case {

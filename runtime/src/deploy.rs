@@ -64,6 +64,12 @@ pub struct DeploySample {
     pub exit_tension: f64,
     /// `l₁` (m).
     pub exit_rest_length: f64,
+    /// The force the deployer's mechanism applies to the tether at the
+    /// exit (N): a mechanism's `F_c` as applied (while a brake holds, the
+    /// pull it holds), a brake's own `T₀ + (k − μ) u²`, for a kinematic
+    /// law the pull that holds the programme, `N_exit` and the dashpot's.
+    #[serde(default)]
+    pub mechanism_force: f64,
     /// `W_dep = ∫ ∂U₁/∂l₁ l̇₁ dt` (J): energy the deployer put in.
     pub work: f64,
     /// Σ of the energy changes at births and captures (J).
@@ -305,10 +311,23 @@ impl<'s> DeployDriver<'s> {
     }
 
     /// The mechanism's kinetic energy `½ m₃ u²` in the state `y` (0 for
-    /// the other laws): the system's, beside the kernels' energy.
+    /// the other laws): the system's, beside the kernels' energy. A reel's
+    /// `m₃` includes the tether wound on it.
     pub fn kinetic(&self, y: &[f64]) -> f64 {
+        let n = self.nodes(self.split(y.len()).0);
         self.mechanism
-            .map_or(0.0, |m| 0.5 * m.inertia * y[y.len() - 1].powi(2))
+            .map_or(0.0, |_| 0.5 * self.inertia(n) * y[y.len() - 1].powi(2))
+    }
+
+    /// A mechanism's `m₃` with `n` nodes deployed: its own, and for a
+    /// rotating reel `I_r/r_r²` plus the store, which turns with it at
+    /// the payout rate (`docs/deployment.md`, "The rotating reel").
+    pub fn inertia(&self, n: usize) -> f64 {
+        let own = self.mechanism.map_or(0.0, |m| m.inertia);
+        match self.deployer.exit_kind {
+            tros_spec::ExitKind::Reel { .. } => own + self.deployer.store_mass(n),
+            tros_spec::ExitKind::Spool => own,
+        }
     }
 
     /// `(q, v, tail)` of the state `y`.
@@ -330,7 +349,7 @@ impl<'s> DeployDriver<'s> {
         }
         let f = m.applied(self.feedback(m, x));
         let pull = -x.exit.energy_rate + x.damping_tension;
-        Some(((pull - f) / m.inertia, f * x.u))
+        Some(((pull - f) / self.inertia(x.exit.node), f * x.u))
     }
 
     /// The feedback force `F_c` of `m` in `x`.
@@ -535,24 +554,48 @@ impl<'s> DeployDriver<'s> {
         let nq = q.len();
         let n = self.nodes(nq);
         if let Some(b) = self.boundary(q, v) {
+            let mu = self.deployer.node_mass / self.deployer.element_length;
             return DeploySample {
                 nodes: n,
                 deployed_length: n as f64 * self.deployer.element_length + b.rest_length,
                 rate: b.rate,
                 exit_tension: b.tension,
                 exit_rest_length: b.rest_length,
+                mechanism_force: b.tension - mu * b.rate * b.rate,
                 work: q[nq - 1],
                 event_energy: st.event_energy,
             };
         }
         let exit = model.exit_state(q).unwrap_or_default();
         let l1 = q[nq - 2];
+        let u = self.payout(st.piece, t, y);
+        // The dashpot's tension (its accelerations are not wanted here).
+        let mut scratch = vec![0.0; v.len()];
+        let (_, damping) = self.exit_damper(model, q, v, u, &exit, &mut scratch);
+        let pull = -exit.energy_rate + damping;
+        let mechanism_force = match self.mechanism {
+            Some(_) if st.held => pull,
+            Some(m) => {
+                let x = MechanismInput {
+                    piece: st.piece,
+                    held: false,
+                    t,
+                    l1,
+                    u,
+                    exit: &exit,
+                    damping_tension: damping,
+                };
+                m.applied(self.feedback(m, &x))
+            }
+            None => pull,
+        };
         DeploySample {
             nodes: n,
             deployed_length: n as f64 * self.deployer.element_length + l1,
-            rate: self.payout(st.piece, t, y),
+            rate: u,
             exit_tension: exit.tension,
             exit_rest_length: l1,
+            mechanism_force,
             work: q[nq - 1],
             event_energy: st.event_energy,
         }
@@ -634,9 +677,11 @@ impl<'s> DeployDriver<'s> {
         }
         out.extend((0..dim).map(|i| ve[i] + to_node * u * tau[i]));
         let (q2, v2) = out.split_at(nq + dim);
-        let after = model.energy(q2, v2).total();
-        // A mechanism's u goes on: the event moves no rest length.
+        let mut after = model.energy(q2, v2).total();
+        // A mechanism's u goes on: the event moves no rest length. A reel's
+        // inertia loses the node's mass (its ½ m u² is the node's now).
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.births += 1;
         // The deployer pushes the node out: it receives −J at E.
@@ -701,8 +746,9 @@ impl<'s> DeployDriver<'s> {
             _ => (vec3(vn, m), moment(m, r, vn)),
         };
         let (q2, v2) = out.split_at(nq - dim);
-        let after = model.energy(q2, v2).total();
+        let mut after = model.energy(q2, v2).total();
         out.extend_from_slice(tail);
+        after += self.kinetic(&out) - self.kinetic(y);
         st.event_energy += after - before;
         st.captures += 1;
         st.events.push(DeployEvent {
