@@ -400,15 +400,7 @@ impl<'s> DeployDriver<'s> {
         let (t0, k) = self.brake?;
         let dim = self.system.dimensions;
         let n = self.nodes(q.len());
-        let (dof, mass) = if n > 0 {
-            (
-                self.deployer.first_dof + (n - 1) * dim,
-                self.deployer.node_mass,
-            )
-        } else {
-            let far = &self.system.points[self.deployer.far];
-            (far.dof_offset, far.mass)
-        };
+        let (dof, mass) = self.exit_node_dof(n);
         let e = self.exit_position(q);
         let (tau, length, rate) = away_from_exit(&q[dof..dof + dim], &e, &v[dof..dof + dim]);
         let tension = t0 + k * rate * rate;
