@@ -499,7 +499,9 @@ fn deploy_ir(
 ) -> Option<DeployIr> {
     system.deployers.first().map(|d| {
         let exit = match d.law {
-            tros_spec::DeployerLaw::Brake { .. } => brake_exit_kernel(g, system, d, dim),
+            tros_spec::DeployerLaw::Brake { .. } => {
+                brake_exit_kernel(g, system, d, dim, attachment.is_some())
+            }
             // A mechanism moves l₁ as a kinematic programme does, by a
             // rate the runtime supplies: the same elastic exit element.
             tros_spec::DeployerLaw::Kinematic(_) | tros_spec::DeployerLaw::Mechanism(_) => {
@@ -537,37 +539,48 @@ fn deploy_ir(
 
 /// The exit of a brake ([`tros_spec::DeployerLaw::Brake`]): no elastic
 /// element, only its length `D` for the outputs. The brake's tension
-/// `T₀ + k u²` needs the newest node's velocity, so the runtime applies it
+/// `T₀ + k u²` needs the newest node's velocity relative to `E`, so the
+/// runtime applies it, and its reaction on a deployer at a node or a body
 /// (`tros_runtime::deploy`); the kernels keep the exit element's place.
 fn brake_exit_kernel(
     g: &mut Graph,
     system: &System,
     d: &tros_spec::Deployer,
     dim: usize,
+    at_body: bool,
 ) -> ExitKernel {
     let t = &system.tethers[d.tether];
     let qa = symbols(g, "qa", dim);
     let l1 = g.symbol("exit_l");
-    let e = &system.points[d.exit].position;
+    // E as the elastic exit has it: an anchor's position, or `qe*`.
+    let (fixed_e, qe) = match (d.exit_dof, at_body) {
+        (None, false) => (Some(system.points[d.exit].position.clone()), Vec::new()),
+        _ => (None, symbols(g, "qe", dim)),
+    };
+    let e: Vec<ExprId> = match &fixed_e {
+        Some(x) => x.iter().map(|&c| g.constant(c)).collect(),
+        None => qe.clone(),
+    };
     let delta = 1e-9 * d.element_length;
     let mut sq = Vec::new();
     for i in 0..dim {
-        let ei = g.constant(e[i]);
-        let di = g.sub(ei, qa[i]);
+        let di = g.sub(e[i], qa[i]);
         sq.push(g.powi(di, 2));
     }
     sq.push(g.constant(delta * delta));
     let s = g.sum(sq);
     let length = g.sqrt(s);
-    let zero = vec![Graph::ZERO; dim];
+    let n_local = qa.len() + qe.len();
+    let zero = vec![Graph::ZERO; n_local];
     let mut coords = qa.clone();
     coords.push(l1);
+    coords.extend(&qe);
     ExitKernel {
         law: t.law,
         ea: t.ea,
         softening: d.exit_softening,
         regularisation: delta,
-        exit_position: Some(e.clone()),
+        exit_position: fixed_e,
         coords,
         rest_length: l1,
         energy: Graph::ZERO,
@@ -577,9 +590,9 @@ fn brake_exit_kernel(
         event: None,
         energy_rate: Graph::ZERO,
         force: zero.clone(),
-        jacobian: vec![Graph::ZERO; dim * dim],
+        jacobian: vec![Graph::ZERO; n_local * n_local],
         eval_force: zero,
-        eval_jacobian: vec![Graph::ZERO; dim * dim],
+        eval_jacobian: vec![Graph::ZERO; n_local * n_local],
     }
 }
 

@@ -1555,7 +1555,6 @@ exit_damping = 3.0
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-brake-at-node.toml:19:1: tether.cable.deployer.at: a brake at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a brake at an anchor",
             "deployer-brake-at-node.toml:24:1: tether.cable.deployer.exit_damping: unused: a brake is a force boundary on the newest node and has no exit element to damp",
         ],
     },
@@ -1621,7 +1620,6 @@ state = "relative-equilibrium"
 t_end = 10.0
 "#,
         errors: &[
-            "deployer-body.toml:37:1: tether.cable.deployer.at: a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
             "deployer-body.toml:37:1: tether.cable.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",
             "deployer-body.toml:49:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
             "deployer-body.toml:49:1: tether.other.deployer: a deploying tether starts from a given state: it has no relative equilibrium while it pays out (expected initial.state = \"as-given\")",

@@ -204,10 +204,11 @@ pub struct Boundary {
     /// Dof of the node the boundary acts on, and its mass.
     pub dof: usize,
     pub mass: f64,
-    /// Unit vector from `E` to the node (along its velocity while it sits
-    /// on `E`, just born; 0 if it is also at rest).
+    /// Unit vector from `E` to the node (along its velocity relative to
+    /// `E` while it sits on `E`, just born; 0 if it is also at rest), in
+    /// inertial axes (a point system's coordinate axes).
     pub tau: [f64; 3],
-    /// `u = τ · v`: the node's speed away from `E`, the payout rate.
+    /// `u = τ · (v − v_E)`: the node's speed away from `E`, the payout rate.
     pub rate: f64,
     /// `N = T₀ + k u²` (N).
     pub tension: f64,
@@ -215,6 +216,18 @@ pub struct Boundary {
     pub length: f64,
     /// `l₁ = D/(1 + N/EA)`: the unstretched tether between the node and `E`.
     pub rest_length: f64,
+}
+
+/// How a birth releases its node: at `u τ` relative to `E` (`τ` inertial;
+/// `None`: along the exit element), placed `offset` out along `τ`, the
+/// exit's rest length moved back by `rest_shift`, the exit's `tension`
+/// recorded.
+struct Kick {
+    u: f64,
+    tau: Option<[f64; 3]>,
+    tension: f64,
+    offset: f64,
+    rest_shift: f64,
 }
 
 /// Why a deployment cannot go on.
@@ -395,14 +408,12 @@ impl<'s> DeployDriver<'s> {
         self.brake.is_some()
     }
 
-    /// The brake's boundary in the state `(q, v)`; `None` for a kinematic law.
-    pub fn boundary(&self, q: &[f64], v: &[f64]) -> Option<Boundary> {
+    /// The brake's boundary in the state `(q, v)`; `None` for another law.
+    pub fn boundary(&self, model: &dyn Model, q: &[f64], v: &[f64]) -> Option<Boundary> {
         let (t0, k) = self.brake?;
-        let dim = self.system.dimensions;
         let n = self.nodes(q.len());
         let (dof, mass) = self.exit_node_dof(n);
-        let e = self.exit_position(q);
-        let (tau, length, rate) = away_from_exit(&q[dof..dof + dim], &e, &v[dof..dof + dim]);
+        let (tau, length, rate) = self.exit_chord(model, q, v, n);
         let tension = t0 + k * rate * rate;
         let ea = self.system.tethers[self.deployer.tether].ea;
         Some(Boundary {
@@ -415,6 +426,70 @@ impl<'s> DeployDriver<'s> {
             length,
             rest_length: length / (1.0 + tension / ea),
         })
+    }
+
+    /// `τ`, `D` and `u` of the exit element's node relative to `E`
+    /// ([`away_from_exit`]; inertial axes). At a body, from the node's
+    /// frame coordinates and `E`'s attachment: relative vectors only.
+    fn exit_chord(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+        n: usize,
+    ) -> ([f64; 3], f64, f64) {
+        let (a, _) = self.exit_node_dof(n);
+        if self.at_body() {
+            let s = model.body_state(q, v).expect("a deploying body");
+            let comp = Composite::of(self.system, n, &s);
+            let (ra, va) = (Self::v3(q, a), Self::v3(v, a));
+            let rel = comp.to_inertial(sub(ra, comp.exit_frame()));
+            let w = add(
+                comp.relative_velocity(ra, va),
+                cross(comp.omega_inertial(), rel),
+            );
+            return away_from_exit(&rel, &[0.0; 3], &w);
+        }
+        let dim = self.system.dimensions;
+        let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
+        let w: Vec<f64> = (0..dim).map(|i| v[a + i] - ve[i]).collect();
+        away_from_exit(&q[a..a + dim], &e, &w)
+    }
+
+    /// The brake's tension on the exit element's node, `−N τ`, and its
+    /// reaction `+N τ` on a deployer at a node (a point: `/M`) or at a body
+    /// (at `E` on the composite, which moves every node's relative
+    /// acceleration with it), added to the accelerations `acc`.
+    pub fn boundary_force(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+        b: &Boundary,
+        acc: &mut [f64],
+    ) {
+        let f = scale(-b.tension, b.tau);
+        if self.at_body() {
+            let s = model.body_state(q, v).expect("a deploying body");
+            let comp = Composite::of(self.system, b.node, &s);
+            let ff = comp.to_frame(f);
+            for i in 0..3 {
+                acc[b.dof + i] += ff[i] / b.mass;
+            }
+            let db = self.deployer.first_dof + 3 * b.node;
+            let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.relative_to_com(comp.exit_body));
+            comp.rigid_change(q, acc, db, dvg, dw);
+            return;
+        }
+        let dim = self.system.dimensions;
+        for i in 0..dim {
+            acc[b.dof + i] += f[i] / b.mass;
+        }
+        if let (Some(ed), Some(big)) = (self.deployer.exit_dof, self.deployer_mass(b.node)) {
+            for i in 0..dim {
+                acc[ed + i] -= f[i] / big;
+            }
+        }
     }
 
     /// `(nq, nv)` of a state of `y_len` entries (a mechanism's `u` after).
@@ -436,8 +511,8 @@ impl<'s> DeployDriver<'s> {
     /// capture `l₁` (falling); for a brake, birth `l₁ − l` of its
     /// [`Boundary`] and the payout rate `u` (its falling through 0 ends
     /// the run: [`DeployStop::BrakeWouldPush`]).
-    pub fn events(&self, q: &[f64], v: &[f64], g: &mut [f64]) {
-        if let Some(b) = self.boundary(q, v) {
+    pub fn events(&self, model: &dyn Model, q: &[f64], v: &[f64], g: &mut [f64]) {
+        if let Some(b) = self.boundary(model, q, v) {
             g[0] = b.rest_length - self.deployer.element_length;
             g[1] = b.rate;
             return;
@@ -545,7 +620,7 @@ impl<'s> DeployDriver<'s> {
         let (q, v, _) = self.parts(y);
         let nq = q.len();
         let n = self.nodes(nq);
-        if let Some(b) = self.boundary(q, v) {
+        if let Some(b) = self.boundary(model, q, v) {
             let mu = self.deployer.node_mass / self.deployer.element_length;
             return DeploySample {
                 nodes: n,
@@ -604,29 +679,7 @@ impl<'s> DeployDriver<'s> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
-        if self.at_body() {
-            return self.body_birth(model, st, t, y);
-        }
-        let dim = self.system.dimensions;
-        let (q, v, tail) = self.parts(y);
-        let nq = q.len();
-        let n = self.nodes(nq);
-        if n + 1 > self.deployer.capacity {
-            return Err(DeployStop::Exhausted { node: n + 1 });
-        }
-        let e = self.exit_position(q);
-        let a = self.exit_node_position(q, n);
-        let d: Vec<f64> = (0..dim).map(|i| a[i] - e[i]).collect();
-        let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
-        // Along the exit element; a tether folded onto its exit has no
-        // direction, and the node is then released at rest.
-        let tau: Vec<f64> = if len > 0.0 {
-            d.iter().map(|x| x / len).collect()
-        } else {
-            vec![0.0; dim]
-        };
-        let u = self.payout(st.piece, t, y);
-        let before = model.energy(q, v).total();
+        let (q, _, _) = self.parts(y);
         // The node is born where the new exit element, softened to l_s,
         // carries the old one's tension N: D_b = N l_s/EA out along τ. The
         // newest element, of compliance l − l_s now, then carries N too:
@@ -637,7 +690,53 @@ impl<'s> DeployDriver<'s> {
         // A compressed exit (a bilateral tether) cannot be matched: a node
         // at E cannot push. The newest element then holds ½N² l l_s/(EA(l −
         // l_s)) more, booked with the event.
-        let d_b = tension.max(0.0) * self.deployer.exit_softening / ea;
+        let kick = Kick {
+            u: self.payout(st.piece, t, y),
+            tau: None,
+            tension,
+            offset: tension.max(0.0) * self.deployer.exit_softening / ea,
+            rest_shift: self.deployer.element_length,
+        };
+        if self.at_body() {
+            return self.body_birth(model, st, t, y, &kick);
+        }
+        self.point_birth(model, st, t, y, &kick)
+    }
+
+    /// A birth at an anchor or a node by `kick`.
+    fn point_birth(
+        &self,
+        model: &dyn Model,
+        st: &mut DeployState,
+        t: f64,
+        y: &[f64],
+        kick: &Kick,
+    ) -> Result<Vec<f64>, DeployStop> {
+        let dim = self.system.dimensions;
+        let (q, v, tail) = self.parts(y);
+        let nq = q.len();
+        let n = self.nodes(nq);
+        if n + 1 > self.deployer.capacity {
+            return Err(DeployStop::Exhausted { node: n + 1 });
+        }
+        let e = self.exit_position(q);
+        let tau: Vec<f64> = match kick.tau {
+            Some(tau) => tau[..dim].to_vec(),
+            None => {
+                let a = self.exit_node_position(q, n);
+                let d: Vec<f64> = (0..dim).map(|i| a[i] - e[i]).collect();
+                let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+                // Along the exit element; a tether folded onto its exit has
+                // no direction, and the node is then released at rest.
+                if len > 0.0 {
+                    d.iter().map(|x| x / len).collect()
+                } else {
+                    vec![0.0; dim]
+                }
+            }
+        };
+        let (u, tension, d_b) = (kick.u, kick.tension, kick.offset);
+        let before = model.energy(q, v).total();
         let m = self.deployer.node_mass;
         // At a node, the two share the move so that their centre of mass
         // stays: the node goes M/(m + M) of it, the deployer back m/(m + M).
@@ -654,7 +753,7 @@ impl<'s> DeployDriver<'s> {
             }
         }
         out.extend((0..dim).map(|i| e[i] + to_node * d_b * tau[i]));
-        out.push(q[nq - 2] - self.deployer.element_length);
+        out.push(q[nq - 2] - kick.rest_shift);
         out.push(q[nq - 1]);
         // The node leaves E at u τ relative to the deployer: the impulse
         // pair J = u τ/(1/m + 1/M) at E, M the deployer's mass after the
@@ -831,6 +930,7 @@ impl DeployDriver<'_> {
         st: &mut DeployState,
         t: f64,
         y: &[f64],
+        kick: &Kick,
     ) -> Result<Vec<f64>, DeployStop> {
         let (q, v, tail) = self.parts(y);
         let nq = q.len();
@@ -842,18 +942,17 @@ impl DeployDriver<'_> {
         let mut comp = Composite::of(self.system, n + 1, &s);
         let (a, _) = self.exit_node_dof(n);
         let e = comp.exit_frame();
-        let chord = comp.to_inertial(sub(Self::v3(q, a), e));
-        let len = dot(chord, chord).sqrt();
-        let tau = if len > 0.0 {
-            scale(1.0 / len, chord)
-        } else {
-            [0.0; 3]
-        };
-        let u = self.payout(st.piece, t, y);
+        let tau = kick.tau.unwrap_or_else(|| {
+            let chord = comp.to_inertial(sub(Self::v3(q, a), e));
+            let len = dot(chord, chord).sqrt();
+            if len > 0.0 {
+                scale(1.0 / len, chord)
+            } else {
+                [0.0; 3]
+            }
+        });
+        let (u, tension, d_b) = (kick.u, kick.tension, kick.offset);
         let before = model.energy(q, v).total();
-        let tension = model.exit_state(q).map_or(0.0, |x| x.tension);
-        let ea = self.system.tethers[self.deployer.tether].ea;
-        let d_b = tension.max(0.0) * self.deployer.exit_softening / ea;
         let m = self.deployer.node_mass;
         let big = comp.mass;
         let (to_node, to_deployer) = (big / (m + big), m / (m + big));
@@ -872,7 +971,7 @@ impl DeployDriver<'_> {
         out_q.extend_from_slice(&node);
         out_q.extend_from_slice(&q[cut..]);
         let l1 = out_q.len() - 2;
-        out_q[l1] -= self.deployer.element_length;
+        out_q[l1] -= kick.rest_shift;
         let mut out_v = Vec::with_capacity(v.len() + 3);
         out_v.extend_from_slice(&v[..cut]);
         out_v.extend_from_slice(&rates);
@@ -989,8 +1088,13 @@ impl DeployDriver<'_> {
 impl DeployDriver<'_> {
     /// The exit element's state for the outputs with a brake: the stretch
     /// between the newest node and `E` at the brake's tension.
-    pub fn brake_element_state(&self, q: &[f64], v: &[f64]) -> Option<crate::model::ElementState> {
-        let b = self.boundary(q, v)?;
+    pub fn brake_element_state(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+    ) -> Option<crate::model::ElementState> {
+        let b = self.boundary(model, q, v)?;
         Some(crate::model::ElementState {
             tension: b.tension,
             length: b.length,
@@ -999,12 +1103,13 @@ impl DeployDriver<'_> {
     }
 
     /// A birth under a brake (its [`Boundary`]'s `l₁` has reached `l`):
-    /// node `n + 1` is created at `E` with velocity `u τ`, and the stretch
-    /// that was the boundary becomes the ordinary element `n–(n+1)` of rest
-    /// length `l` and length `D = l (1 + N/EA)`: it carries the tension
-    /// `N` the boundary did, so neither node's force jumps. The event's
-    /// energy is the node's `½ m u² + m φ(E)` and the element's
-    /// `½ N² l/EA`. Returns the new state.
+    /// node `n + 1` is created at `E`, leaving it at `u τ` (by the impulse
+    /// pair with a deployer at a node or a body, as any birth there), and
+    /// the stretch that was the boundary becomes the ordinary element
+    /// `n–(n+1)` of rest length `l` and length `D = l (1 + N/EA)`: it
+    /// carries the tension `N` the boundary did, so neither node's force
+    /// jumps. The event's energy is the node's `½ m u² + m φ(E)` (at an
+    /// anchor) and the element's `½ N² l/EA`. Returns the new state.
     pub fn brake_birth(
         &self,
         model: &dyn Model,
@@ -1012,48 +1117,27 @@ impl DeployDriver<'_> {
         t: f64,
         y: &[f64],
     ) -> Result<Vec<f64>, DeployStop> {
-        let dim = self.system.dimensions;
-        let (nq, _) = self.split(y.len());
-        let (q, v) = y.split_at(nq);
-        let b = self.boundary(q, v).expect("a brake");
-        let n = b.node;
-        if n + 1 > self.deployer.capacity {
-            return Err(DeployStop::Exhausted { node: n + 1 });
-        }
-        let e = self.exit_position(q);
-        let before = model.energy(q, v).total();
-        let cut = self.deployer.first_dof + n * dim;
-        let mut out = Vec::with_capacity(y.len() + 2 * dim);
-        out.extend_from_slice(&q[..cut]);
-        out.extend_from_slice(&e);
+        let (q, v, _) = self.parts(y);
+        let b = self.boundary(model, q, v).expect("a brake");
         // l₁'s slot is not the brake's (its l₁ follows from the state).
-        out.push(q[nq - 2]);
-        out.push(q[nq - 1]);
-        out.extend_from_slice(v);
-        out.extend(b.tau[..dim].iter().map(|x| b.rate * x));
-        let (q2, v2) = out.split_at(nq + dim);
-        let after = model.energy(q2, v2).total();
-        st.event_energy += after - before;
-        st.births += 1;
-        let m = self.deployer.node_mass;
-        let push: Vec<f64> = b.tau[..dim].iter().map(|x| -m * b.rate * x).collect();
-        st.events.push(DeployEvent {
-            t,
-            node: n + 1,
-            birth: true,
+        let kick = Kick {
+            u: b.rate,
+            tau: Some(b.tau),
             tension: b.tension,
-            energy: after - before,
-            momentum: vec3(&push, 1.0),
-            angular_momentum: moment(1.0, &e, &push),
-        });
-        Ok(out)
+            offset: 0.0,
+            rest_shift: 0.0,
+        };
+        if self.at_body() {
+            return self.body_birth(model, st, t, y, &kick);
+        }
+        self.point_birth(model, st, t, y, &kick)
     }
 
     /// Why a brake's run must stop at the state `y`, if it must: the
     /// tether moving back into the brake.
-    pub fn brake_stop(&self, y: &[f64]) -> Option<DeployStop> {
-        let (nq, _) = self.split(y.len());
-        let b = self.boundary(&y[..nq], &y[nq..])?;
+    pub fn brake_stop(&self, model: &dyn Model, y: &[f64]) -> Option<DeployStop> {
+        let (q, v, _) = self.parts(y);
+        let b = self.boundary(model, q, v)?;
         let p = if b.node > 0 {
             self.deployer.first_point + b.node - 1
         } else {

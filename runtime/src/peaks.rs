@@ -2103,7 +2103,7 @@ impl Quantities for ModelQuantities<'_> {
             }
         }
         if self.deploy.is_some() {
-            self.deployed_rates(q, f, rates);
+            self.deployed_rates(y, f, eps, rates);
         }
         if self.moving_frame || !self.tethers.is_empty() {
             // Central differences along f of what has no closed form here.
@@ -2458,11 +2458,15 @@ impl DeployQuantities {
 
     fn brake_boundary(&self, positions: &[f64], velocities: &[f64]) -> Option<BrakeBoundary> {
         let (t0, k) = self.brake?;
-        let (dims, p) = (self.dims, self.point(self.n));
+        let (dims, p, e) = (self.dims, self.point(self.n), self.exit);
+        // u relative to E: a deployer at a node or a body moves.
+        let w: Vec<f64> = (0..dims)
+            .map(|i| velocities[p * dims + i] - velocities[e * dims + i])
+            .collect();
         let (tau, length, rate) = crate::deploy::away_from_exit(
             &positions[p * dims..(p + 1) * dims],
-            &positions[self.exit * dims..(self.exit + 1) * dims],
-            &velocities[p * dims..(p + 1) * dims],
+            &positions[e * dims..(e + 1) * dims],
+            &w,
         );
         Some(BrakeBoundary {
             point: p,
@@ -2476,6 +2480,28 @@ impl DeployQuantities {
 
 /// A deploying tether (module docs, "Deploying runs").
 impl ModelQuantities<'_> {
+    /// A brake's `u` at the state `y + λ f` (its rate's central difference
+    /// with a body).
+    fn brake_rate_at(&mut self, y: &[f64], f: &[f64], lambda: f64) -> f64 {
+        let Some(d) = self.deploy else {
+            return 0.0;
+        };
+        let mut y2 = std::mem::take(&mut self.y2);
+        y2.clear();
+        y2.extend(y.iter().zip(f).map(|(y, f)| y + lambda * f));
+        let (q2, v2) = y2.split_at(self.nq);
+        let v2 = &v2[..self.nv];
+        let (mut pos, mut vel) = (
+            std::mem::take(&mut self.positions2),
+            std::mem::take(&mut self.accelerations),
+        );
+        self.model.positions(q2, &mut pos);
+        self.model.velocities(q2, v2, &mut vel);
+        let rate = d.brake_boundary(&pos, &vel).map_or(0.0, |b| b.rate);
+        (self.positions2, self.accelerations, self.y2) = (pos, vel, y2);
+        rate
+    }
+
     /// Follows the state's length: `q` and `v` of a state `[q, v, tail]`
     /// of `len` entries, the nodes deployed, the exit element's node, what
     /// exists. Nothing without a deployer.
@@ -2572,23 +2598,33 @@ impl ModelQuantities<'_> {
     /// The closed-form rates of the exit and newest elements, which depend
     /// on `l₁` too (module docs, "Deploying runs"), over the ordinary
     /// element rates; NaN for what is not deployed.
-    fn deployed_rates(&mut self, q: &[f64], f: &[f64], rates: &mut [f64]) {
+    fn deployed_rates(&mut self, y: &[f64], f: &[f64], eps: f64, rates: &mut [f64]) {
         let Some(mut d) = self.deploy else {
             return;
         };
+        let q = &y[..self.nq];
         let exit = d.layout.exit_element;
         if let Some((_, k)) = d.brake {
-            // N = T₀ + k u², u = τ·v_n: Ṅ = 2 k u u̇ with
-            // u̇ = τ·a_n + (|v_n|² − u²)/D (τ̇ = (v_n − u τ)/D).
+            // N = T₀ + k u², u = τ·w (w = v_n − v_E): Ṅ = 2 k u u̇ with
+            // u̇ = τ·α + (|w|² − u²)/D (τ̇ = (w − u τ)/D, α = a_n − a_E).
+            // A body's velocity map turns with it: u̇ is then a central
+            // difference along f, as the speeds' rates are.
             if let Some(b) = d.brake_boundary(&self.positions, &self.velocities) {
-                let dims = d.dims;
-                let (p0, p1) = (b.point * dims, (b.point + 1) * dims);
-                let (v, a) = (&self.velocities[p0..p1], &self.accelerations[p0..p1]);
-                let mut u_rate: f64 = (0..dims).map(|i| b.tau[i] * a[i]).sum();
-                if b.length > 0.0 {
-                    let v2: f64 = v.iter().map(|x| x * x).sum();
-                    u_rate += (v2 - b.rate * b.rate) / b.length;
-                }
+                let u_rate = if self.moving_frame {
+                    (self.brake_rate_at(y, f, eps) - self.brake_rate_at(y, f, -eps)) * (0.5 / eps)
+                } else {
+                    let dims = d.dims;
+                    let (p, e) = (b.point * dims, d.exit * dims);
+                    let (vel, acc) = (&self.velocities, &self.accelerations);
+                    let mut u_rate: f64 = (0..dims)
+                        .map(|i| b.tau[i] * (acc[p + i] - acc[e + i]))
+                        .sum();
+                    if b.length > 0.0 {
+                        let w2: f64 = (0..dims).map(|i| (vel[p + i] - vel[e + i]).powi(2)).sum();
+                        u_rate += (w2 - b.rate * b.rate) / b.length;
+                    }
+                    u_rate
+                };
                 let n_rate = 2.0 * k * b.rate * u_rate;
                 rates[self.layout.tension(exit)] = n_rate;
                 if let Some(i) = self.layout.strain(exit) {

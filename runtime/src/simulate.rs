@@ -527,13 +527,11 @@ impl OdeSystem for Dynamics<'_> {
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
         if let Some(d) = &self.deploy {
-            if let Some(b) = d.driver.boundary(q, v) {
-                // A brake: its tension on the newest node, a point with a
-                // diagonal mass block (anchor deployers), so F/m; W_dep is
-                // the force's work −N u. l₁ follows from the state.
-                for i in 0..self.model.dimensions() {
-                    dv[b.dof + i] -= b.tension * b.tau[i] / b.mass;
-                }
+            if let Some(b) = d.driver.boundary(self.model, q, v) {
+                // A brake: its tension on the newest node and its reaction
+                // on the deployer; W_dep is their work −N u (u relative to
+                // E). l₁ follows from the state.
+                d.driver.boundary_force(self.model, q, v, &b, dv);
                 dq[self.nq - 2] = 0.0;
                 dq[self.nq - 1] = -b.tension * b.rate;
                 return;
@@ -579,7 +577,7 @@ impl OdeSystem for Dynamics<'_> {
             self.model.events(q, &mut g[..nk]);
         }
         if let Some(d) = &self.deploy {
-            d.driver.events(q, v, &mut g[nk..]);
+            d.driver.events(self.model, q, v, &mut g[nk..]);
         }
         if let Some(b) = self.brake_events(t, y) {
             let n = nk + DeployDriver::N_EVENTS;
@@ -933,7 +931,7 @@ impl Driver<'_> {
             for e in dep.first_element + x.nodes..dep.first_element + dep.capacity {
                 s.elements[e] = ElementState::default();
             }
-            if let Some(b) = d.brake_element_state(q, v) {
+            if let Some(b) = d.brake_element_state(self.model, q, v) {
                 s.elements[dep.exit_element] = b;
             }
         }
@@ -1017,7 +1015,9 @@ impl Driver<'_> {
         if d.is_brake() {
             let y = self.stepper.y();
             let (nq, _) = d.split(y.len());
-            let rate = d.boundary(&y[..nq], &y[nq..]).map_or(0.0, |b| b.rate);
+            let rate = d
+                .boundary(self.model, &y[..nq], &y[nq..])
+                .map_or(0.0, |b| b.rate);
             match info.event.filter(|&k| k >= nk).map(|k| k - nk) {
                 // l₁ grows only while u > 0.
                 Some(0) if rate > 0.0 => {
@@ -1027,13 +1027,15 @@ impl Driver<'_> {
                 // u fell through 0: located, the step ends just past the
                 // root (a rising crossing, after a start from rest, is not
                 // a stop) ...
-                Some(1) if rate <= 0.0 => return Err(d.brake_stop(y).expect("a brake").reason()),
+                Some(1) if rate <= 0.0 => {
+                    return Err(d.brake_stop(self.model, y).expect("a brake").reason())
+                }
                 // ... or a step ended with u < 0 beyond the integrator's
                 // absolute tolerance (a start from rest the brake holds
                 // back, whose u has no sign to change from; at rest u is
                 // rounding, ~1e-22 m/s).
                 _ if rate < -self.system.solver.atol => {
-                    return Err(d.brake_stop(y).expect("a brake").reason())
+                    return Err(d.brake_stop(self.model, y).expect("a brake").reason())
                 }
                 _ => {}
             }

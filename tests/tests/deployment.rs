@@ -11,6 +11,8 @@ use tros_runtime::simulate::{run, RunOptions};
 use tros_runtime::{ElementState, Model, Outcome, RunRecord, Sample};
 use tros_spec::{DeployerLaw, System};
 
+mod common;
+
 /// The kernels of the test spec, compiled into this test by the macro.
 mod free_space {
     tros_macro::model!("specs/free-space-payout.toml");
@@ -1069,68 +1071,6 @@ fn a_deploying_crane_locates_its_peak_tensions_inside_the_steps() {
     assert_eq!(resumed.peaks, rec.peaks);
 }
 
-/// The worst relative disagreement of the peaks' closed-form rates
-/// (`Quantities::eval_with_rates`) with central differences of their values
-/// along `f = [v, l̇₁, Ẇ, v̇]` (a point system's `q̇ = v`), `l̇₁` and `v̇`
-/// random, at the state `y`; and the exit element's alone. A rate without
-/// `l₁`'s term would be off by `(∂N/∂l₁) l̇₁`, of the order of the rate.
-fn rate_errors(model: &dyn Model, system: &System, y: &[f64], seed: u64) -> (f64, f64) {
-    use tros_runtime::peaks::{ModelQuantities, Quantities};
-    let (q0, v0) = system.initial_state();
-    let y0: Vec<f64> = q0.iter().chain(&v0).copied().collect();
-    let mut mq = ModelQuantities::new(model, system, &y0);
-    let m = mq.len();
-    let extra = system.n_coords - system.n_dof;
-    let nq = (y.len() + extra) / 2;
-    let nv = y.len() - nq;
-    let mut x = seed;
-    let mut rnd = || {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    // Velocities of a metre per second between neighbours (a state's own
-    // are close to each other: the rates would be near the differences'
-    // rounding, u·EA·X/(l ε)).
-    let mut y = y.to_vec();
-    for v in &mut y[nq..] {
-        *v += rnd();
-    }
-    let y = &y[..];
-    let mut f = vec![0.0; y.len()];
-    f[..nv].copy_from_slice(&y[nq..]);
-    f[nq - 2] = rnd();
-    f[nq - 1] = rnd();
-    for a in &mut f[nq..] {
-        *a = 10.0 * rnd();
-    }
-    let eps = 1e-6;
-    let (mut s, mut r, mut sp, mut sm) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-    assert!(mq.eval_with_rates(y, &f, eps, &mut s, &mut r));
-    let along = |k: f64| -> Vec<f64> { y.iter().zip(&f).map(|(y, f)| y + k * f).collect() };
-    mq.eval(&along(eps), &mut sp);
-    mq.eval(&along(-eps), &mut sm);
-    let exit = system.deployers[0].exit_element;
-    let (mut worst, mut at_exit) = (0.0f64, f64::NAN);
-    for i in 0..m {
-        if s[i].is_nan() {
-            assert!(
-                r[i].is_nan(),
-                "quantity {i}: a rate for what does not exist"
-            );
-            continue;
-        }
-        let diff = (sp[i] - sm[i]) / (2.0 * eps);
-        let err = (r[i] - diff).abs() / (r[i].abs() + diff.abs()).max(1e-300);
-        worst = worst.max(err);
-        if i == exit {
-            at_exit = err;
-        }
-    }
-    (worst, at_exit)
-}
-
 /// The exit and newest elements' rates with `l₁` (and a brake's `2 k u u̇`)
 /// are the derivatives of their values: a bilateral payout at random
 /// states, the crane (tension-only, taut) and Cayley's brake along their
@@ -1141,7 +1081,7 @@ fn the_peaks_closed_form_rates_of_a_deploying_tether_are_the_derivatives() {
     for (n, seed) in [(0, 1), (1, 2), (4, 3), (12, 4)] {
         let (q, v) = state(&system, n, seed);
         let y: Vec<f64> = q.iter().chain(&v).copied().collect();
-        let (worst, exit) = rate_errors(&free_space::Kernels, &system, &y, seed);
+        let (worst, exit) = common::rate_errors(&free_space::Kernels, &system, &y, seed);
         println!("free-space payout, {n} nodes: worst {worst:.2e}, exit {exit:.2e}");
         assert!(worst < 1e-6, "{n} nodes: {worst:e}");
     }
@@ -1164,7 +1104,7 @@ fn the_peaks_closed_form_rates_of_a_deploying_tether_are_the_derivatives() {
         for (j, s) in [k / 3, 2 * k / 3, k - 1].into_iter().enumerate() {
             let s = &rec.samples[s];
             let y: Vec<f64> = s.q.iter().chain(&s.v).copied().collect();
-            let (worst, exit) = rate_errors(model, system, &y, 10 + j as u64);
+            let (worst, exit) = common::rate_errors(model, system, &y, 10 + j as u64);
             println!(
                 "{name} at t = {}, {} nodes: worst {worst:.2e}, exit {exit:.2e}",
                 s.t,

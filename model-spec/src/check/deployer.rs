@@ -685,13 +685,6 @@ pub(super) fn deployer_checks(
                 "in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
             );
         }
-        if at_body && d.brake.is_some() {
-            ctx.error(
-                d.at_span.clone(),
-                &field("at"),
-                "a brake at a body is planned (docs/deployment.md) but not built yet: expected law = \"kinematic\" or \"mechanism\" at a body",
-            );
-        }
         // A reel's spin would torque the body: not modelled yet.
         if at_body && d.reel.is_some() {
             ctx.error(
@@ -704,13 +697,6 @@ pub(super) fn deployer_checks(
         // carrying the store (a node on a line or plane would need the
         // store's mass in a constrained block: not built).
         if let Some(p) = exit {
-            if (n_anchors..n_points).contains(&p) && d.brake.is_some() {
-                ctx.error(
-                    d.at_span.clone(),
-                    &field("at"),
-                    "a brake at a node (a spacecraft as a point mass) is planned (docs/deployment.md) but not built yet: expected a brake at an anchor",
-                );
-            }
             if (n_anchors..n_points).contains(&p) && !free_node(p) {
                 ctx.error(
                     d.at_span.clone(),

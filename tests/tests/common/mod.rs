@@ -210,3 +210,65 @@ pub fn assert_close(what: &str, a: &[f64], b: &[f64], scale: f64, tol: f64) {
         );
     }
 }
+
+/// The worst relative disagreement of the peaks' closed-form rates
+/// (`Quantities::eval_with_rates`) with central differences of their values
+/// along `f = [v, l̇₁, Ẇ, v̇]` (a point system's `q̇ = v`), `l̇₁` and `v̇`
+/// random, at the state `y`; and the exit element's alone. A rate without
+/// `l₁`'s term would be off by `(∂N/∂l₁) l̇₁`, of the order of the rate.
+pub fn rate_errors(model: &dyn Model, system: &System, y: &[f64], seed: u64) -> (f64, f64) {
+    use tros_runtime::peaks::{ModelQuantities, Quantities};
+    let (q0, v0) = system.initial_state();
+    let y0: Vec<f64> = q0.iter().chain(&v0).copied().collect();
+    let mut mq = ModelQuantities::new(model, system, &y0);
+    let m = mq.len();
+    let extra = system.n_coords - system.n_dof;
+    let nq = (y.len() + extra) / 2;
+    let nv = y.len() - nq;
+    let mut x = seed;
+    let mut rnd = || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    // Velocities of a metre per second between neighbours (a state's own
+    // are close to each other: the rates would be near the differences'
+    // rounding, u·EA·X/(l ε)).
+    let mut y = y.to_vec();
+    for v in &mut y[nq..] {
+        *v += rnd();
+    }
+    let y = &y[..];
+    let mut f = vec![0.0; y.len()];
+    f[..nv].copy_from_slice(&y[nq..]);
+    f[nq - 2] = rnd();
+    f[nq - 1] = rnd();
+    for a in &mut f[nq..] {
+        *a = 10.0 * rnd();
+    }
+    let eps = 1e-6;
+    let (mut s, mut r, mut sp, mut sm) = (vec![0.0; m], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    assert!(mq.eval_with_rates(y, &f, eps, &mut s, &mut r));
+    let along = |k: f64| -> Vec<f64> { y.iter().zip(&f).map(|(y, f)| y + k * f).collect() };
+    mq.eval(&along(eps), &mut sp);
+    mq.eval(&along(-eps), &mut sm);
+    let exit = system.deployers[0].exit_element;
+    let (mut worst, mut at_exit) = (0.0f64, f64::NAN);
+    for i in 0..m {
+        if s[i].is_nan() {
+            assert!(
+                r[i].is_nan(),
+                "quantity {i}: a rate for what does not exist"
+            );
+            continue;
+        }
+        let diff = (sp[i] - sm[i]) / (2.0 * eps);
+        let err = (r[i] - diff).abs() / (r[i].abs() + diff.abs()).max(1e-300);
+        worst = worst.max(err);
+        if i == exit {
+            at_exit = err;
+        }
+    }
+    (worst, at_exit)
+}
