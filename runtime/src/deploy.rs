@@ -104,19 +104,33 @@ pub struct DeployEvent {
     pub angular_momentum: [f64; 3],
 }
 
-/// The unit vector `τ` from `E` to a node at `x` moving at `w` (along `w`
-/// for a node on `E`: one just born leaves along its velocity), their
-/// distance and the node's speed away from `E`, `τ·w` (a brake's `u`).
-pub(crate) fn away_from_exit(x: &[f64], e: &[f64], w: &[f64]) -> ([f64; 3], f64, f64) {
+/// The unit vector `τ` from `E` to a node at `x` moving at `w` relative to
+/// it (along `w` for a node on `E`: one just born leaves along its
+/// velocity), their distance and the node's speed away from `E`, `τ·w` (a
+/// brake's `u`). "On `E`" is within `10⁻⁹ l` (`l` the element length, the
+/// exit kernel's regularisation) and the rounding of `x − e`: a node born
+/// at `E` has no chord, and a chord of rounding's size would turn `τ`, and
+/// so the brake's force, at random (the integrator's round-off probe
+/// perturbs the state by that much, and read the newborn's force as noise
+/// of `N/m`, loosening its tolerance for the steps that followed).
+pub(crate) fn away_from_exit(
+    x: &[f64],
+    e: &[f64],
+    w: &[f64],
+    element_length: f64,
+) -> ([f64; 3], f64, f64) {
     let dim = w.len();
     let mut d = [0.0; 3];
+    let mut scale = 0.0;
     for i in 0..dim {
         d[i] = x[i] - e[i];
+        scale += x[i].abs() + e[i].abs();
     }
     let norm = |a: &[f64; 3]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
     let length = norm(&d);
+    let on_exit = 1e-9 * element_length + 16.0 * f64::EPSILON * scale;
     let mut tau = [0.0; 3];
-    if length > 0.0 {
+    if length > on_exit {
         tau = d.map(|c| c / length);
     } else {
         tau[..dim].copy_from_slice(w);
@@ -448,12 +462,12 @@ impl<'s> DeployDriver<'s> {
                 comp.relative_velocity(ra, va),
                 cross(comp.omega_inertial(), rel),
             );
-            return away_from_exit(&rel, &[0.0; 3], &w);
+            return away_from_exit(&rel, &[0.0; 3], &w, self.deployer.element_length);
         }
         let dim = self.system.dimensions;
         let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
         let w: Vec<f64> = (0..dim).map(|i| v[a + i] - ve[i]).collect();
-        away_from_exit(&q[a..a + dim], &e, &w)
+        away_from_exit(&q[a..a + dim], &e, &w, self.deployer.element_length)
     }
 
     /// The brake's tension on the exit element's node, `−N τ`, and its

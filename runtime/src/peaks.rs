@@ -2467,6 +2467,7 @@ impl DeployQuantities {
             &positions[p * dims..(p + 1) * dims],
             &positions[e * dims..(e + 1) * dims],
             &w,
+            self.l,
         );
         Some(BrakeBoundary {
             point: p,

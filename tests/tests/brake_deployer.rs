@@ -17,6 +17,9 @@ mod common;
 mod spacecraft {
     tros_macro::model!("specs/brake-spacecraft.toml");
 }
+mod body {
+    tros_macro::model!("specs/brake-body.toml");
+}
 
 fn text(path: &str) -> String {
     std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
@@ -169,5 +172,189 @@ fn point_mass(system: &System, k: usize, s: &Sample) -> f64 {
         system.points[k].mass + d.store_mass(n)
     } else {
         system.points[k].mass
+    }
+}
+
+/// The spacecraft spec spinning: the end mass leaves sideways as well, so
+/// the pair turns while it pays out.
+fn spinning(system: &mut System) {
+    let (ship, tip) = (point(system, "ship"), point(system, "tip"));
+    system.points[ship].velocity = vec![-0.1, 0.2, 0.05];
+    system.points[tip].velocity = vec![3.0, 0.8, -0.4];
+}
+
+/// Linear and angular momentum (about the origin) of what exists, and the
+/// scale `Σ m |x| |v|` they are judged against.
+fn momenta(system: &System, s: &Sample) -> ([f64; 3], [f64; 3], f64) {
+    let n = s.deployment.unwrap().nodes;
+    let (mut p, mut h, mut scale) = ([0.0; 3], [0.0; 3], 0.0);
+    for k in (0..system.points.len()).filter(|&k| system.point_exists(k, n)) {
+        let m = point_mass(system, k, s);
+        let (x, v) = (
+            &s.positions[3 * k..3 * k + 3],
+            &s.velocities[3 * k..3 * k + 3],
+        );
+        for i in 0..3 {
+            p[i] += m * v[i];
+        }
+        h[0] += m * (x[1] * v[2] - x[2] * v[1]);
+        h[1] += m * (x[2] * v[0] - x[0] * v[2]);
+        h[2] += m * (x[0] * v[1] - x[1] * v[0]);
+        let norm = |a: &[f64]| a.iter().map(|c| c * c).sum::<f64>().sqrt();
+        scale += m * norm(x) * norm(v);
+    }
+    (p, h, scale)
+}
+
+#[test]
+fn a_spinning_spacecraft_with_a_brake_keeps_its_momentum_through_100_births() {
+    let mut system = parse(
+        &text("specs/brake-spacecraft.toml"),
+        "specs/brake-spacecraft.toml",
+    );
+    system.solver.t_end = 6.0;
+    spinning(&mut system);
+    let rec = run_it(&system, &spacecraft::Kernels);
+    let births = rec.deployment.as_ref().unwrap().births;
+    let (p0, h0, scale) = momenta(&system, &rec.samples[0]);
+    let (mut dp, mut dh) = (0.0f64, 0.0f64);
+    for s in &rec.samples {
+        let (p, h, _) = momenta(&system, s);
+        for i in 0..3 {
+            dp = dp.max((p[i] - p0[i]).abs());
+            dh = dh.max((h[i] - h0[i]).abs());
+        }
+    }
+    let p_norm = p0.iter().map(|c| c * c).sum::<f64>().sqrt();
+    eprintln!(
+        "{births} births, |Δp| {:.2e} of {p_norm:.3}, |ΔH| {:.2e} of Σ m|x||v| {scale:.3}, ledger {:.2e}",
+        dp,
+        dh,
+        rec.audit.relative_to_peak_kinetic
+    );
+    assert!(births >= 100, "{births} births");
+    // The boundary's pair and every birth's impulse pair are internal:
+    // momentum holds to rounding (1e-12 relative: a few hundred roundings
+    // of the totals).
+    assert!(dp <= 1e-12 * p_norm, "linear momentum drifts {dp:e}");
+    assert!(dh <= 1e-12 * scale, "angular momentum drifts {dh:e}");
+    assert!(
+        rec.audit.relative_to_peak_kinetic <= 1e-9,
+        "ledger {:e}",
+        rec.audit.relative_to_peak_kinetic
+    );
+    // The interpreter runs the same kernels: the same run to rounding.
+    let interp = common::interpreted(&system);
+    let other = run_it(&system, interp.as_ref());
+    let (a, b) = (rec.samples.last().unwrap(), other.samples.last().unwrap());
+    assert_eq!(a.q.len(), b.q.len());
+    let worst = a
+        .positions
+        .iter()
+        .zip(&b.positions)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+    eprintln!("compiled and interpreted differ by {worst:.2e} m");
+    assert!(
+        worst <= 1e-9,
+        "compiled and interpreted differ by {worst:e} m"
+    );
+}
+
+/// The brake's tension rate `2 k u u̇`, `u̇` relative to the moving
+/// spacecraft, is the derivative of its tension (the peaks' closed form).
+#[test]
+fn the_peaks_rate_of_a_brake_at_a_spacecraft_is_the_derivative() {
+    let mut system = parse(
+        &text("specs/brake-spacecraft.toml"),
+        "specs/brake-spacecraft.toml",
+    );
+    system.solver.t_end = 2.0;
+    spinning(&mut system);
+    let rec = run_it(&system, &spacecraft::Kernels);
+    let k = rec.samples.len();
+    for (j, s) in [1, k / 2, k - 1].into_iter().enumerate() {
+        let s = &rec.samples[s];
+        let y: Vec<f64> = s.q.iter().chain(&s.v).copied().collect();
+        let (worst, exit) = common::rate_errors(&spacecraft::Kernels, &system, &y, 20 + j as u64);
+        eprintln!(
+            "t = {}, {} nodes: worst {worst:.2e}, exit {exit:.2e}",
+            s.t,
+            s.deployment.unwrap().nodes
+        );
+        assert!(worst < 1e-6, "at {}: {worst:e}", s.t);
+        assert!(exit < 1e-6, "the brake's rate at {}: {exit:e}", s.t);
+    }
+}
+
+#[test]
+fn a_brake_at_a_body_moves_it_as_the_point_mass_it_reduces_to() {
+    // The body along the line of the forces does not turn: in both
+    // formulations it must move as brake-spacecraft.toml's point mass, its
+    // port as the ship, every node alike (births at the same times).
+    let point_system = parse(
+        &text("specs/brake-spacecraft.toml"),
+        "specs/brake-spacecraft.toml",
+    );
+    let point_rec = run_it(&point_system, &spacecraft::Kernels);
+    let frame_system = parse(&text("specs/brake-body.toml"), "specs/brake-body.toml");
+    let inertial_text = text("specs/brake-body.toml")
+        .replace("formulation = \"body-frame\"", "formulation = \"inertial\"");
+    let inertial_system = parse(&inertial_text, "brake-body-inertial.toml");
+    let frame_rec = run_it(&frame_system, &body::Kernels);
+    let interp = common::interpreted(&inertial_system);
+    let inertial_rec = run_it(&inertial_system, interp.as_ref());
+    let births = point_rec.deployment.as_ref().unwrap().births;
+    let names: Vec<String> = (1..=births as usize)
+        .map(|k| format!("line[{k}]"))
+        .chain(["tip".to_string()])
+        .collect();
+    let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+    for (what, system, rec) in [
+        ("body frame", &frame_system, &frame_rec),
+        ("inertial", &inertial_system, &inertial_rec),
+    ] {
+        let d = rec.deployment.as_ref().unwrap();
+        assert_eq!(d.births, births, "{what}");
+        for (a, b) in d
+            .events
+            .iter()
+            .zip(&point_rec.deployment.as_ref().unwrap().events)
+        {
+            assert!(
+                (a.t - b.t).abs() <= 1e-9,
+                "{what}: a birth at {} against {}",
+                a.t,
+                b.t
+            );
+        }
+        // Births move the nodes' frames of reference: compare every node
+        // born, where both have it, and the port against the ship.
+        let mut worst = 0.0f64;
+        for (x, y) in rec.samples.iter().zip(&point_rec.samples) {
+            let n = x.deployment.unwrap().nodes.min(y.deployment.unwrap().nodes);
+            let (port, ship) = (point(system, "ship.port"), point(&point_system, "ship"));
+            for c in 0..3 {
+                worst = worst.max((x.positions[3 * port + c] - y.positions[3 * ship + c]).abs());
+            }
+            for name in names.iter().filter(|name| {
+                let k = name.trim_start_matches("line[").trim_end_matches(']');
+                k.parse::<usize>().map_or(true, |k| k <= n)
+            }) {
+                let (i, j) = (point(system, name), point(&point_system, name));
+                for c in 0..3 {
+                    worst = worst.max((x.positions[3 * i + c] - y.positions[3 * j + c]).abs());
+                }
+            }
+        }
+        eprintln!(
+            "{what}: {} births, differs from the point mass by {worst:.2e} m, ledger {:.2e}",
+            d.births, rec.audit.relative_to_peak_kinetic
+        );
+        // DOP853 at rtol 1e-10 over ~10 m and 5 s: each run's global error
+        // is ~1e-9 m (measured: they agree to 6e-11 m). A newborn's
+        // direction read from a chord of rounding's size had loosened the
+        // body runs' tolerance: they were 1e-7 m and 7e-6 s (births) off.
+        assert!(worst <= 1e-9, "{what}: {worst:e} m from the point mass");
+        assert!(rec.audit.relative_to_peak_kinetic <= 1e-9);
     }
 }
