@@ -362,7 +362,22 @@ fn the_true_peak_tension_of_a_deploying_body_is_located_inside_the_steps() {
     // miss of its best sample.
     let mut system = spec("specs/body-deployment.toml");
     system.solver.t_end = 3.0;
-    let rec = run(&system, &free_body_frame::Kernels, &RunOptions::default()).unwrap();
+    located_peaks_against_a_grid(&system, &free_body_frame::Kernels);
+}
+
+#[test]
+fn a_brake_at_a_body_has_its_true_peaks_located_inside_the_steps() {
+    // The brake's tension rate 2 k u u̇ needs u̇ relative to the turning
+    // body: a central difference along the step's derivative.
+    let mut system = brake_body("specs/body-deployment.toml");
+    system.solver.t_end = 3.0;
+    let model = common::interpreted(&system);
+    located_peaks_against_a_grid(&system, model.as_ref());
+}
+
+/// The located peaks of a run of `system` against a run sampled every 2 ms.
+fn located_peaks_against_a_grid(system: &System, model: &dyn Model) {
+    let rec = run(system, model, &RunOptions::default()).unwrap();
     let peak = rec
         .peaks
         .as_ref()
@@ -372,7 +387,7 @@ fn the_true_peak_tension_of_a_deploying_body_is_located_inside_the_steps() {
         .expect("a peak");
     let mut fine_system = system.clone();
     fine_system.output.interval = 0.002;
-    let fine = run_it(&fine_system, &free_body_frame::Kernels);
+    let fine = run_it(&fine_system, model);
     let (mut best, mut at) = (0.0f64, 0.0);
     for s in &fine.samples {
         let n = s.deployment.unwrap().nodes;
@@ -440,6 +455,119 @@ fn the_true_peak_tension_of_a_deploying_body_is_located_inside_the_steps() {
             p.element,
             p.max_tension,
             p.t_max
+        );
+    }
+}
+
+/// `body-deployment.toml` paying out through a brake instead of its
+/// programme (`T₀ = 0.01 N`, `k = μ`): the boundary's tension pulls the
+/// newest node back and the body at `E` forward.
+fn brake_body(path: &str) -> System {
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
+        .unwrap()
+        .replace("law = \"kinematic\"", "law = \"brake\"\nbrake_force = 0.01")
+        .replace(
+            "programme = [{ rate = 1.0, until = 100.0 }]   # 100 births",
+            "",
+        )
+        // The tip 10 m out carries the brake's 0.011 N: stretched so.
+        .replace(
+            "position = [11.0, 0.2, -0.1]",
+            "position = [11.00055, 0.2, -0.1]",
+        );
+    tros_spec::parse(&text, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_brake_at_a_spinning_body_keeps_momentum_and_the_formulations_agree() {
+    let mut records = Vec::new();
+    for path in [
+        "specs/body-deployment.toml",
+        "specs/body-deployment-inertial.toml",
+    ] {
+        let system = brake_body(path);
+        let model = common::interpreted(&system);
+        let rec = run_it(&system, model.as_ref());
+        let d = rec.deployment.as_ref().unwrap();
+        let (dp, dh) = momentum_drift(&rec);
+        let last = rec.samples.last().unwrap().deployment.unwrap();
+        eprintln!(
+            "{path}: {} births, s = {:.4} m, u = {:.4} m/s, |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
+            d.births,
+            last.deployed_length,
+            last.rate,
+            rec.audit.relative_to_peak_kinetic
+        );
+        assert!(d.births >= 80, "{path}: {} births", d.births);
+        // The boundary's pair acts at the node and at E; every birth is an
+        // impulse pair: momentum holds to rounding.
+        assert!(dp <= 1e-12, "{path}: linear momentum drifts {dp:e}");
+        assert!(dh <= 1e-12, "{path}: angular momentum drifts {dh:e}");
+        assert!(
+            rec.audit.relative_to_peak_kinetic <= 1e-9,
+            "{path}: ledger {:e}",
+            rec.audit.relative_to_peak_kinetic
+        );
+        records.push(rec);
+    }
+    // Both formulations integrate the same physics: within their global
+    // errors at rtol 1e-10 over ~117 m (measured: 9e-10 m).
+    let worst = worst_position_difference(&records[0], &records[1]);
+    eprintln!("formulations differ by {worst:.2e} m");
+    assert!(
+        worst <= 1e-8,
+        "body frame and inertial differ by {worst:e} m"
+    );
+}
+
+#[test]
+fn the_peaks_rate_of_a_brake_at_a_spinning_body_is_the_derivative() {
+    // The tracker's 2 k u u̇ (u̇ a central difference of u, relative to
+    // the turning body) against central differences of the brake's
+    // tension itself, along the run's own derivative ẏ.
+    use tros_runtime::deploy::DeployDriver;
+    use tros_runtime::peaks::{ModelQuantities, Quantities};
+    let mut system = brake_body("specs/body-deployment.toml");
+    system.solver.t_end = 5.0;
+    let model = common::interpreted(&system);
+    let rec = run_it(&system, model.as_ref());
+    let driver = DeployDriver::of(&system).unwrap();
+    let exit = system.deployers[0].exit_element;
+    let y0: Vec<f64> = rec.samples[0]
+        .q
+        .iter()
+        .chain(&rec.samples[0].v)
+        .copied()
+        .collect();
+    let mut mq = ModelQuantities::new(model.as_ref(), &system, &y0);
+    let m = mq.len();
+    for s in [&rec.samples[3], rec.samples.last().unwrap()] {
+        let (q, v) = (&s.q[..], &s.v[..]);
+        let y: Vec<f64> = q.iter().chain(v).copied().collect();
+        let mut f = vec![0.0; y.len()];
+        model.coordinate_rates(q, v, &mut f[..q.len()]);
+        model.accelerations(q, v, &mut f[q.len()..]);
+        let b = driver.boundary(model.as_ref(), q, v).unwrap();
+        driver.boundary_force(model.as_ref(), q, v, &b, &mut f[q.len()..]);
+        let (mut values, mut rates) = (vec![0.0; m], vec![0.0; m]);
+        assert!(mq.eval_with_rates(&y, &f, 1e-6, &mut values, &mut rates));
+        let h = 1e-4;
+        let at = |k: f64| -> Vec<f64> { y.iter().zip(&f).map(|(y, f)| y + k * f).collect() };
+        let (mut plus, mut minus) = (vec![0.0; m], vec![0.0; m]);
+        mq.eval(&at(h), &mut plus);
+        mq.eval(&at(-h), &mut minus);
+        let diff = (plus[exit] - minus[exit]) / (2.0 * h);
+        eprintln!(
+            "t = {}: N = {:.9} N, rate {:.6e} against {diff:.6e} N/s",
+            s.t, values[exit], rates[exit]
+        );
+        // The difference's O(h²) (the waves' u⃛ h²/6 ≲ 1e-7 of the rate;
+        // measured: 7 digits agree): 1e-5 of the rate.
+        assert!(
+            (rates[exit] - diff).abs() <= 1e-5 * diff.abs(),
+            "at {}: {} against {diff}",
+            s.t,
+            rates[exit]
         );
     }
 }
