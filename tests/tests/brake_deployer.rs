@@ -144,9 +144,11 @@ fn a_brake_at_a_spacecraft_follows_the_continuum_and_its_recoil() {
     // Halving l at least halves the errors of the length paid out and of
     // the spacecraft's place (measured: ×2.4 and ×3.4, ×2.8 and ×10).
     for w in errors.windows(2) {
-        for k in 0..2 {
-            assert!(w[1][k] <= 0.5 * w[0][k], "errors {errors:?}");
-        }
+        let halved = w[1][..2]
+            .iter()
+            .zip(&w[0][..2])
+            .all(|(fine, coarse)| *fine <= 0.5 * coarse);
+        assert!(halved, "errors {errors:?}");
     }
     let fine = errors[2];
     // At l = 0.1 m: s within 5e-3 m of 9.53 m; the spacecraft within 3e-3
