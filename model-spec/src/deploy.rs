@@ -86,6 +86,10 @@ pub enum ExitKind {
         inertia: f64,
         /// `r_r` (m).
         radius: f64,
+        /// At a body: the reel's axis `â` (unit, body axes), about which
+        /// the payout turns it positively; its spin `m₃ r_r u â` is part
+        /// of the body's angular momentum.
+        axis: Option<[f64; 3]>,
     },
 }
 

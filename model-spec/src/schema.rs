@@ -334,6 +334,11 @@ struct Deployer {
     /// exit = "reel" (required): r_r (m), the radius the tether leaves it
     /// at, > 0.
     reel_radius: Option<f64>,
+    /// exit = "reel" at a body (required there, unused elsewhere): the
+    /// reel's axis, body axes (normalised; the payout turns the reel
+    /// positively about it). Its spin m₃ r_r u is part of the body's
+    /// angular momentum and torques it.
+    reel_axis: Option<[f64; 3]>,
     /// Mechanism law: K_L (N/m) on s − s_p, >= 0, default 0.
     #[schemars(range(min = 0))]
     position_gain: Option<f64>,

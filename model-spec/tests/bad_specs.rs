@@ -1649,6 +1649,7 @@ mass_per_length = 0.1
 law = "kinematic"
 exit = "reel"
 reel_radius = -0.5
+reel_axis = [0.0, 0.0, 1.0]
 element_length = 0.5
 initial_length = 2.0
 programme = [{ rate = 1.0, until = 5.0 }]
@@ -1673,8 +1674,52 @@ t_end = 5.0
             "deployer-reel.toml:18:1: tether.cable.deployer.reel_inertia: missing; expected a number >= 0",
             "deployer-reel.toml:20:8: tether.cable.deployer.exit: a rotating reel turns with the tether: expected law = \"mechanism\" with exit = \"reel\" (its inertia reel_inertia/reel_radius² and the tether on it follow the pull)",
             "deployer-reel.toml:21:15: tether.cable.deployer.reel_radius: expected a number > 0, found -0.5",
-            "deployer-reel.toml:32:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
-            "deployer-reel.toml:35:1: tether.other.deployer.reel_inertia: unused: only exit = \"reel\" has a reel",
+            "deployer-reel.toml:22:13: tether.cable.deployer.reel_axis: unused: only a reel at a body has an axis (at an anchor or a point mass there is no attitude for its spin to turn)",
+            "deployer-reel.toml:33:1: tether.other.deployer: a second deploying tether: one per model for now (docs/deployment.md)",
+            "deployer-reel.toml:36:1: tether.other.deployer.reel_inertia: unused: only exit = \"reel\" has a reel",
+        ],
+    },
+    Case {
+        file: "deployer-reel-body.toml",
+        text: r#"[model]
+name = "m"
+dimensions = 3
+[[body]]
+name = "sat"
+mass = 100.0
+principal_moments = [10.0, 12.0, 14.0]
+attachments = { port = [1.0, 0.0, 0.0] }
+attitude = "quaternion"
+position = [0.0, 0.0, 0.0]
+velocity = [0.0, 0.0, 0.0]
+angular_velocity = [0.0, 0.0, 0.0]
+[[node]]
+name = "tip"
+mass = 5.0
+relative_to = "sat"
+axes = "body"
+position = [3.0, 0.0, 0.0]
+velocity = [0.1, 0.0, 0.0]
+[[tether]]
+name = "cable"
+from = "sat.port"
+to = "tip"
+rest_length = 10.0
+axial_stiffness = 1e3
+mass_per_length = 0.1
+[tether.deployer]
+law = "mechanism"
+exit = "reel"
+reel_inertia = 0.1
+reel_radius = 0.2
+element_length = 0.5
+initial_length = 2.0
+programme = [{ rate = 0.1, until = 10.0 }]
+[solver]
+t_end = 10.0
+"#,
+        errors: &[
+            "deployer-reel-body.toml:27:1: tether.cable.deployer.reel_axis: a rotating reel at a body spins about an axis fixed in the body, and its spin torques the body: expected reel_axis = [x, y, z] (body axes; payout turns the reel positively about it)",
         ],
     },
     Case {

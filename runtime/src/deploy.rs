@@ -339,11 +339,103 @@ impl<'s> DeployDriver<'s> {
 
     /// The mechanism's kinetic energy `½ m₃ u²` in the state `y` (0 for
     /// the other laws): the system's, beside the kernels' energy. A reel's
-    /// `m₃` includes the tether wound on it.
-    pub fn kinetic(&self, y: &[f64]) -> f64 {
+    /// `m₃` includes the tether wound on it; at a body its spin relative
+    /// to the body also turns with the body, `m₃ r_r u (â·ω)`.
+    pub fn kinetic(&self, model: &dyn Model, y: &[f64]) -> f64 {
         let n = self.nodes(self.split(y.len()).0);
-        self.mechanism
-            .map_or(0.0, |_| 0.5 * self.inertia(n) * y[y.len() - 1].powi(2))
+        let Some(_) = self.mechanism else {
+            return 0.0;
+        };
+        let (m3, u) = (self.inertia(n), y[y.len() - 1]);
+        let mut t = 0.5 * m3 * u * u;
+        if let Some((r, a)) = self.body_reel() {
+            let (q, v, _) = self.parts(y);
+            let s = model.body_state(q, v).expect("a deploying body");
+            t += m3 * r * u * dot(a, s.angular_velocity);
+        }
+        t
+    }
+
+    /// A rotating reel at a body: its radius and axis `â` (body axes).
+    fn body_reel(&self) -> Option<(f64, [f64; 3])> {
+        match self.deployer.exit_kind {
+            tros_spec::ExitKind::Reel {
+                radius,
+                axis: Some(a),
+                ..
+            } if self.at_body() => Some((radius, a)),
+            _ => None,
+        }
+    }
+
+    /// A reel's spin at a body, `m₃ r_r u â` (inertial axes): angular
+    /// momentum beside the kernels' (a pure spin, the same about any
+    /// point). `None` without a reel at a body.
+    pub fn spin(&self, model: &dyn Model, y: &[f64]) -> Option<[f64; 3]> {
+        let (r, a) = self.body_reel()?;
+        let (q, v, tail) = self.parts(y);
+        let n = self.nodes(q.len());
+        let comp = Composite::of(self.system, n, &model.body_state(q, v)?);
+        Some(scale(
+            self.inertia(n) * r * tail[0],
+            comp.body_to_inertial(a),
+        ))
+    }
+
+    /// The payout and the body's turning coupled by a reel at a body
+    /// (`docs/deployment.md`, "A reel at a body"): with `h = m₃ r_r` and
+    /// the spin `h u â`, the body feels `−ω × h u â − h u̇ â` and the reel
+    /// `m₃ u̇ + h â·ω̇ = N_exit − F`. `u_rate` is `(N_exit − F)/m₃`, the
+    /// rate without the body; returns the coupled `u̇` and adds the
+    /// reel's couples to the accelerations `acc` (the composite's, and
+    /// every node's relative one with it).
+    pub fn reel_coupling(
+        &self,
+        model: &dyn Model,
+        q: &[f64],
+        v: &[f64],
+        u: f64,
+        u_rate: f64,
+        acc: &mut [f64],
+    ) -> f64 {
+        let Some((r, a)) = self.body_reel() else {
+            return u_rate;
+        };
+        let n = self.nodes(q.len());
+        let s = model.body_state(q, v).expect("a deploying body");
+        let comp = Composite::of(self.system, n, &s);
+        let (m3, db) = (self.inertia(n), self.deployer.first_dof + 3 * n);
+        let h = m3 * r;
+        let ai = comp.body_to_inertial(a);
+        let gyro = scale(-h * u, cross(comp.omega_inertial(), ai));
+        comp.rigid_change(q, acc, db, [0.0; 3], comp.couple(gyro));
+        // â·ω̇ without the reel's own couple, and its response to a unit
+        // couple along â: the Schur complement of the coupled pair.
+        let beta = dot(a, Self::v3(acc, db + 3));
+        let unit = comp.couple(ai);
+        let du = (m3 * u_rate - h * beta) / (m3 - h * h * dot(ai, unit));
+        comp.rigid_change(q, acc, db, [0.0; 3], scale(-h * du, unit));
+        du
+    }
+
+    /// A birth or capture moves `m` between the reel at a body and a node
+    /// at `E`: the spin `m r_r u â` it had on the reel goes to the body as
+    /// a couple (`sign` +1 for a birth, −1 for a capture), so the angular
+    /// momentum, the spin's included, is kept.
+    fn reel_exchange(
+        &self,
+        comp: &Composite,
+        q: &[f64],
+        v: &mut [f64],
+        db: usize,
+        u: f64,
+        sign: f64,
+    ) {
+        if let Some((r, a)) = self.body_reel() {
+            let m = self.deployer.node_mass;
+            let h = scale(sign * m * r * u, comp.body_to_inertial(a));
+            comp.rigid_change(q, v, db, [0.0; 3], comp.couple(h));
+        }
     }
 
     /// A mechanism's `m₃` with `n` nodes deployed: its own, and for a
@@ -786,7 +878,7 @@ impl<'s> DeployDriver<'s> {
         // A mechanism's u goes on: the event moves no rest length. A reel's
         // inertia loses the node's mass (its ½ m u² is the node's now).
         out.extend_from_slice(tail);
-        after += self.kinetic(&out) - self.kinetic(y);
+        after += self.kinetic(model, &out) - self.kinetic(model, y);
         st.event_energy += after - before;
         st.births += 1;
         // The deployer pushes the node out: it receives −J at E.
@@ -853,7 +945,7 @@ impl<'s> DeployDriver<'s> {
         let (q2, v2) = out.split_at(nq - dim);
         let mut after = model.energy(q2, v2).total();
         out.extend_from_slice(tail);
-        after += self.kinetic(&out) - self.kinetic(y);
+        after += self.kinetic(model, &out) - self.kinetic(model, y);
         st.event_energy += after - before;
         st.captures += 1;
         st.events.push(DeployEvent {
@@ -998,10 +1090,14 @@ impl DeployDriver<'_> {
         let dl = scale(m, cross(delta_n, cross(comp.omega_inertial(), r)));
         let dw = comp.couple(scale(-1.0, dl));
         comp.rigid_change(&out_q, &mut out_v, db, [0.0; 3], dw);
-        let after = model.energy(&out_q, &out_v).total();
+        self.reel_exchange(&comp, &out_q, &mut out_v, db, u, 1.0);
+        let mut after = model.energy(&out_q, &out_v).total();
         let mut out = out_q;
         out.extend_from_slice(&out_v);
         out.extend_from_slice(tail);
+        // A mechanism's ½ m₃ u² (a reel's loses the node, and its spin
+        // term turns with the body).
+        after += self.kinetic(model, &out) - self.kinetic(model, y);
         st.event_energy += after - before;
         st.births += 1;
         let push = scale(-1.0, j);
@@ -1079,10 +1175,13 @@ impl DeployDriver<'_> {
             scale(-1.0 / total, dp),
             merged.couple(scale(-1.0, dl)),
         );
-        let after = model.energy(&out_q, &out_v).total();
+        let u = self.payout(st.piece, t, y);
+        self.reel_exchange(&merged, &out_q, &mut out_v, db, u, -1.0);
+        let mut after = model.energy(&out_q, &out_v).total();
         let mut out = out_q;
         out.extend_from_slice(&out_v);
         out.extend_from_slice(tail);
+        after += self.kinetic(model, &out) - self.kinetic(model, y);
         st.event_energy += after - before;
         st.captures += 1;
         let x_n = add(s.position, comp.to_inertial(rn));

@@ -555,7 +555,13 @@ impl OdeSystem for Dynamics<'_> {
                 // work and the dashpot's loss −c (Ḋ − u)² (its power on the
                 // node plus its pull on l₁).
                 Some((du, fc_power)) => {
-                    dtail[0] = du;
+                    // A reel at a body: its spin couples u̇ and the body's
+                    // turning.
+                    dtail[0] = if d.held {
+                        du
+                    } else {
+                        d.driver.reel_coupling(self.model, q, v, u, du, dv)
+                    };
                     dq[self.nq - 1] = damper + damping_tension * u - fc_power;
                 }
                 None => dq[self.nq - 1] = exit.energy_rate * u + damper,
@@ -723,7 +729,7 @@ pub fn run_to(
             _ => 0.0,
         });
     }
-    let e0_total = e0.total() + deployer.map_or(0.0, |d| d.kinetic(&y0_full));
+    let e0_total = e0.total() + deployer.map_or(0.0, |d| d.kinetic(model, &y0_full));
     let mut deploy_state = deploy_state;
     let mut dynamics = Dynamics {
         model,
@@ -915,6 +921,15 @@ impl Driver<'_> {
         s.energy = energy;
         s.work = -(s.energy.external - self.external0);
         s.momentum = self.model.momentum(q, v);
+        // A reel's spin at a body is angular momentum beside the kernels'.
+        if let (Some(m), Some(h)) = (
+            s.momentum.as_mut(),
+            self.deployer.and_then(|d| d.spin(self.model, y)),
+        ) {
+            for i in 0..3 {
+                m.angular[i] += h[i];
+            }
+        }
         s.body = self.model.body_state(q, v);
         s.deployment = self
             .deployer
@@ -971,7 +986,7 @@ impl Driver<'_> {
         let (q, v) = self.qv(y);
         let mut e = self.model.energy(q, v);
         if let Some(d) = self.deployer {
-            e.kinetic += d.kinetic(y);
+            e.kinetic += d.kinetic(self.model, y);
         }
         e
     }

@@ -571,3 +571,77 @@ fn the_peaks_rate_of_a_brake_at_a_spinning_body_is_the_derivative() {
         );
     }
 }
+
+/// `body-deployment.toml` paying out from a rotating reel (a brake-only
+/// feedback around its programme): `m₃ = I_r/r_r² + m_store ≈ 2.1 kg`, its
+/// spin `m₃ r_r u â` about a body-fixed axis off the body's principal ones.
+fn reel_body(path: &str) -> System {
+    let text = std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
+        .unwrap()
+        .replace(
+            "law = \"kinematic\"",
+            "law = \"mechanism\"\nexit = \"reel\"\nreel_inertia = 0.02\nreel_radius = 0.1\nreel_axis = [0.0, 0.6, 0.8]\nnominal_force = 0.01\nposition_gain = 0.02\nrate_gain = 0.05\nbrake_only = true",
+        )
+        .replace("t_end = 100.0", "t_end = 30.0")
+        .replace("until = 100.0", "until = 30.0");
+    tros_spec::parse(&text, path).unwrap_or_else(|e| panic!("{e}"))
+}
+
+#[test]
+fn a_reel_at_a_body_turns_it_and_the_angular_momentum_with_its_spin_holds() {
+    let mut records = Vec::new();
+    for path in [
+        "specs/body-deployment.toml",
+        "specs/body-deployment-inertial.toml",
+    ] {
+        let system = reel_body(path);
+        let model = common::interpreted(&system);
+        let rec = run_it(&system, model.as_ref());
+        let d = rec.deployment.as_ref().unwrap();
+        let (dp, dh) = momentum_drift(&rec);
+        // The kernels' angular momentum alone (body, store, nodes): the
+        // spin's couples move it by what the spin gains or loses.
+        let driver = tros_runtime::deploy::DeployDriver::of(&system).unwrap();
+        let kernels_alone = |s: &Sample| {
+            let u = s.deployment.unwrap().rate;
+            let y: Vec<f64> = s.q.iter().chain(&s.v).chain([&u]).copied().collect();
+            diff(
+                s.momentum.unwrap().angular,
+                driver.spin(model.as_ref(), &y).unwrap(),
+            )
+        };
+        let h0 = kernels_alone(&rec.samples[0]);
+        let moved = rec
+            .samples
+            .iter()
+            .map(|s| norm(diff(kernels_alone(s), h0)) / norm(h0))
+            .fold(0.0f64, f64::max);
+        eprintln!(
+            "{path}: {} births, |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e} (the kernels' alone move {moved:.2e}), ledger {:.2e}",
+            d.births, rec.audit.relative_to_peak_kinetic
+        );
+        assert!(d.births >= 25, "{path}: {} births", d.births);
+        assert!(dp <= 1e-12, "{path}: linear momentum drifts {dp:e}");
+        // With the spin, the impulse pairs and the reel's couples keep the
+        // angular momentum to rounding; without it, it would move by the
+        // spin's own change (at least 1e-3 here: the test can tell).
+        assert!(dh <= 1e-12, "{path}: angular momentum drifts {dh:e}");
+        assert!(
+            moved >= 1e-3,
+            "{path}: the spin moved the body's by only {moved:e}"
+        );
+        // The ledger, ½ m₃ u² + m₃ r_r u (â·ω) in the kinetic energy.
+        assert!(
+            rec.audit.relative_to_peak_kinetic <= 1e-9,
+            "{path}: ledger {:e}",
+            rec.audit.relative_to_peak_kinetic
+        );
+        records.push(rec);
+    }
+    let worst = worst_position_difference(&records[0], &records[1]);
+    eprintln!("formulations differ by {worst:.2e} m");
+    assert!(
+        worst <= 1e-8,
+        "body frame and inertial differ by {worst:e} m"
+    );
+}

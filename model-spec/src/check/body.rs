@@ -168,7 +168,7 @@ fn vec3_of(ctx: &mut Ctx, item: &Item, field: &str, unit: &str) -> Option<[f64; 
     Some([v[0], v[1], v[2]])
 }
 
-fn vec3(ctx: &mut Ctx, t: &Tbl, key: &str, unit: &str) -> Option<Option<[f64; 3]>> {
+pub(super) fn vec3(ctx: &mut Ctx, t: &Tbl, key: &str, unit: &str) -> Option<Option<[f64; 3]>> {
     match t.get(key) {
         None => Some(None),
         Some(item) => vec3_of(ctx, item, &t.field(key), unit).map(Some),

@@ -27,6 +27,7 @@ pub(super) const DEPLOYER_KEYS: &[&str] = &[
     "brake_only",
     "reel_inertia",
     "reel_radius",
+    "reel_axis",
 ];
 const MECHANISM_KEYS: &[&str] = &[
     "inertia",
@@ -61,6 +62,10 @@ pub(super) struct DeployerSpec {
     pub mechanism: Option<MechanismSpec>,
     /// `exit = "reel"`: `I_r` (kg m²) and `r_r` (m).
     pub reel: Option<(Option<f64>, Option<f64>)>,
+    /// `reel_axis` (body axes; a reel at a body): `None` if absent,
+    /// `Some(None)` if malformed.
+    pub reel_axis: Option<Option<[f64; 3]>>,
+    pub reel_axis_span: Range<usize>,
     /// Spans for errors found later.
     pub head: Range<usize>,
     pub at_span: Range<usize>,
@@ -141,7 +146,7 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             ctx.number(&t, "reel_radius", true, Bound::Positive),
         ))
     } else {
-        for key in ["reel_inertia", "reel_radius"] {
+        for key in ["reel_inertia", "reel_radius", "reel_axis"] {
             if let Some(span) = t.key_span(key) {
                 ctx.error(
                     span,
@@ -151,6 +156,24 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
             }
         }
         None
+    };
+    // The reel's axis (body axes): where it is needed is known with `at`.
+    let reel_axis_span = t.get("reel_axis").map_or(head.clone(), |i| i.span.clone());
+    let reel_axis = match super::body::vec3(ctx, &t, "reel_axis", "body axes") {
+        Some(None) => None,
+        Some(Some(a)) if a.iter().all(|c| *c == 0.0) => {
+            ctx.error(
+                reel_axis_span.clone(),
+                &t.field("reel_axis"),
+                "a reel's axis is a direction: expected a nonzero vector (body axes)",
+            );
+            Some(None)
+        }
+        Some(Some(a)) => {
+            let n = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+            Some(Some(a.map(|c| c / n)))
+        }
+        None => Some(None),
     };
     let element_length = ctx.number(&t, "element_length", true, Bound::Positive);
     let initial_length = ctx.number(&t, "initial_length", true, Bound::NonNegative);
@@ -224,6 +247,8 @@ pub(super) fn deployer(ctx: &mut Ctx, item: &Item, path: String) -> Option<Deplo
         brake,
         mechanism,
         reel,
+        reel_axis,
+        reel_axis_span,
         head,
         at_span,
         initial_span,
@@ -685,13 +710,23 @@ pub(super) fn deployer_checks(
                 "in a model with a body the deployer is the body: expected `at` to name the end of the tether at one of the body's attachments",
             );
         }
-        // A reel's spin would torque the body: not modelled yet.
-        if at_body && d.reel.is_some() {
-            ctx.error(
-                d.at_span.clone(),
-                &field("at"),
-                "a rotating reel at a body is planned (docs/deployment.md: its spin's torque on the body) but not built yet: expected exit = \"spool\" at a body",
-            );
+        // A reel at a body spins about an axis fixed in it: its spin is
+        // part of the body's angular momentum. Elsewhere there is no
+        // attitude to take it.
+        if d.reel.is_some() {
+            match (at_body, &d.reel_axis) {
+                (true, None) => ctx.error(
+                    d.head.clone(),
+                    &field("reel_axis"),
+                    "a rotating reel at a body spins about an axis fixed in the body, and its spin torques the body: expected reel_axis = [x, y, z] (body axes; payout turns the reel positively about it)",
+                ),
+                (false, Some(_)) => ctx.error(
+                    d.reel_axis_span.clone(),
+                    &field("reel_axis"),
+                    "unused: only a reel at a body has an axis (at an anchor or a point mass there is no attitude for its spin to turn)",
+                ),
+                _ => {}
+            }
         }
         // At an anchor, or at a free node: a spacecraft as a point mass
         // carrying the store (a node on a line or plane would need the
@@ -901,6 +936,10 @@ pub(super) fn expand(
             Some((inertia, radius)) => ExitKind::Reel {
                 inertia: inertia?,
                 radius: radius?,
+                axis: match d.reel_axis {
+                    Some(a) => Some(a?),
+                    None => None,
+                },
             },
             None => ExitKind::Spool,
         },

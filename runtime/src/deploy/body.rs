@@ -250,6 +250,11 @@ impl Composite {
         }
     }
 
+    /// A body-axes vector in inertial axes.
+    pub fn body_to_inertial(&self, x: V3) -> V3 {
+        mul_t(&self.lambda, x)
+    }
+
     /// `E` in the formulation's frame coordinates (from `O`).
     pub fn exit_frame(&self) -> V3 {
         match self.formulation {
