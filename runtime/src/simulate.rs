@@ -926,8 +926,8 @@ impl Driver<'_> {
             s.momentum.as_mut(),
             self.deployer.and_then(|d| d.spin(self.model, y)),
         ) {
-            for i in 0..3 {
-                m.angular[i] += h[i];
+            for (l, x) in m.angular.iter_mut().zip(h) {
+                *l += x;
             }
         }
         s.body = self.model.body_state(q, v);
