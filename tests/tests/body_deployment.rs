@@ -645,3 +645,142 @@ fn a_reel_at_a_body_turns_it_and_the_angular_momentum_with_its_spin_holds() {
         "body frame and inertial differ by {worst:e} m"
     );
 }
+
+#[test]
+fn a_body_deploying_from_its_centre_of_mass_is_the_point_mass_with_converged_tensions() {
+    // body-orbit-deployment-inertial.toml with an isotropic body and its
+    // port at its centre of mass: no torque reaches it (the tether, the
+    // births' impulses and the gravity gradient of an isotropic body), so
+    // it moves as a point mass. The same spacecraft as a [[node]] is
+    // integrated in absolute coordinates (~7e6 m), whose rounding floors
+    // its tensions near 1e-4 of the peak; the body integrates the nodes
+    // relative to it. Both must agree to that floor, and the body's own
+    // tensions converge far below it.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("specs/body-orbit-deployment-inertial.toml"),
+    )
+    .unwrap()
+    .replace(
+        "principal_moments = [300.0, 350.0, 400.0]",
+        "principal_moments = [300.0, 300.0, 300.0]",
+    )
+    .replace(
+        "attachments = { port = [-1.0, 0.0, 0.0] }",
+        "attachments = { port = [0.0, 0.0, 0.0] }",
+    );
+    let body_system = tros_spec::parse(&text, "body-at-com.toml").unwrap_or_else(|e| panic!("{e}"));
+    let body_model = common::interpreted(&body_system);
+    let body = run_it(&body_system, body_model.as_ref());
+    let point_text = r#"
+[model]
+name = "point-at-com"
+dimensions = 3
+[gravity]
+central = {}
+[[node]]
+name = "sat"
+mass = 1000.0
+position = [7e6, 0.0, 0.0]
+velocity = [0.0, 7.5e3, 0.0]
+[[node]]
+name = "tip"
+mass = 10.0
+position = [7.0001e6, 0.0, 0.0]
+velocity = [0.0, 7.5e3, 0.0]
+[[tether]]
+name = "line"
+from = "sat"
+to = "tip"
+rest_length = 400.0
+axial_stiffness = 1.0
+mass_per_length = 1e-4
+law = "bilateral"
+[tether.deployer]
+at = "from"
+law = "kinematic"
+element_length = 10.0
+initial_length = 100.0
+programme = [{ exponential = 3.399e-4, until = 2000.0 }]
+[solver]
+method = "dop853"
+t_end = 2000.0
+rtol = 1e-10
+atol = 1e-10
+[output]
+interval = 20.0
+plots = false
+"#;
+    let mut point_system = tros_spec::parse(point_text, "point-at-com.toml").unwrap();
+    // The body run's initial state, point by point (its port is `sat`).
+    let s0 = &body.samples[0];
+    let name_of = |p: &str| {
+        if p == "sat.port" {
+            "sat".to_string()
+        } else {
+            p.to_string()
+        }
+    };
+    for (k, p) in body_system.points.iter().enumerate() {
+        let Some(j) = point_system
+            .points
+            .iter()
+            .position(|x| x.name == name_of(&p.name))
+        else {
+            continue;
+        };
+        point_system.points[j].position = s0.positions[3 * k..3 * k + 3].to_vec();
+        point_system.points[j].velocity = s0.velocities[3 * k..3 * k + 3].to_vec();
+    }
+    // The point mass at its most accurate: at rtol 1e-10 its tensions are
+    // 3.7e-3 of the peak off, at 1e-12 1.6e-3 (rounding, over more steps).
+    point_system.solver.rtol = 1e-11;
+    point_system.solver.atol = 1e-11;
+    let point_model = common::interpreted(&point_system);
+    let point = run_it(&point_system, point_model.as_ref());
+    assert_eq!(
+        point.deployment.as_ref().unwrap().births,
+        body.deployment.as_ref().unwrap().births
+    );
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    let layout = body.deploy_layout.unwrap();
+    for (x, y) in body.samples.iter().zip(&point.samples) {
+        let n = x.deployment.unwrap().nodes;
+        assert_eq!(n, y.deployment.unwrap().nodes, "at {}", x.t);
+        for e in 0..x.elements.len() {
+            let name = &body_system.elements[e].name;
+            let Some(f) = point_system.elements.iter().position(|el| &el.name == name) else {
+                continue;
+            };
+            if layout.element_exists(e, n) {
+                worst = worst.max((x.elements[e].tension - y.elements[f].tension).abs());
+                peak = peak.max(x.elements[e].tension.abs());
+            }
+        }
+    }
+    eprintln!(
+        "body at its centre of mass against the point mass: tensions within {worst:.2e} N of {peak:.3e} N ({:.1e}); {} against {} steps",
+        worst / peak,
+        body.stats.accepted_steps,
+        point.stats.accepted_steps
+    );
+    // Measured 5.4e-4: the point mass's floor.
+    assert!(worst <= 1e-3 * peak, "{worst:e} N of {peak:e} N");
+    // The body's own tensions: rtol 1e-10 against 1e-12.
+    let mut tight_system = body_system.clone();
+    tight_system.solver.rtol = 1e-12;
+    tight_system.solver.atol = 1e-12;
+    let tight = run_it(&tight_system, body_model.as_ref());
+    let mut converged = 0.0f64;
+    for (x, y) in body.samples.iter().zip(&tight.samples) {
+        let n = x.deployment.unwrap().nodes;
+        for e in (0..x.elements.len()).filter(|&e| layout.element_exists(e, n)) {
+            converged = converged.max((x.elements[e].tension - y.elements[e].tension).abs());
+        }
+    }
+    eprintln!(
+        "the body's tensions converge to {:.1e} of the peak",
+        converged / peak
+    );
+    assert!(converged <= 1e-6 * peak, "{converged:e} N of {peak:e} N");
+}
