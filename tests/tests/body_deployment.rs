@@ -784,3 +784,47 @@ plots = false
     );
     assert!(converged <= 1e-6 * peak, "{converged:e} N of {peak:e} N");
 }
+
+#[test]
+fn a_reel_at_a_body_retrieves_with_the_spin_handed_back() {
+    // Out at 1 m/s for 8 s, back at 1 m/s for 7.5 s: every capture takes
+    // its node's spin m r_r u â back from the body.
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("specs/body-deployment.toml"),
+    )
+    .unwrap()
+    .replace(
+        "law = \"kinematic\"",
+        "law = \"mechanism\"\nexit = \"reel\"\nreel_inertia = 0.02\nreel_radius = 0.1\nreel_axis = [0.0, 0.6, 0.8]\nposition_gain = 2.0\nrate_gain = 4.0",
+    )
+    .replace(
+        "programme = [{ rate = 1.0, until = 100.0 }]",
+        "programme = [{ rate = 1.0, until = 8.0 }, { rate = -1.0, until = 15.5 }]",
+    )
+    .replace("t_end = 100.0", "t_end = 15.5");
+    let system = tros_spec::parse(&text, "reel-retrieval.toml").unwrap_or_else(|e| panic!("{e}"));
+    let model = common::interpreted(&system);
+    let rec = run_it(&system, model.as_ref());
+    let d = rec.deployment.as_ref().unwrap();
+    let (dp, dh) = momentum_drift(&rec);
+    let (first, last) = (
+        rec.samples[0].deployment.unwrap(),
+        rec.samples.last().unwrap().deployment.unwrap(),
+    );
+    eprintln!(
+        "births {}, captures {}, nodes {} → {}, s {:.4} m, |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
+        d.births,
+        d.captures,
+        first.nodes,
+        last.nodes,
+        last.deployed_length,
+        rec.audit.relative_to_peak_kinetic
+    );
+    assert!(d.captures >= 6, "{} captures", d.captures);
+    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
+    assert!(
+        rec.audit.relative_to_peak_kinetic <= 1e-9,
+        "ledger {:e}",
+        rec.audit.relative_to_peak_kinetic
+    );
+}
