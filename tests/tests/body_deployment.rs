@@ -828,3 +828,76 @@ fn a_reel_at_a_body_retrieves_with_the_spin_handed_back() {
         rec.audit.relative_to_peak_kinetic
     );
 }
+
+#[test]
+fn a_brake_at_a_body_in_orbit_pays_out_alike_in_both_formulations() {
+    // body-orbit-deployment{,-inertial}.toml through a brake of 2 mN: the
+    // gravity gradient (3Ω² l m ≈ 4 mN at 100 m) pulls the tether out
+    // against it. Angular momentum about Earth's centre holds (the
+    // boundary's pair and the births' are internal, the field central),
+    // and the two formulations' tensions agree to their global errors.
+    let brake = |path: &str| {
+        let text =
+            std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path))
+                .unwrap()
+                .replace("law = \"kinematic\"", "law = \"brake\"\nbrake_force = 2e-3")
+                .replace(
+                    "programme = [{ exponential = 3.399e-4, until = 2000.0 }]",
+                    "",
+                )
+                // Stretched to the brake's 2 mN (EA = 1 N): unstretched, the brake
+                // would pull the 1 g newest node straight back in, and any other
+                // stretch rings the light nodes (10 rad/s) faster than u = 0.034.
+                .replace(
+                    "position = [-101.0, 0.0, 0.0]",
+                    "position = [-101.2, 0.0, 0.0]",
+                );
+        let mut system = tros_spec::parse(&text, path).unwrap_or_else(|e| panic!("{e}"));
+        // The store (400 m) runs out at 1494 s.
+        system.solver.t_end = 1200.0;
+        let model = common::interpreted(&system);
+        let rec = run_it(&system, model.as_ref());
+        (system, rec)
+    };
+    let (_, bf) = brake("specs/body-orbit-deployment.toml");
+    let (_, inr) = brake("specs/body-orbit-deployment-inertial.toml");
+    for rec in [&bf, &inr] {
+        let (_, dh) = momentum_drift(rec);
+        let last = rec.samples.last().unwrap().deployment.unwrap();
+        eprintln!(
+            "{}: {} births, s = {:.3} m, u = {:.4} m/s, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
+            rec.model,
+            rec.deployment.as_ref().unwrap().births,
+            last.deployed_length,
+            last.rate,
+            rec.audit.relative_to_peak_kinetic
+        );
+        assert!(rec.deployment.as_ref().unwrap().births >= 5);
+        assert!(dh <= 1e-13, "{}: angular momentum drifts {dh:e}", rec.model);
+        assert!(
+            rec.audit.relative_to_peak_kinetic <= 1e-11,
+            "{}: ledger {:e}",
+            rec.model,
+            rec.audit.relative_to_peak_kinetic
+        );
+    }
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    for (x, y) in bf.samples.iter().zip(&inr.samples) {
+        let n = x.deployment.unwrap().nodes;
+        if n != y.deployment.unwrap().nodes {
+            continue;
+        }
+        let layout = bf.deploy_layout.unwrap();
+        for (e, (a, b)) in x.elements.iter().zip(&y.elements).enumerate() {
+            if layout.element_exists(e, n) {
+                worst = worst.max((a.tension - b.tension).abs());
+                peak = peak.max(a.tension.abs());
+            }
+        }
+    }
+    eprintln!("tensions differ by {worst:.2e} N of {peak:.2e} N");
+    assert!(
+        worst <= 1e-6 * peak,
+        "tensions differ by {worst:e} N of {peak:e}"
+    );
+}
