@@ -593,10 +593,23 @@ fn report(
             ),
             tros_spec::Gravity::Central { .. } => ("", " (not conserved: gravity)"),
         };
+        // Relative to the initial size, or absolute where that is 0 (a
+        // motion along a line through the origin has no H).
+        let change = |d: &tros_runtime::output::MomentumDrift, name: &str, unit: &str| {
+            if norm(d.initial) > 0.0 {
+                format!("max |Δ{name}|/|{name}| {:.3e}", d.relative)
+            } else {
+                format!("max |Δ{name}| {:.3e} {unit}", d.max_abs_change)
+            }
+        };
         println!(
-            "momentum (output samples): angular |H| {:.9e} kg m²/s, max |ΔH|/|H| {:.3e} at t = {:.4} s{h_note}; linear |p| {:.9e} kg m/s, max |Δp|/|p| {:.3e} at t = {:.4} s{p_note}",
-            norm(h.initial), h.relative, h.max_change_time,
-            norm(p.initial), p.relative, p.max_change_time
+            "momentum (output samples): angular |H| {:.9e} kg m²/s, {} at t = {:.4} s{h_note}; linear |p| {:.9e} kg m/s, {} at t = {:.4} s{p_note}",
+            norm(h.initial),
+            change(h, "H", "kg m²/s"),
+            h.max_change_time,
+            norm(p.initial),
+            change(p, "p", "kg m/s"),
+            p.max_change_time
         );
     }
 }
