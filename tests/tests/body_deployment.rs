@@ -64,6 +64,18 @@ fn momentum_drift(rec: &RunRecord) -> (f64, f64) {
     (dp, dh)
 }
 
+/// Momentum holds to rounding (1e-12 relative, a few hundred roundings of
+/// the totals: every event is an impulse pair at one point, and between
+/// events the forces are internal) and the ledger `E − W_dep − Σ events`
+/// closes to `ledger` of the peak kinetic energy.
+fn assert_conserved(what: &str, rec: &RunRecord, ledger: f64) {
+    let (dp, dh) = momentum_drift(rec);
+    assert!(dp <= 1e-12, "{what}: linear momentum drifts {dp:e}");
+    assert!(dh <= 1e-12, "{what}: angular momentum drifts {dh:e}");
+    let closed = rec.audit.relative_to_peak_kinetic;
+    assert!(closed <= ledger, "{what}: ledger {closed:e}");
+}
+
 /// The system's total mass from the mass matrix: the body block's
 /// translational diagonal is `Σ m` over every mass that moves with the
 /// body's translation (body, store, every node), in both formulations.
@@ -151,15 +163,9 @@ fn a_spinning_body_keeps_mass_and_momentum_through_100_births_in_both_formulatio
             "{path}: |Δp|/|p| {dp:.2e}, |ΔH|/|H| {dh:.2e}, ledger {:.2e}",
             rec.audit.relative_to_peak_kinetic
         );
-        assert!(dp <= 1e-12, "{path}: linear momentum drifts {dp:e}");
-        assert!(dh <= 1e-12, "{path}: angular momentum drifts {dh:e}");
         // The ledger E − W_dep − Σ events closes to the integrator's error
         // (DOP853 at rtol 1e-10 over 100 s: ~1e-10 of the energy).
-        assert!(
-            rec.audit.relative_to_peak_kinetic <= 1e-9,
-            "{path}: ledger {:e}",
-            rec.audit.relative_to_peak_kinetic
-        );
+        assert_conserved(path, &rec, 1e-9);
         records.push(rec);
     }
     // The two formulations: positions of every node within 1e-6 m over
@@ -298,13 +304,7 @@ fn a_body_deploys_and_retrieves_back_to_its_initial_length() {
     assert!(d.births >= 9, "{} births", d.births);
     assert_eq!(last.nodes, first, "the node count returns");
     assert!((last.deployed_length - 10.5).abs() <= 1e-12 * 10.5);
-    let (dp, dh) = momentum_drift(&rec);
-    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
-    assert!(
-        rec.audit.relative_to_peak_kinetic <= 1e-9,
-        "ledger {:e}",
-        rec.audit.relative_to_peak_kinetic
-    );
+    assert_conserved("deploy and retrieve", &rec, 1e-9);
 }
 
 #[test]
@@ -346,12 +346,7 @@ fn a_mechanism_at_a_body_keeps_momentum_and_closes_its_ledger() {
             x.t
         );
     }
-    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
-    assert!(
-        rec.audit.relative_to_peak_kinetic <= 1e-10,
-        "ledger {:e}",
-        rec.audit.relative_to_peak_kinetic
-    );
+    assert_conserved("a mechanism at a body", &rec, 1e-10);
 }
 
 #[test]
@@ -501,13 +496,7 @@ fn a_brake_at_a_spinning_body_keeps_momentum_and_the_formulations_agree() {
         assert!(d.births >= 80, "{path}: {} births", d.births);
         // The boundary's pair acts at the node and at E; every birth is an
         // impulse pair: momentum holds to rounding.
-        assert!(dp <= 1e-12, "{path}: linear momentum drifts {dp:e}");
-        assert!(dh <= 1e-12, "{path}: angular momentum drifts {dh:e}");
-        assert!(
-            rec.audit.relative_to_peak_kinetic <= 1e-9,
-            "{path}: ledger {:e}",
-            rec.audit.relative_to_peak_kinetic
-        );
+        assert_conserved(path, &rec, 1e-9);
         records.push(rec);
     }
     // Both formulations integrate the same physics: within their global
@@ -821,12 +810,7 @@ fn a_reel_at_a_body_retrieves_with_the_spin_handed_back() {
         rec.audit.relative_to_peak_kinetic
     );
     assert!(d.captures >= 6, "{} captures", d.captures);
-    assert!(dp <= 1e-12 && dh <= 1e-12, "momentum drifts {dp:e}, {dh:e}");
-    assert!(
-        rec.audit.relative_to_peak_kinetic <= 1e-9,
-        "ledger {:e}",
-        rec.audit.relative_to_peak_kinetic
-    );
+    assert_conserved("a reel retrieving", &rec, 1e-9);
 }
 
 #[test]
