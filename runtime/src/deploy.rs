@@ -556,10 +556,25 @@ impl<'s> DeployDriver<'s> {
             );
             return away_from_exit(&rel, &[0.0; 3], &w, self.deployer.element_length);
         }
+        // No allocation: this runs in every right-hand side of a brake.
         let dim = self.system.dimensions;
-        let (e, ve) = (self.exit_position(q), self.exit_velocity(v));
-        let w: Vec<f64> = (0..dim).map(|i| v[a + i] - ve[i]).collect();
-        away_from_exit(&q[a..a + dim], &e, &w, self.deployer.element_length)
+        let (mut e, mut w) = ([0.0; 3], [0.0; 3]);
+        w[..dim].copy_from_slice(&v[a..a + dim]);
+        match self.deployer.exit_dof {
+            Some(ed) => {
+                e[..dim].copy_from_slice(&q[ed..ed + dim]);
+                for i in 0..dim {
+                    w[i] -= v[ed + i];
+                }
+            }
+            None => e[..dim].copy_from_slice(&self.system.points[self.deployer.exit].position),
+        }
+        away_from_exit(
+            &q[a..a + dim],
+            &e[..dim],
+            &w[..dim],
+            self.deployer.element_length,
+        )
     }
 
     /// The brake's tension on the exit element's node, `−N τ`, and its
