@@ -199,21 +199,23 @@ impl NominalTension {
 impl Mechanism {
     /// `F_c` at `t` by programme piece `piece` (as [`Programme::rate_in`]),
     /// deployed length `s` and payout rate `u`: the feedback law's, before
-    /// a brake-only mechanism's clamp.
-    pub fn control_force(&self, piece: Option<usize>, t: f64, s: f64, u: f64) -> f64 {
+    /// a brake-only mechanism's clamp. `m3` is the mechanism's inertia now
+    /// (a reel's includes the tether wound on it).
+    pub fn control_force(&self, piece: Option<usize>, t: f64, s: f64, u: f64, m3: f64) -> f64 {
         let p = &self.programme;
         let (sp, up) = (p.length_in(piece, t), p.rate_in(piece, t));
-        self.nominal_force(piece, t) + self.position_gain * (s - sp) + self.rate_gain * (u - up)
+        self.nominal_force(piece, t, m3) + self.position_gain * (s - sp) + self.rate_gain * (u - up)
     }
 
-    /// `F_n` at `t` by programme piece `piece`.
-    pub fn nominal_force(&self, piece: Option<usize>, t: f64) -> f64 {
+    /// `F_n` at `t` by programme piece `piece`, with the mechanism's
+    /// inertia `m3` now: `N_p − m3 s̈_p` for a nominal tension.
+    pub fn nominal_force(&self, piece: Option<usize>, t: f64, m3: f64) -> f64 {
         match &self.nominal {
             NominalForce::Constant(f) => *f,
             NominalForce::Tension(n) => {
                 let p = &self.programme;
                 let a = p.acceleration_in(piece, t);
-                n.tension(p.length_in(piece, t), p.rate_in(piece, t), a) - self.inertia * a
+                n.tension(p.length_in(piece, t), p.rate_in(piece, t), a) - m3 * a
             }
         }
     }

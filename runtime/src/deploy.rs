@@ -474,7 +474,7 @@ impl<'s> DeployDriver<'s> {
     /// The feedback force `F_c` of `m` in `x`.
     fn feedback(&self, m: &Mechanism, x: &MechanismInput) -> f64 {
         let s = x.exit.node as f64 * self.deployer.element_length + x.l1;
-        m.control_force(x.piece, x.t, s, x.u)
+        m.control_force(x.piece, x.t, s, x.u, self.inertia(x.exit.node))
     }
 
     /// A brake-only mechanism's two event functions: its feedback force

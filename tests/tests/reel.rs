@@ -89,3 +89,44 @@ fn an_unbraked_reel_pays_out_as_the_energy_closed_form_and_converges() {
         );
     }
 }
+
+#[test]
+fn a_reels_nominal_tension_feeds_forward_the_tether_wound_on_it() {
+    // F_n = N_p − m₃(n) s̈_p with m₃(n) = I_r/r_r² + μ (L − (n + ½) l): on
+    // an accelerating programme (s_p = e^{0.3 t}) the feed-forward changes
+    // as nodes leave the reel. deployment.csv's mechanism force is the law's
+    // at every sample.
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(SPEC))
+        .unwrap()
+        .replace(
+            "programme = [{ rate = 0.0, until = 2.5 }]   # no feedback (gains 0, F_n 0)",
+            "programme = [{ exponential = 0.3, until = 2.5 }]\nnominal_tension = { gravity = 9.81 }\nposition_gain = 50.0\nrate_gain = 20.0",
+        );
+    let system = tros_spec::parse(&text, SPEC).unwrap_or_else(|e| panic!("{e}"));
+    let model = common::interpreted(&system);
+    let opts = RunOptions {
+        no_peaks: true,
+        ..RunOptions::default()
+    };
+    let rec = run(&system, model.as_ref(), &opts).unwrap();
+    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
+    let (m, mu, total, l, g, c) = (5.0, 0.5, 20.0, 0.25, 9.81, 0.3f64);
+    let mut worst = 0.0f64;
+    for x in &rec.samples {
+        let d = x.deployment.unwrap();
+        let (sp, up) = ((c * x.t).exp(), c * (c * x.t).exp());
+        let ap = c * up;
+        let m3 = 2.0 / 0.25 + mu * (total - (d.nodes as f64 + 0.5) * l);
+        let np = (m + mu * sp) * (g - ap);
+        let fc = np - m3 * ap + 50.0 * (d.deployed_length - sp) + 20.0 * (d.rate - up);
+        worst = worst.max((d.mechanism_force - fc).abs());
+    }
+    eprintln!(
+        "{} births; the mechanism force is the law's to {worst:.1e} N",
+        rec.deployment.as_ref().unwrap().births
+    );
+    assert!(rec.deployment.as_ref().unwrap().births >= 3);
+    // Rounding of the ~50 N terms (measured 1.4e-14 N); the reel's own
+    // I_r/r_r² alone would be ~0.9 N off.
+    assert!(worst <= 1e-12, "{worst:e} N");
+}

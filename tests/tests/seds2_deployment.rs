@@ -123,7 +123,8 @@ fn the_seds2_like_deployment_keeps_its_libration_small_and_stops_on_its_programm
         }
         if s.t > T_LOOP && s.t <= t_stop {
             let piece = p.piece_at(s.t);
-            let np = m.nominal_force(piece, s.t) + m.inertia * p.acceleration_in(piece, s.t);
+            let np =
+                m.nominal_force(piece, s.t, m.inertia) + m.inertia * p.acceleration_in(piece, s.t);
             mismatch = mismatch.max((x.exit_tension - np).abs());
         }
     }
