@@ -14,6 +14,8 @@ use tros_runtime::simulate::{run, RunOptions};
 use tros_runtime::{Model, Outcome, RunRecord, Sample, Triplets};
 use tros_spec::System;
 
+mod common;
+
 mod two_body {
     tros_macro::model!("specs/two-body-payout.toml");
 }
@@ -446,4 +448,113 @@ fn a_brake_only_mechanism_at_a_spacecraft_conserves_momentum_through_its_births_
         "ledger drift {:e} J",
         rec.audit.max_abs_drift
     );
+}
+
+/// The two-body spec reeling in: from 30.5 m at 0.3 rad/s, the tip sliding
+/// in at 1 m/s with every deployed node (the spec's expansion gives them the
+/// far end's radial speed), stretched to the tension `m_red d φ̇²`.
+fn two_body_retrieval(t_end: f64) -> System {
+    let (big, m) = (100.0, 10.0);
+    let m_red: f64 = big * m / (big + m);
+    let (s0, w0, u, ea) = (30.5, 0.3, 1.0, 1.0e4);
+    // d = s0 (1 + T/EA) with T = m_red d w0² (the radial rate's change of
+    // the stretch is of order u/d against w0: left to the start).
+    let d = s0 / (1.0 - s0 * m_red * w0 * w0 / ea);
+    let (fm, fb) = (m / (big + m), big / (big + m));
+    let (rel, vel) = ([d, 0.0], [-u, w0 * d]);
+    let text = spec_text("specs/two-body-payout.toml")
+        .replace(
+            "position = [-0.9553662009635551, 0.0]",
+            &format!("position = [{:?}, 0.0]", -fm * rel[0]),
+        )
+        .replace(
+            "velocity = [-0.09075336107222451, -0.2866098602890665]",
+            &format!("velocity = [{:?}, {:?}]", -fm * vel[0], -fm * vel[1]),
+        )
+        .replace(
+            "position = [9.55366200963555, 0.0]",
+            &format!("position = [{:?}, 0.0]", fb * rel[0]),
+        )
+        .replace(
+            "velocity = [0.907533610722245, 2.866098602890665]",
+            &format!("velocity = [{:?}, {:?}]", fb * vel[0], fb * vel[1]),
+        )
+        .replace("initial_length = 10.5", "initial_length = 30.5")
+        .replace(
+            "programme = [{ rate = 1.0, until = 20.0 }]",
+            &format!("programme = [{{ rate = -1.0, until = {t_end:?} }}]"),
+        )
+        .replace("t_end = 20.0", &format!("t_end = {t_end:?}"));
+    // Interpreted: the compiled kernels' dof count is the spec's 10 nodes.
+    tros_spec::parse(&text, "two-body-retrieval.toml").unwrap()
+}
+
+#[test]
+fn two_bodies_reeling_in_spin_up_as_the_closed_form_of_a_light_tether() {
+    // Captures at a point-mass deployer: φ̇ = φ̇₀ l₀²/l² (h = m_red l² φ̇
+    // about the pair's centre of mass) and T = m_red l φ̇² as the tether
+    // shortens from 30.5 m to 20 m and the pair spins up 2.3-fold; linear
+    // and angular momentum hold through the captures (a capture loses the
+    // node's spin about E, m_red d × (v_n − v_E), with d ≈ N l_s/EA).
+    let system = two_body_retrieval(10.0);
+    let model = common::interpreted(&system);
+    let rec = run_it(&system, model.as_ref());
+    let d = &system.deployers[0];
+    assert_eq!(rec.deployment.as_ref().unwrap().captures, 10);
+    let (mother, tip) = (point(&system, "mother"), point(&system, "tip"));
+    let mu = d.node_mass / d.element_length;
+    let m_red = {
+        let (a, b) = (system.points[mother].mass, system.points[tip].mass);
+        a * b / (a + b)
+    };
+    let tip_element = system
+        .elements
+        .iter()
+        .position(|e| e.name == "line#1")
+        .unwrap();
+    let (r0, w0) = {
+        let (x, v) = relative(&rec.samples[0], mother, tip);
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        (r2.sqrt(), (x[0] * v[1] - x[1] * v[0]) / r2)
+    };
+    let (mut worst_cf, mut worst_t, mut spin_up) = (0.0f64, 0.0f64, 0.0f64);
+    let (_, h0, scale) = momenta(model.as_ref(), &rec.samples[0]);
+    let mut worst_h = 0.0f64;
+    for s in &rec.samples {
+        let x = s.deployment.unwrap();
+        let (rel, vel) = relative(s, mother, tip);
+        let r2 = rel[0] * rel[0] + rel[1] * rel[1];
+        let phi_dot = (rel[0] * vel[1] - rel[1] * vel[0]) / r2;
+        let closed = w0 * r0 * r0 / r2;
+        // The tether's share of h, of order μ s/m_red (1e-4 here).
+        let share = 2.0 * mu * x.deployed_length / m_red;
+        let err = (phi_dot / closed - 1.0).abs();
+        assert!(
+            err <= share,
+            "t = {}: φ̇ off by {err:.2e}, bound {share:.2e}",
+            s.t
+        );
+        worst_cf = worst_cf.max(err / (share / 2.0));
+        spin_up = spin_up.max(phi_dot / w0);
+        let tension = m_red * phi_dot * phi_dot * r2.sqrt();
+        worst_t = worst_t.max((s.elements[tip_element].tension / tension - 1.0).abs());
+        let (_, h, _) = momenta(model.as_ref(), s);
+        worst_h = worst_h.max((h - h0).abs() / scale);
+    }
+    println!(
+        "two bodies reeled in, 10 captures: spin-up ×{spin_up:.3}, φ̇ vs closed form up to {worst_cf:.2}·μs/m_red, tension within {worst_t:.2e}, |ΔH| {worst_h:.1e} of Σ m|x||v|; {} steps",
+        rec.stats.accepted_steps
+    );
+    // (30.8 m/20.9 m)², the stretched lengths.
+    assert!(spin_up > 2.1, "the pair spun up only ×{spin_up}");
+    // Each capture loses the node's spin about E, m (d × Δv) with d ≈ N
+    // l_s/EA ≲ 2e-3 m: ~1e-4 m kg m²/s per capture, against Σ m|x||v| ≈
+    // 1e3. Bound 1e-9.
+    assert!(worst_h <= 1e-9, "angular momentum moves {worst_h:e}");
+    // The tension: the closed form's up to the tether's share (1e-4) and
+    // the pair's radial breathing. The start's radial rate lacks the
+    // stretch's own rate (δ = T l/EA grows as T ∝ l⁻³: ~4e-3 m/s), which
+    // rings the breathing (ω ≈ 6 rad/s) at ΔT ≈ (EA/l) Δv/ω ≈ 1 % of T
+    // (measured 1.06 %): bound 2 %.
+    assert!(worst_t < 2e-2, "tension off by {worst_t:e}");
 }
