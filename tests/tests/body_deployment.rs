@@ -454,6 +454,12 @@ fn located_peaks_against_a_grid(system: &System, model: &dyn Model) {
     }
 }
 
+/// The spinning body in free space, in both formulations.
+const FREE_BODY: [&str; 2] = [
+    "specs/body-deployment.toml",
+    "specs/body-deployment-inertial.toml",
+];
+
 /// `body-deployment.toml` paying out through a brake instead of its
 /// programme (`T₀ = 0.01 N`, `k = μ`): the boundary's tension pulls the
 /// newest node back and the body at `E` forward.
@@ -476,10 +482,7 @@ fn brake_body(path: &str) -> System {
 #[test]
 fn a_brake_at_a_spinning_body_keeps_momentum_and_the_formulations_agree() {
     let mut records = Vec::new();
-    for path in [
-        "specs/body-deployment.toml",
-        "specs/body-deployment-inertial.toml",
-    ] {
+    for path in FREE_BODY {
         let system = brake_body(path);
         let model = common::interpreted(&system);
         let rec = run_it(&system, model.as_ref());
@@ -579,10 +582,7 @@ fn reel_body(path: &str) -> System {
 #[test]
 fn a_reel_at_a_body_turns_it_and_the_angular_momentum_with_its_spin_holds() {
     let mut records = Vec::new();
-    for path in [
-        "specs/body-deployment.toml",
-        "specs/body-deployment-inertial.toml",
-    ] {
+    for path in FREE_BODY {
         let system = reel_body(path);
         let model = common::interpreted(&system);
         let rec = run_it(&system, model.as_ref());
