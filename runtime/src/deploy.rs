@@ -375,11 +375,10 @@ impl<'s> DeployDriver<'s> {
         let (r, a) = self.body_reel()?;
         let (q, v, tail) = self.parts(y);
         let n = self.nodes(q.len());
-        let comp = Composite::of(self.system, n, &model.body_state(q, v)?);
-        Some(scale(
-            self.inertia(n) * r * tail[0],
-            comp.body_to_inertial(a),
-        ))
+        let lambda = model.body_state(q, v)?.rotation;
+        // Λᵀ â: Λ (row-major) takes inertial components to body ones.
+        let ai: V3 = std::array::from_fn(|i| (0..3).map(|k| lambda[3 * k + i] * a[k]).sum());
+        Some(scale(self.inertia(n) * r * tail[0], ai))
     }
 
     /// The payout and the body's turning coupled by a reel at a body
@@ -407,14 +406,15 @@ impl<'s> DeployDriver<'s> {
         let (m3, db) = (self.inertia(n), self.deployer.first_dof + 3 * n);
         let h = m3 * r;
         let ai = comp.body_to_inertial(a);
-        let gyro = scale(-h * u, cross(comp.omega_inertial(), ai));
-        comp.rigid_change(q, acc, db, [0.0; 3], comp.couple(gyro));
-        // â·ω̇ without the reel's own couple, and its response to a unit
-        // couple along â: the Schur complement of the coupled pair.
-        let beta = dot(a, Self::v3(acc, db + 3));
+        let gyro = comp.couple(scale(-h * u, cross(comp.omega_inertial(), ai)));
+        // â·ω̇ with the gyroscopic couple but without the reel's own
+        // (`â·Λ Δω = âᵢ·Δω`), and the response to a unit couple along â:
+        // the Schur complement of the coupled pair. Both couples then
+        // change the accelerations in one pass over the nodes.
+        let beta = dot(a, Self::v3(acc, db + 3)) + dot(ai, gyro);
         let unit = comp.couple(ai);
         let du = (m3 * u_rate - h * beta) / (m3 - h * h * dot(ai, unit));
-        comp.rigid_change(q, acc, db, [0.0; 3], scale(-h * du, unit));
+        comp.rigid_change(q, acc, db, [0.0; 3], add(gyro, scale(-h * du, unit)));
         du
     }
 
@@ -516,10 +516,27 @@ impl<'s> DeployDriver<'s> {
 
     /// The brake's boundary in the state `(q, v)`; `None` for another law.
     pub fn boundary(&self, model: &dyn Model, q: &[f64], v: &[f64]) -> Option<Boundary> {
+        self.brake?;
+        self.boundary_in(self.composite(model, q, v).as_ref(), q, v)
+    }
+
+    /// A deploying body's composite in the state `(q, v)`; `None` for a
+    /// deployer elsewhere.
+    fn composite(&self, model: &dyn Model, q: &[f64], v: &[f64]) -> Option<Composite> {
+        if !self.at_body() {
+            return None;
+        }
+        let s = model.body_state(q, v).expect("a deploying body");
+        Some(Composite::of(self.system, self.nodes(q.len()), &s))
+    }
+
+    /// [`DeployDriver::boundary`] with the composite `comp` of a deploying
+    /// body.
+    fn boundary_in(&self, comp: Option<&Composite>, q: &[f64], v: &[f64]) -> Option<Boundary> {
         let (t0, k) = self.brake?;
         let n = self.nodes(q.len());
         let (dof, mass) = self.exit_node_dof(n);
-        let (tau, length, rate) = self.exit_chord(model, q, v, n);
+        let (tau, length, rate) = self.exit_chord(comp, q, v, n);
         let tension = t0 + k * rate * rate;
         let ea = self.system.tethers[self.deployer.tether].ea;
         Some(Boundary {
@@ -539,15 +556,13 @@ impl<'s> DeployDriver<'s> {
     /// frame coordinates and `E`'s attachment: relative vectors only.
     fn exit_chord(
         &self,
-        model: &dyn Model,
+        comp: Option<&Composite>,
         q: &[f64],
         v: &[f64],
         n: usize,
     ) -> ([f64; 3], f64, f64) {
         let (a, _) = self.exit_node_dof(n);
-        if self.at_body() {
-            let s = model.body_state(q, v).expect("a deploying body");
-            let comp = Composite::of(self.system, n, &s);
+        if let Some(comp) = comp {
             let (ra, va) = (Self::v3(q, a), Self::v3(v, a));
             let rel = comp.to_inertial(sub(ra, comp.exit_frame()));
             let w = add(
@@ -577,22 +592,23 @@ impl<'s> DeployDriver<'s> {
         )
     }
 
-    /// The brake's tension on the exit element's node, `−N τ`, and its
-    /// reaction `+N τ` on a deployer at a node (a point: `/M`) or at a body
-    /// (at `E` on the composite, which moves every node's relative
-    /// acceleration with it), added to the accelerations `acc`.
-    pub fn boundary_force(
+    /// The brake's boundary in the state `(q, v)` and its forces, added to
+    /// the accelerations `acc`: its tension on the exit element's node,
+    /// `−N τ`, and its reaction `+N τ` on a deployer at a node (a point:
+    /// `/M`) or at a body (at `E` on the composite, which moves every
+    /// node's relative acceleration with it). `None` for another law.
+    pub fn brake_accelerations(
         &self,
         model: &dyn Model,
         q: &[f64],
         v: &[f64],
-        b: &Boundary,
         acc: &mut [f64],
-    ) {
+    ) -> Option<Boundary> {
+        self.brake?;
+        let comp = self.composite(model, q, v);
+        let b = self.boundary_in(comp.as_ref(), q, v)?;
         let f = scale(-b.tension, b.tau);
-        if self.at_body() {
-            let s = model.body_state(q, v).expect("a deploying body");
-            let comp = Composite::of(self.system, b.node, &s);
+        if let Some(comp) = comp {
             let ff = comp.to_frame(f);
             for i in 0..3 {
                 acc[b.dof + i] += ff[i] / b.mass;
@@ -600,7 +616,7 @@ impl<'s> DeployDriver<'s> {
             let db = self.deployer.first_dof + 3 * b.node;
             let (dvg, dw) = comp.impulse(scale(-1.0, f), comp.relative_to_com(comp.exit_body));
             comp.rigid_change(q, acc, db, dvg, dw);
-            return;
+            return Some(b);
         }
         let dim = self.system.dimensions;
         for i in 0..dim {
@@ -611,6 +627,7 @@ impl<'s> DeployDriver<'s> {
                 acc[ed + i] -= f[i] / big;
             }
         }
+        Some(b)
     }
 
     /// `(nq, nv)` of a state of `y_len` entries (a mechanism's `u` after).

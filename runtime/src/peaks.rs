@@ -2460,13 +2460,14 @@ impl DeployQuantities {
         let (t0, k) = self.brake?;
         let (dims, p, e) = (self.dims, self.point(self.n), self.exit);
         // u relative to E: a deployer at a node or a body moves.
-        let w: Vec<f64> = (0..dims)
-            .map(|i| velocities[p * dims + i] - velocities[e * dims + i])
-            .collect();
+        let mut w = [0.0; 3];
+        for (i, wi) in w[..dims].iter_mut().enumerate() {
+            *wi = velocities[p * dims + i] - velocities[e * dims + i];
+        }
         let (tau, length, rate) = crate::deploy::away_from_exit(
             &positions[p * dims..(p + 1) * dims],
             &positions[e * dims..(e + 1) * dims],
-            &w,
+            &w[..dims],
             self.l,
         );
         Some(BrakeBoundary {

@@ -527,11 +527,10 @@ impl OdeSystem for Dynamics<'_> {
         self.model.coordinate_rates(q, v, dq);
         self.model.accelerations(q, v, dv);
         if let Some(d) = &self.deploy {
-            if let Some(b) = d.driver.boundary(self.model, q, v) {
+            if let Some(b) = d.driver.brake_accelerations(self.model, q, v, dv) {
                 // A brake: its tension on the newest node and its reaction
                 // on the deployer; W_dep is their work −N u (u relative to
                 // E). l₁ follows from the state.
-                d.driver.boundary_force(self.model, q, v, &b, dv);
                 dq[self.nq - 2] = 0.0;
                 dq[self.nq - 1] = -b.tension * b.rate;
                 return;

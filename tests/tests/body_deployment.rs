@@ -362,8 +362,9 @@ fn the_true_peak_tension_of_a_deploying_body_is_located_inside_the_steps() {
 
 #[test]
 fn a_brake_at_a_body_has_its_true_peaks_located_inside_the_steps() {
-    // The brake's tension rate 2 k u u̇ needs u̇ relative to the turning
-    // body: a central difference along the step's derivative.
+    // The located peaks of a brake at a body against a 2 ms grid. The
+    // brake's own tension varies by ~1e-6 here, so this does not tell its
+    // rate 2 k u u̇ (zeroing it passes too): the rate test below does.
     let mut system = brake_body("specs/body-deployment.toml");
     system.solver.t_end = 3.0;
     let model = common::interpreted(&system);
@@ -539,8 +540,9 @@ fn the_peaks_rate_of_a_brake_at_a_spinning_body_is_the_derivative() {
         let mut f = vec![0.0; y.len()];
         model.coordinate_rates(q, v, &mut f[..q.len()]);
         model.accelerations(q, v, &mut f[q.len()..]);
-        let b = driver.boundary(model.as_ref(), q, v).unwrap();
-        driver.boundary_force(model.as_ref(), q, v, &b, &mut f[q.len()..]);
+        driver
+            .brake_accelerations(model.as_ref(), q, v, &mut f[q.len()..])
+            .unwrap();
         let (mut values, mut rates) = (vec![0.0; m], vec![0.0; m]);
         assert!(mq.eval_with_rates(&y, &f, 1e-6, &mut values, &mut rates));
         let h = 1e-4;

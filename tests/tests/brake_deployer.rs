@@ -6,10 +6,7 @@
 //! − μu²` on average), against what must hold exactly (momentum through
 //! every event, the ledger), and the body against the point it reduces to.
 
-use std::path::Path;
-
-use tros_runtime::simulate::{run, RunOptions};
-use tros_runtime::{Model, Outcome, RunRecord, Sample};
+use tros_runtime::Sample;
 use tros_spec::{DeployerLaw, System};
 
 mod common;
@@ -21,23 +18,10 @@ mod body {
     tros_macro::model!("specs/brake-body.toml");
 }
 
-fn text(path: &str) -> String {
-    std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join(path)).unwrap()
-}
+use common::{run_completed as run_it, spec_text as text};
 
 fn parse(text: &str, name: &str) -> System {
     tros_spec::parse(text, name).unwrap_or_else(|e| panic!("{e}"))
-}
-
-fn run_it(system: &System, model: &dyn Model) -> RunRecord {
-    // Peaks: the rates test below checks the brake's.
-    let opts = RunOptions {
-        no_peaks: true,
-        ..RunOptions::default()
-    };
-    let rec = run(system, model, &opts).unwrap();
-    assert_eq!(rec.outcome, Outcome::Completed, "{:?}", rec.outcome);
-    rec
 }
 
 fn point(system: &System, name: &str) -> usize {
@@ -306,11 +290,6 @@ fn a_brake_at_a_body_moves_it_as_the_point_mass_it_reduces_to() {
     let interp = common::interpreted(&inertial_system);
     let inertial_rec = run_it(&inertial_system, interp.as_ref());
     let births = point_rec.deployment.as_ref().unwrap().births;
-    let names: Vec<String> = (1..=births as usize)
-        .map(|k| format!("line[{k}]"))
-        .chain(["tip".to_string()])
-        .collect();
-    let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
     for (what, system, rec) in [
         ("body frame", &frame_system, &frame_rec),
         ("inertial", &inertial_system, &inertial_rec),
@@ -329,20 +308,30 @@ fn a_brake_at_a_body_moves_it_as_the_point_mass_it_reduces_to() {
                 b.t
             );
         }
-        // Births move the nodes' frames of reference: compare every node
-        // born, where both have it, and the port against the ship.
+        // Every point both runs have (by name; the port is the ship), where
+        // both have it deployed.
+        let layout = rec.deploy_layout.unwrap();
+        let pairs: Vec<(usize, usize)> = system
+            .points
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let name = if p.name == "ship.port" {
+                    "ship"
+                } else {
+                    &p.name
+                };
+                point_system
+                    .points
+                    .iter()
+                    .position(|x| x.name == name)
+                    .map(|j| (i, j))
+            })
+            .collect();
         let mut worst = 0.0f64;
         for (x, y) in rec.samples.iter().zip(&point_rec.samples) {
             let n = x.deployment.unwrap().nodes.min(y.deployment.unwrap().nodes);
-            let (port, ship) = (point(system, "ship.port"), point(&point_system, "ship"));
-            for c in 0..3 {
-                worst = worst.max((x.positions[3 * port + c] - y.positions[3 * ship + c]).abs());
-            }
-            for name in names.iter().filter(|name| {
-                let k = name.trim_start_matches("line[").trim_end_matches(']');
-                k.parse::<usize>().map_or(true, |k| k <= n)
-            }) {
-                let (i, j) = (point(system, name), point(&point_system, name));
+            for &(i, j) in pairs.iter().filter(|&&(i, _)| layout.point_exists(i, n)) {
                 for c in 0..3 {
                     worst = worst.max((x.positions[3 * i + c] - y.positions[3 * j + c]).abs());
                 }

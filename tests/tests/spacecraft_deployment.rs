@@ -95,13 +95,15 @@ fn two_body_system(t_end: f64) -> System {
     system
 }
 
-#[test]
-fn two_bodies_in_free_space_follow_the_closed_form_of_a_light_tether() {
-    let system = two_body_system(20.0);
-    let rec = run_it(&system, &two_body::Kernels);
+/// The two-body run `rec` against a light tether's closed form: `h =
+/// m_red l² φ̇` about the pair's centre of mass, so `φ̇ = φ̇₀ l₀²/l²` and the
+/// tension `m_red l φ̇²`. Asserts `φ̇` within the tether's share of `h`,
+/// `2μs/m_red`, at every sample; returns the worst `φ̇` error in units of
+/// `μs/m_red`, the worst relative tension error of the tip's element, and
+/// the largest `φ̇/φ̇₀`.
+fn light_tether_errors(system: &System, rec: &RunRecord) -> (f64, f64, f64) {
     let d = &system.deployers[0];
-    assert_eq!(rec.deployment.as_ref().unwrap().births, 20);
-    let (mother, tip) = (point(&system, "mother"), point(&system, "tip"));
+    let (mother, tip) = (point(system, "mother"), point(system, "tip"));
     let mu = d.node_mass / d.element_length;
     let m_red = {
         let (a, b) = (system.points[mother].mass, system.points[tip].mass);
@@ -112,17 +114,13 @@ fn two_bodies_in_free_space_follow_the_closed_form_of_a_light_tether() {
         .iter()
         .position(|e| e.name == "line#1")
         .unwrap();
-    let s0 = &rec.samples[0];
     let (r0, w0) = {
-        let (x, v) = relative(s0, mother, tip);
+        let (x, v) = relative(&rec.samples[0], mother, tip);
         let r2 = x[0] * x[0] + x[1] * x[1];
         (r2.sqrt(), (x[0] * v[1] - x[1] * v[0]) / r2)
     };
-    let (mut worst_cf, mut worst_t) = (0.0f64, 0.0f64);
+    let (mut worst_cf, mut worst_t, mut spin_up) = (0.0f64, 0.0f64, 0.0f64);
     for s in &rec.samples {
-        // Massless tether: h = m_red l² φ̇ about the pair's centre of mass.
-        // The tether holds a share of order μ s/m_red of h (3.4e-4 at the
-        // end): bound 2μs/m_red, as for the hub.
         let x = s.deployment.unwrap();
         let (rel, vel) = relative(s, mother, tip);
         let r2 = rel[0] * rel[0] + rel[1] * rel[1];
@@ -136,10 +134,20 @@ fn two_bodies_in_free_space_follow_the_closed_form_of_a_light_tether() {
             s.t
         );
         worst_cf = worst_cf.max(err / (share / 2.0));
-        // The tension the tip feels, against m_red l₀⁴ φ̇₀²/l³.
-        let tension = m_red * w0 * w0 * r0.powi(4) / r2.powf(1.5);
+        spin_up = spin_up.max(phi_dot / w0);
+        // m_red l₀⁴ φ̇₀²/l³.
+        let tension = m_red * closed * closed * r2.sqrt();
         worst_t = worst_t.max((s.elements[tip_element].tension / tension - 1.0).abs());
     }
+    (worst_cf, worst_t, spin_up)
+}
+
+#[test]
+fn two_bodies_in_free_space_follow_the_closed_form_of_a_light_tether() {
+    let system = two_body_system(20.0);
+    let rec = run_it(&system, &two_body::Kernels);
+    assert_eq!(rec.deployment.as_ref().unwrap().births, 20);
+    let (worst_cf, worst_t, _) = light_tether_errors(&system, &rec);
     println!(
         "two bodies, 20 births: φ̇ vs closed form up to {worst_cf:.2}·μs/m_red, tension within {worst_t:.2e}; {} steps",
         rec.stats.accepted_steps
@@ -493,54 +501,20 @@ fn two_body_retrieval(t_end: f64) -> System {
 fn two_bodies_reeling_in_spin_up_as_the_closed_form_of_a_light_tether() {
     // Captures at a point-mass deployer: φ̇ = φ̇₀ l₀²/l² (h = m_red l² φ̇
     // about the pair's centre of mass) and T = m_red l φ̇² as the tether
-    // shortens from 30.5 m to 20 m and the pair spins up 2.3-fold; linear
+    // shortens from 30.5 m to 20 m and the pair spins up 2.2-fold; linear
     // and angular momentum hold through the captures (a capture loses the
     // node's spin about E, m_red d × (v_n − v_E), with d ≈ N l_s/EA).
     let system = two_body_retrieval(10.0);
     let model = common::interpreted(&system);
     let rec = run_it(&system, model.as_ref());
-    let d = &system.deployers[0];
     assert_eq!(rec.deployment.as_ref().unwrap().captures, 10);
-    let (mother, tip) = (point(&system, "mother"), point(&system, "tip"));
-    let mu = d.node_mass / d.element_length;
-    let m_red = {
-        let (a, b) = (system.points[mother].mass, system.points[tip].mass);
-        a * b / (a + b)
-    };
-    let tip_element = system
-        .elements
-        .iter()
-        .position(|e| e.name == "line#1")
-        .unwrap();
-    let (r0, w0) = {
-        let (x, v) = relative(&rec.samples[0], mother, tip);
-        let r2 = x[0] * x[0] + x[1] * x[1];
-        (r2.sqrt(), (x[0] * v[1] - x[1] * v[0]) / r2)
-    };
-    let (mut worst_cf, mut worst_t, mut spin_up) = (0.0f64, 0.0f64, 0.0f64);
+    let (worst_cf, worst_t, spin_up) = light_tether_errors(&system, &rec);
     let (_, h0, scale) = momenta(model.as_ref(), &rec.samples[0]);
-    let mut worst_h = 0.0f64;
-    for s in &rec.samples {
-        let x = s.deployment.unwrap();
-        let (rel, vel) = relative(s, mother, tip);
-        let r2 = rel[0] * rel[0] + rel[1] * rel[1];
-        let phi_dot = (rel[0] * vel[1] - rel[1] * vel[0]) / r2;
-        let closed = w0 * r0 * r0 / r2;
-        // The tether's share of h, of order μ s/m_red (1e-4 here).
-        let share = 2.0 * mu * x.deployed_length / m_red;
-        let err = (phi_dot / closed - 1.0).abs();
-        assert!(
-            err <= share,
-            "t = {}: φ̇ off by {err:.2e}, bound {share:.2e}",
-            s.t
-        );
-        worst_cf = worst_cf.max(err / (share / 2.0));
-        spin_up = spin_up.max(phi_dot / w0);
-        let tension = m_red * phi_dot * phi_dot * r2.sqrt();
-        worst_t = worst_t.max((s.elements[tip_element].tension / tension - 1.0).abs());
-        let (_, h, _) = momenta(model.as_ref(), s);
-        worst_h = worst_h.max((h - h0).abs() / scale);
-    }
+    let worst_h = rec
+        .samples
+        .iter()
+        .map(|s| (momenta(model.as_ref(), s).1 - h0).abs() / scale)
+        .fold(0.0f64, f64::max);
     println!(
         "two bodies reeled in, 10 captures: spin-up ×{spin_up:.3}, φ̇ vs closed form up to {worst_cf:.2}·μs/m_red, tension within {worst_t:.2e}, |ΔH| {worst_h:.1e} of Σ m|x||v|; {} steps",
         rec.stats.accepted_steps

@@ -49,6 +49,28 @@ pub fn interpreted(system: &System) -> Box<dyn Model> {
     Box::new(tros::interpreted::InterpretedModel::new(system))
 }
 
+/// The text of a test spec (`tests/specs/…`, relative to this crate).
+pub fn spec_text(path: &str) -> String {
+    std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(path))
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// A run of `system` without the peak tracker, which must complete.
+pub fn run_completed(system: &System, model: &dyn Model) -> tros_runtime::RunRecord {
+    let opts = tros_runtime::simulate::RunOptions {
+        no_peaks: true,
+        ..Default::default()
+    };
+    let rec = tros_runtime::simulate::run(system, model, &opts).unwrap();
+    assert_eq!(
+        rec.outcome,
+        tros_runtime::Outcome::Completed,
+        "{:?}",
+        rec.outcome
+    );
+    rec
+}
+
 /// xorshift64*: reproducible and dependency-free.
 pub struct Rng(u64);
 impl Rng {
