@@ -149,26 +149,33 @@ fn a_second_signal_aborts_at_once_leaving_whole_rows() {
     let out = tmp.path().join("run");
     // With plots: drawing them at the end takes long enough that the second
     // signal, sent right after the first, finds the run still going.
-    let child = spawn(&out, "2000", true);
+    let mut child = spawn(&out, "2000", true);
     // Long enough for rows to reach the files (flushed every 2 s).
     wait_started(tmp.path(), Duration::from_millis(2600));
     signal(&child, "-INT");
-    // Not at once: two SIGINTs pending together are delivered as one.
-    std::thread::sleep(Duration::from_millis(100));
+    // Not at once: two SIGINTs pending together are delivered as one. The
+    // second goes as soon as the run says it took the first: a fixed wait
+    // (100 ms) was at times longer than the stop and its plots took.
+    let mut stderr = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut said = String::new();
+    while !said.contains("stopping after the current step") {
+        use std::io::BufRead;
+        let mut line = String::new();
+        if stderr.read_line(&mut line).unwrap() == 0 {
+            break;
+        }
+        said.push_str(&line);
+    }
     signal(&child, "-INT");
     let t0 = Instant::now();
-    let o = child.wait_with_output().unwrap();
+    std::io::Read::read_to_string(&mut stderr, &mut said).unwrap();
+    let status = child.wait().unwrap();
     assert!(
         t0.elapsed() < Duration::from_secs(20),
         "the abort took {:?}",
         t0.elapsed()
     );
-    assert_eq!(
-        o.status.code(),
-        Some(130),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert_eq!(status.code(), Some(130), "{said}");
     assert_eq!(entries(tmp.path()), ["run"], "the folder is put in place");
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(
